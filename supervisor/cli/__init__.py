@@ -1,0 +1,39 @@
+"""Command line: ``gesture-supervisor COMMAND ...``.
+
+Each command lives in its own module under ``supervisor.cli`` and exposes
+``register(subparsers) -> None``; the parser it adds sets ``func(args) -> int`` as its default.
+Modules are imported lazily by name so that, for example, ``simulate`` never imports mediapipe.
+Exit codes: 0 ok, 1 runtime failure, 2 bad input (config, scenario, arguments).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# command name -> module under supervisor.cli (add a line here for a new command)
+COMMANDS: dict[str, str] = {}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="gesture-supervisor",
+        description="Safety-supervised gesture controller for a robot base.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for module_name in dict.fromkeys(COMMANDS.values()):
+        importlib.import_module(f"supervisor.cli.{module_name}").register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        sys.stderr.close()
+        return 0

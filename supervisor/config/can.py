@@ -1,0 +1,9 @@
+"""``can:`` section of the configuration (placeholder: its owner fills it in)."""
+
+from __future__ import annotations
+
+from supervisor.config.base import StrictModel
+
+
+class CanConfig(StrictModel):
+    """``can:`` section."""

@@ -1,0 +1,9 @@
+"""``gestures:`` section of the configuration (placeholder: its owner fills it in)."""
+
+from __future__ import annotations
+
+from supervisor.config.base import StrictModel
+
+
+class GesturesConfig(StrictModel):
+    """``gestures:`` section."""

@@ -1,0 +1,9 @@
+"""``perception:`` section of the configuration (placeholder: its owner fills it in)."""
+
+from __future__ import annotations
+
+from supervisor.config.base import StrictModel
+
+
+class PerceptionConfig(StrictModel):
+    """``perception:`` section."""
