@@ -1,0 +1,331 @@
+"""The event journal: append-only JSON lines on disk, fsynced at a bounded interval, rotated by size.
+
+Every transition, command change, fault, reset, reload and start/stop is one line::
+
+    {"ts": "2026-12-12T06:40:01.123Z", "seq": 17, "t": 12.345, "kind": "transition", "from": "idle", ...}
+
+``ts`` is wall-clock UTC (for people and ``--since``), ``t`` the loop's monotonic time, ``seq`` a
+counter per daemon run (a gap shows lost records). The control tick only enqueues a record
+(:meth:`EventJournal.record` never blocks); a writer thread writes and ``fsync``s at most every
+``flush_interval_s``, so a power cut loses at most that last interval. A journal that cannot be
+written is reported (log, counters, :attr:`EventJournal.healthy`) and retried; whether that stops
+the robot is the daemon's choice (``daemon.journal.stop_on_journal_failure``).
+
+Files: ``journal.jsonl`` is current, ``journal.jsonl.1`` the newest rotated, up to ``.N``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import json
+import logging
+import os
+import queue
+import threading
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import IO
+
+from supervisor.config.daemon import JournalConfig
+
+log = logging.getLogger(__name__)
+
+JOURNAL_FILE = "journal.jsonl"
+_RETRY_S = 2.0  # how often an unwritable journal is tried again
+_STOP = object()
+
+
+def format_ts(epoch_s: float) -> str:
+    """ISO 8601 UTC with milliseconds, e.g. ``2026-12-12T06:40:01.123Z``."""
+    return datetime.fromtimestamp(epoch_s, UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
+
+
+def parse_ts(text: str) -> float:
+    """Inverse of :func:`format_ts`; also accepts any ISO 8601 form (naive means UTC).
+
+    Raises:
+        ValueError: ``text`` is not an ISO 8601 time.
+    """
+    stamp = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    if stamp.tzinfo is None:
+        stamp = stamp.replace(tzinfo=UTC)
+    return stamp.timestamp()
+
+
+@dataclass(frozen=True, slots=True)
+class JournalHealth:
+    """What the journal reports about itself (status, metrics)."""
+
+    healthy: bool
+    path: str
+    written: int
+    errors: int  # failed open/write/fsync attempts
+    lost: int  # records not written (queue overflow or unwritable)
+    last_error: str | None
+
+
+class EventJournal:
+    """Append-only writer of the daemon's event journal.
+
+    Setup-path: :meth:`start`, :meth:`close`. Tick-path: :meth:`record`, :attr:`healthy`.
+    """
+
+    def __init__(self, cfg: JournalConfig) -> None:
+        self._cfg = cfg
+        self.dir = cfg.resolved_dir()
+        self.path = self.dir / JOURNAL_FILE
+        self._queue: queue.Queue[object] = queue.Queue(maxsize=cfg.queue_size)
+        self._thread: threading.Thread | None = None
+        self._seq = itertools.count(1)  # next() is atomic under the GIL
+        self._lock = threading.Lock()
+        self._healthy = True
+        self._written = 0
+        self._errors = 0
+        self._lost = 0
+        self._last_error: str | None = None
+        self._file: IO[str] | None = None
+        self._size = 0
+        self._unsynced = False
+        self._last_sync = 0.0
+        self._next_retry = 0.0
+        self._lost_since_ok = 0
+
+    # -- control-loop side ------------------------------------------------------------------
+    @property
+    def healthy(self) -> bool:
+        """False while the journal cannot be written (the last attempt failed)."""
+        return self._healthy
+
+    def health(self) -> JournalHealth:
+        """A snapshot of the counters (thread-safe)."""
+        with self._lock:
+            return JournalHealth(
+                self._healthy, str(self.path), self._written, self._errors, self._lost, self._last_error
+            )
+
+    def record(self, kind: str, t: float | None = None, **data: object) -> None:
+        """Queue one record; never blocks. Tick-path.
+
+        Args:
+            kind: record kind (``transition``, ``command``, ``fault``, ``reset``, ``reload`` …).
+            t: loop time of the event, if it has one.
+            **data: JSON-serialisable fields of the record.
+        """
+        entry: dict[str, object] = {"ts": format_ts(time.time()), "seq": next(self._seq)}
+        if t is not None:
+            entry["t"] = round(t, 3)
+        entry["kind"] = kind
+        entry.update(data)
+        try:
+            self._queue.put_nowait(entry)
+        except queue.Full:
+            self._note_lost(1, "journal queue full (writer cannot keep up)")
+
+    # -- lifecycle --------------------------------------------------------------------------
+    def start(self) -> None:
+        """Open the journal (reporting, not raising, when it cannot) and start the writer thread."""
+        self._open(time.monotonic())
+        self._thread = threading.Thread(target=self._run, name="journal-writer", daemon=True)
+        self._thread.start()
+
+    def close(self, timeout_s: float = 5.0) -> None:
+        """Write what is queued, fsync, close. Safe to call twice."""
+        if self._thread is not None:
+            self._queue.put(_STOP)
+            self._thread.join(timeout_s)
+            self._thread = None
+        self._close_file()
+
+    # -- writer thread ----------------------------------------------------------------------
+    def _run(self) -> None:
+        interval = self._cfg.flush_interval_s
+        while True:
+            timeout = max(0.01, interval) if self._unsynced else 0.5
+            try:
+                item = self._queue.get(timeout=timeout)
+            except queue.Empty:
+                item = None
+            now = time.monotonic()
+            if item is _STOP:
+                self._drain(now)
+                self._sync(now)
+                return
+            if isinstance(item, dict):
+                self._write(item, now)
+            if self._unsynced and now - self._last_sync >= interval:
+                self._sync(now)
+
+    def _drain(self, now: float) -> None:
+        while True:
+            try:
+                item = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            if isinstance(item, dict):
+                self._write(item, now)
+
+    def _write(self, entry: dict[str, object], now: float) -> None:
+        if self._file is None and (now < self._next_retry or not self._open(now)):
+            self._note_lost(1, None)
+            return
+        line = json.dumps(entry, separators=(",", ":"), default=str) + "\n"
+        try:
+            if self._size + len(line) > self._cfg.max_bytes and self._size > 0:
+                self._rotate(now)
+            assert self._file is not None
+            self._file.write(line)
+            self._file.flush()  # into the kernel now; fsync is what the interval bounds
+        except OSError as exc:
+            self._fail(now, f"cannot write {self.path}: {exc.strerror or exc}")
+            self._note_lost(1, None)
+            return
+        self._size += len(line)
+        self._unsynced = True
+        with self._lock:
+            self._written += 1
+
+    def _sync(self, now: float) -> None:
+        if self._file is None or not self._unsynced:
+            return
+        try:
+            self._file.flush()
+            os.fsync(self._file.fileno())
+        except OSError as exc:
+            self._fail(now, f"cannot fsync {self.path}: {exc.strerror or exc}")
+            return
+        self._unsynced = False
+        self._last_sync = now
+
+    def _rotate(self, now: float) -> None:
+        self._sync(now)
+        self._close_file()
+        count = self._cfg.rotate_count
+        for index in range(count - 1, 0, -1):
+            older = self.dir / f"{JOURNAL_FILE}.{index}"
+            if older.exists():
+                older.replace(self.dir / f"{JOURNAL_FILE}.{index + 1}")
+        self.path.replace(self.dir / f"{JOURNAL_FILE}.1")
+        if not self._open(now):
+            raise OSError(self._last_error or "cannot reopen journal after rotation")
+
+    def _open(self, now: float) -> bool:
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open
+            self._size = self._file.tell()
+        except OSError as exc:
+            self._file = None
+            self._fail(now, f"cannot open {self.path}: {exc.strerror or exc}")
+            return False
+        if not self._healthy:
+            with self._lock:
+                self._healthy = True
+                lost = self._lost_since_ok
+                self._lost_since_ok = 0
+            log.warning("journal %s writable again; %d records were lost", self.path, lost)
+            self._write({"ts": format_ts(time.time()), "kind": "journal_recovered", "lost": lost}, now)
+        return True
+
+    def _fail(self, now: float, message: str) -> None:
+        self._close_file()
+        self._next_retry = now + _RETRY_S
+        with self._lock:
+            self._errors += 1
+            self._last_error = message
+            first = self._healthy
+            self._healthy = False
+        if first:  # one line per failure episode, not per record
+            log.error("journal failure: %s (records are counted as lost until it recovers)", message)
+
+    def _note_lost(self, count: int, message: str | None) -> None:
+        with self._lock:
+            self._lost += count
+            self._lost_since_ok += count
+            if message is not None:
+                self._last_error = message
+                first = self._healthy
+                self._healthy = False
+            else:
+                first = False
+        if first:
+            log.error("journal failure: %s", message)
+
+    def _close_file(self) -> None:
+        if self._file is not None:
+            with contextlib.suppress(OSError):
+                self._file.close()
+            self._file = None
+
+
+# -- reading -----------------------------------------------------------------------------------
+def journal_files(directory: Path) -> list[Path]:
+    """Journal files in ``directory``, oldest first (``.N`` … ``.1``, then the current file)."""
+    rotated = []
+    for path in directory.glob(f"{JOURNAL_FILE}.*"):
+        suffix = path.name.rsplit(".", 1)[1]
+        if suffix.isdigit():
+            rotated.append((int(suffix), path))
+    files = [path for _, path in sorted(rotated, reverse=True)]
+    current = directory / JOURNAL_FILE
+    if current.exists():
+        files.append(current)
+    return files
+
+
+def parse_lines(lines: Iterable[str]) -> Iterator[dict[str, object]]:
+    """Records from journal lines; a torn or foreign line (e.g. after a power cut) is skipped."""
+    for line in lines:
+        try:
+            entry = json.loads(line)
+        except ValueError:
+            continue
+        if isinstance(entry, dict) and "kind" in entry:
+            yield entry
+
+
+def read_journal(directory: Path) -> Iterator[dict[str, object]]:
+    """Every record in ``directory``, oldest first.
+
+    Raises:
+        OSError: a journal file exists but cannot be read.
+    """
+    for path in journal_files(directory):
+        with open(path, encoding="utf-8", errors="replace") as handle:
+            yield from parse_lines(handle)
+
+
+def matches(entry: dict[str, object], since: float | None, kinds: frozenset[str] | None) -> bool:
+    """Whether a record passes the ``--since`` / ``--kind`` filters."""
+    if kinds is not None and entry.get("kind") not in kinds:
+        return False
+    if since is not None:
+        try:
+            return parse_ts(str(entry.get("ts", ""))) >= since
+        except ValueError:
+            return False
+    return True
+
+
+def last_recorded_state(directory: Path) -> dict[str, object] | None:
+    """The newest record that names a state (a transition's ``to``, or a clean stop's ``state``).
+
+    Returns ``None`` when there is no journal or it holds no state. Unreadable files count as empty.
+    """
+    for path in reversed(journal_files(directory)):
+        last: dict[str, object] | None = None
+        try:
+            with open(path, encoding="utf-8", errors="replace") as handle:
+                for entry in parse_lines(handle):
+                    if entry.get("kind") == "transition" and "to" in entry:
+                        last = {"state": entry["to"], "cause": entry.get("cause"), "ts": entry.get("ts")}
+                    elif entry.get("kind") == "stop" and "state" in entry:
+                        last = {"state": entry["state"], "cause": entry.get("cause"), "ts": entry.get("ts")}
+        except OSError:
+            continue
+        if last is not None:
+            return last
+    return None
