@@ -1,9 +1,187 @@
-"""``perception:`` section of the configuration (placeholder: its owner fills it in)."""
+"""``perception:`` section: frame source, MediaPipe models, landmark and evidence smoothing.
+
+Owner: the perception work (``supervisor/perception``, ``supervisor/smoothing``).
+"""
 
 from __future__ import annotations
 
+from enum import StrEnum
+
+from pydantic import Field, model_validator
+
 from supervisor.config.base import StrictModel
+
+_SHA256_PATTERN = r"^[0-9a-fA-F]{64}$"
+
+
+class PoseVariant(StrEnum):
+    """Which official Pose Landmarker bundle to use when no local file is given."""
+
+    LITE = "lite"
+    FULL = "full"
+
+
+class OperatorRule(StrEnum):
+    """How the operator's hand is chosen when several hands are in view."""
+
+    LARGEST = "largest"  # the hand with the largest landmark bounding box (closest to the camera)
+
+
+class ModelsConfig(StrictModel):
+    """Where the MediaPipe model bundles come from."""
+
+    hand_model_path: str | None = Field(
+        default=None,
+        description="Local hand_landmarker.task; null: the verified copy in cache_dir "
+        "(gesture-supervisor models fetch). Env GESTURE_SUPERVISOR_HAND_MODEL overrides.",
+    )
+    hand_model_sha256: str | None = Field(
+        default=None, pattern=_SHA256_PATTERN,
+        description="If set, a local hand model must have this SHA-256.",
+    )
+    pose_variant: PoseVariant = Field(
+        default=PoseVariant.LITE, description="Official pose bundle used from the cache: lite or full."
+    )
+    pose_model_path: str | None = Field(
+        default=None,
+        description="Local pose landmarker .task; null: the verified copy in cache_dir. "
+        "Env GESTURE_SUPERVISOR_POSE_MODEL overrides.",
+    )
+    pose_model_sha256: str | None = Field(
+        default=None, pattern=_SHA256_PATTERN,
+        description="If set, a local pose model must have this SHA-256.",
+    )
+    cache_dir: str | None = Field(
+        default=None,
+        description="Download cache for `models fetch`; null: $XDG_CACHE_HOME/gesture-supervisor/models "
+        "(~/.cache/...).",
+    )
+
+
+class HandsConfig(StrictModel):
+    """MediaPipe HandLandmarker options."""
+
+    num_hands: int = Field(default=2, ge=1, le=2, description="Most hands detected per frame.")
+    min_detection_confidence: float = Field(
+        default=0.5, ge=0.0, le=1.0, description="Palm detector score threshold."
+    )
+    min_presence_confidence: float = Field(
+        default=0.5, ge=0.0, le=1.0, description="Hand presence score threshold."
+    )
+    min_tracking_confidence: float = Field(
+        default=0.5, ge=0.0, le=1.0, description="Tracking score below which the palm detector reruns."
+    )
+
+
+class PoseConfig(StrictModel):
+    """MediaPipe PoseLandmarker options."""
+
+    enabled: bool = Field(default=True, description="Run the pose landmarker (person distance).")
+    num_poses: int = Field(default=4, ge=1, le=10, description="Most people detected per frame.")
+    min_detection_confidence: float = Field(
+        default=0.5, ge=0.0, le=1.0, description="Person detector score threshold."
+    )
+    min_presence_confidence: float = Field(
+        default=0.5, ge=0.0, le=1.0, description="Pose presence score threshold."
+    )
+    min_tracking_confidence: float = Field(
+        default=0.5, ge=0.0, le=1.0, description="Tracking score below which the detector reruns."
+    )
+
+
+class LandmarkFilterConfig(StrictModel):
+    """Constant-velocity Kalman filter per landmark (image and world coordinates)."""
+
+    image_accel_std: float = Field(
+        default=8.0, gt=0.0, le=1000.0,
+        description="Process noise: acceleration std of image landmarks (image widths/s^2).",
+    )
+    image_measurement_std: float = Field(
+        default=0.006, gt=0.0, le=1.0,
+        description="Measurement noise std of image landmarks (image widths).",
+    )
+    world_accel_std: float = Field(
+        default=2.0, gt=0.0, le=1000.0, description="Process noise of world landmarks (m/s^2)."
+    )
+    world_measurement_std: float = Field(
+        default=0.004, gt=0.0, le=1.0, description="Measurement noise std of world landmarks (m)."
+    )
+    gate_mahalanobis: float = Field(
+        default=5.0, gt=0.0, le=100.0,
+        description="A landmark farther than this many standard deviations from the prediction is "
+        "an outlier and skipped.",
+    )
+    max_consecutive_outliers: int = Field(
+        default=2, ge=0, le=30,
+        description="After this many outliers in a row the filter re-starts from the measurement "
+        "(the hand really moved).",
+    )
+
+
+class EvidenceFilterConfig(StrictModel):
+    """Kalman filter over gesture class probabilities: one bad frame neither starts nor stops."""
+
+    process_std: float = Field(
+        default=3.0, gt=0.0, le=100.0,
+        description="Random-walk std of a class probability per sqrt(second).",
+    )
+    measurement_std: float = Field(
+        default=0.25, gt=0.0, le=10.0, description="Measurement noise std of one frame's probabilities."
+    )
+    enter_threshold: float = Field(
+        default=0.6, ge=0.0, le=1.0, description="A gesture is reported once its probability reaches this."
+    )
+    exit_threshold: float = Field(
+        default=0.4, ge=0.0, le=1.0,
+        description="The reported gesture is kept until its probability falls below this.",
+    )
+    min_consistent_frames: int = Field(
+        default=2, ge=1, le=30,
+        description="A new gesture must be the classifier's answer in this many frames in a row.",
+    )
+
+    @model_validator(mode="after")
+    def _hysteresis_ordered(self) -> EvidenceFilterConfig:
+        if self.exit_threshold > self.enter_threshold:
+            raise ValueError(
+                f"exit_threshold ({self.exit_threshold}) must not exceed enter_threshold "
+                f"({self.enter_threshold})"
+            )
+        return self
+
+
+class TrackingConfig(StrictModel):
+    """Identity of hands and people across frames, and the operator choice."""
+
+    max_match_distance: float = Field(
+        default=0.2, gt=0.0, le=2.0,
+        description="Largest centroid jump (image widths) between frames that keeps a track id.",
+    )
+    dropout_s: float = Field(
+        default=0.3, gt=0.0, le=10.0,
+        description="A track unseen this long is dropped; its filters restart when seen again.",
+    )
+    operator_rule: OperatorRule = Field(
+        default=OperatorRule.LARGEST,
+        description="How the operator is chosen among several hands (kept while executing).",
+    )
 
 
 class PerceptionConfig(StrictModel):
     """``perception:`` section."""
+
+    source: str = Field(
+        default="camera:0",
+        description="Frame source: camera:INDEX, video:PATH, images:DIR, stream:URL or gst:PIPELINE.",
+    )
+    mirror: bool = Field(default=False, description="Flip frames horizontally (selfie-style camera).")
+    camera_timeout_s: float = Field(
+        default=0.5, gt=0.0, le=30.0,
+        description="A live source that delivers no frame for this long raises camera_stall.",
+    )
+    models: ModelsConfig = Field(default_factory=ModelsConfig)
+    hands: HandsConfig = Field(default_factory=HandsConfig)
+    pose: PoseConfig = Field(default_factory=PoseConfig)
+    landmark_filter: LandmarkFilterConfig = Field(default_factory=LandmarkFilterConfig)
+    evidence_filter: EvidenceFilterConfig = Field(default_factory=EvidenceFilterConfig)
+    tracking: TrackingConfig = Field(default_factory=TrackingConfig)

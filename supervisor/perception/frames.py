@@ -1,0 +1,272 @@
+"""Frame sources: camera index, video file, stream URL, GStreamer pipeline, folder of images.
+
+Every :class:`Frame` carries its index and its capture time ``t_capture`` in seconds:
+
+* live sources (camera, stream, GStreamer): ``time.monotonic()`` right after the grab;
+* files (video, image folder): the media timestamp (``CAP_PROP_POS_MSEC``; for images
+  ``index * interval_s``), starting at 0. A consumer that mixes file frames with a live clock
+  (the daemon) shifts them itself.
+
+:meth:`FrameSource.read` blocks until the next frame and returns ``None`` when a finite source has
+no more. Opening errors raise :class:`~supervisor.perception.errors.SourceError` naming the device
+or file. Stall detection (no frame for ``camera_timeout_s``) lives in
+:mod:`supervisor.perception.grabber`, because a blocked ``read`` cannot time itself out.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from supervisor.perception.errors import SourceError
+from supervisor.perception.native_log import quiet_native_stderr, silence_python_loggers
+
+ImageBGR = npt.NDArray[np.uint8]
+
+IMAGE_SUFFIXES = frozenset({".jpg", ".jpeg", ".png", ".bmp", ".webp", ".tif", ".tiff"})
+VIDEO_SUFFIXES = frozenset({".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg"})
+_STREAM_SCHEMES = ("rtsp://", "rtmp://", "http://", "https://", "udp://", "tcp://")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Frame:
+    """One decoded frame (BGR, as OpenCV delivers it)."""
+
+    image_bgr: ImageBGR
+    t_capture: float
+    index: int
+
+    @property
+    def width(self) -> int:
+        return int(self.image_bgr.shape[1])
+
+    @property
+    def height(self) -> int:
+        return int(self.image_bgr.shape[0])
+
+
+class SourceKind(StrEnum):
+    """What a source spec names."""
+
+    CAMERA = "camera"
+    VIDEO = "video"
+    STREAM = "stream"
+    GSTREAMER = "gst"
+    IMAGES = "images"
+
+
+@dataclass(frozen=True, slots=True)
+class SourceSpec:
+    """A parsed ``--source`` string."""
+
+    kind: SourceKind
+    target: str
+
+    @property
+    def live(self) -> bool:
+        """Live sources are timed by the monotonic clock and can stall."""
+        return self.kind in (SourceKind.CAMERA, SourceKind.STREAM, SourceKind.GSTREAMER)
+
+    def __str__(self) -> str:
+        return f"{self.kind.value}:{self.target}"
+
+
+def parse_source_spec(spec: str) -> SourceSpec:
+    """Parse ``camera:0``, ``video:PATH``, ``images:DIR``, ``stream:URL``, ``gst:PIPELINE``.
+
+    A bare integer is a camera index, a URL a stream, a directory an image folder and any other
+    path a video file.
+
+    Raises:
+        SourceError: empty spec, unknown prefix, or a camera index that is not a number.
+    """
+    text = spec.strip()
+    if not text:
+        raise SourceError("frame source: empty source spec (expected e.g. camera:0 or video:clip.mp4)")
+    prefix, sep, rest = text.partition(":")
+    kinds = {k.value: k for k in SourceKind}
+    if sep and prefix in kinds:
+        kind, target = kinds[prefix], rest
+    elif text.isdigit():
+        kind, target = SourceKind.CAMERA, text
+    elif text.startswith(_STREAM_SCHEMES):
+        kind, target = SourceKind.STREAM, text
+    elif Path(text).is_dir():
+        kind, target = SourceKind.IMAGES, text
+    elif sep and len(prefix) > 1 and prefix.isalpha() and not Path(text).exists():
+        raise SourceError(
+            f"frame source {text!r}: unknown kind {prefix!r} (expected one of: "
+            + ", ".join(k.value for k in SourceKind) + ")"
+        )
+    else:
+        kind, target = SourceKind.VIDEO, text
+    if not target:
+        raise SourceError(f"frame source {text!r}: nothing after '{prefix}:'")
+    if kind is SourceKind.CAMERA and not target.isdigit():
+        raise SourceError(f"frame source {text!r}: camera index must be a number, got {target!r}")
+    return SourceSpec(kind, target)
+
+
+class FrameSource:
+    """Base of every source: an iterator of frames that must be closed."""
+
+    name: str = "source"
+    live: bool = False
+
+    def read(self) -> Frame | None:
+        """Block until the next frame; ``None`` when a finite source is exhausted.
+
+        Raises:
+            SourceError: the device or file fails while reading.
+        """
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release the device or file. Safe to call twice."""
+
+    def __iter__(self) -> Iterator[Frame]:
+        while (frame := self.read()) is not None:
+            yield frame
+
+    def __enter__(self) -> FrameSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _mirror(image: ImageBGR, mirror: bool) -> ImageBGR:
+    return np.ascontiguousarray(image[:, ::-1]) if mirror else image
+
+
+class CaptureSource(FrameSource):
+    """Anything ``cv2.VideoCapture`` opens: a camera index, a video file, a URL, a pipeline."""
+
+    def __init__(self, spec: SourceSpec, *, mirror: bool = False) -> None:
+        """Open the device or file.
+
+        Raises:
+            SourceError: it does not exist or cannot be opened or decoded; the message names it.
+        """
+        silence_python_loggers()
+        self.name = str(spec)
+        self.live = spec.live
+        self._mirror = mirror
+        self._index = 0
+        self._fps = 0.0
+        if spec.kind is SourceKind.VIDEO and not Path(spec.target).is_file():
+            raise SourceError(f"video file {spec.target}: not found")
+        with quiet_native_stderr() as native:
+            if spec.kind is SourceKind.CAMERA:
+                cap = cv2.VideoCapture(int(spec.target))
+            elif spec.kind is SourceKind.GSTREAMER:
+                cap = cv2.VideoCapture(spec.target, cv2.CAP_GSTREAMER)
+            else:
+                cap = cv2.VideoCapture(spec.target)
+        if not cap.isOpened():
+            cap.release()
+            raise SourceError(self._open_error(spec, native))
+        self._cap: cv2.VideoCapture | None = cap
+        self._fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+
+    @staticmethod
+    def _open_error(spec: SourceSpec, native: Sequence[str]) -> str:
+        hint = f" ({native[-1].strip()})" if native else ""
+        if spec.kind is SourceKind.CAMERA:
+            return f"camera {spec.target}: cannot open the video device (not connected, or busy?)"
+        if spec.kind is SourceKind.VIDEO:
+            return f"video file {spec.target}: cannot be opened or decoded (empty or corrupt?){hint}"
+        if spec.kind is SourceKind.GSTREAMER:
+            return f"GStreamer pipeline {spec.target!r}: cannot be opened (OpenCV built with GStreamer?)"
+        return f"stream {spec.target}: cannot be opened{hint}"
+
+    def read(self) -> Frame | None:
+        if self._cap is None:
+            return None
+        ok, image = self._cap.read()
+        grabbed = time.monotonic()
+        if not ok or image is None:
+            return None
+        if self.live:
+            t = grabbed
+        else:
+            msec = float(self._cap.get(cv2.CAP_PROP_POS_MSEC))
+            # Some containers report no timestamps: fall back to the nominal frame rate.
+            t = msec / 1000.0 if msec > 0.0 or self._index == 0 else self._index / (self._fps or 30.0)
+        frame = Frame(_mirror(np.asarray(image, dtype=np.uint8), self._mirror), t, self._index)
+        self._index += 1
+        return frame
+
+    def close(self) -> None:
+        if self._cap is not None:
+            self._cap.release()
+            self._cap = None
+
+
+def read_image(path: Path) -> ImageBGR:
+    """Decode one image file.
+
+    Raises:
+        SourceError: missing, unreadable or not a decodable image; the message names the file.
+    """
+    if not path.is_file():
+        raise SourceError(f"image {path}: not found")
+    data = np.fromfile(path, dtype=np.uint8)
+    image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
+    if image is None:
+        raise SourceError(f"image {path}: cannot be decoded (corrupt or not an image)")
+    decoded: ImageBGR = image.astype(np.uint8, copy=False)
+    return decoded
+
+
+class ImageFolderSource(FrameSource):
+    """The images of a folder in name order, spaced ``interval_s`` apart in media time."""
+
+    def __init__(self, folder: Path, *, mirror: bool = False, interval_s: float = 1.0 / 30.0) -> None:
+        """List the folder.
+
+        Raises:
+            SourceError: not a folder, or it holds no image files.
+        """
+        self.name = f"images:{folder}"
+        if not folder.is_dir():
+            raise SourceError(f"image folder {folder}: not found")
+        self._files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+        if not self._files:
+            raise SourceError(
+                f"image folder {folder}: no image files ({', '.join(sorted(IMAGE_SUFFIXES))})"
+            )
+        self._mirror = mirror
+        self._interval = interval_s
+        self._index = 0
+
+    @property
+    def files(self) -> tuple[Path, ...]:
+        return tuple(self._files)
+
+    def read(self) -> Frame | None:
+        if self._index >= len(self._files):
+            return None
+        image = read_image(self._files[self._index])
+        frame = Frame(_mirror(image, self._mirror), self._index * self._interval, self._index)
+        self._index += 1
+        return frame
+
+
+def open_source(spec: str | SourceSpec, *, mirror: bool = False) -> FrameSource:
+    """Open the frame source a spec names (see :func:`parse_source_spec`).
+
+    Raises:
+        SourceError: the spec is malformed or the device/file cannot be opened.
+    """
+    parsed = spec if isinstance(spec, SourceSpec) else parse_source_spec(spec)
+    if parsed.kind is SourceKind.IMAGES:
+        return ImageFolderSource(Path(parsed.target), mirror=mirror)
+    return CaptureSource(parsed, mirror=mirror)
