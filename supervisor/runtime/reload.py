@@ -1,0 +1,230 @@
+"""Live reload: re-read the config file, validate it off the tick, apply it only at a safe point.
+
+Flow: SIGHUP or ``gesture-supervisor reload`` → :meth:`ReloadManager.request` (only sets a flag;
+safe from a signal handler) → the next control tick starts validation in a worker thread (YAML
+parsing must not delay a tick) → the tick after it finishes picks up the verdict:
+
+* invalid file, or a change to a setting that needs a restart → **refused**; the old config stays
+  in force and the errors are reported (journal, log, status, metrics);
+* valid → **pending** until the state is a safe point (``idle`` or ``estop``: never in the middle of
+  executing a command or homing), then **applied** through the loop's config hook.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
+
+from supervisor.config.schema import SupervisorConfig
+from supervisor.core.types import State
+
+log = logging.getLogger(__name__)
+
+SAFE_STATES = frozenset({State.IDLE, State.ESTOP})
+
+# settings that only take effect on a restart: the bus, the source and models, the daemon's
+# own endpoints. A reload that changes them is refused rather than applied halfway.
+RESTART_ONLY_PREFIXES = (
+    "can.",
+    "perception.",
+    "control.rate_hz",
+    "daemon.socket.",
+    "daemon.metrics.",
+    "daemon.journal.",
+    "daemon.watchdog.",
+    "daemon.log.format",
+)
+
+
+class ReloadOutcome(StrEnum):
+    """Where a reload request ended."""
+
+    APPLIED = "applied"
+    REFUSED = "refused"
+    PENDING = "pending"  # valid, waiting for a safe point
+    UNCHANGED = "unchanged"  # valid and identical to the config in force
+
+
+@dataclass(frozen=True, slots=True)
+class ReloadReport:
+    """The verdict on one reload request (for status, journal and the ``reload`` command)."""
+
+    outcome: ReloadOutcome
+    source: str
+    errors: tuple[str, ...] = ()
+    changed: tuple[str, ...] = ()
+
+    def as_dict(self) -> dict[str, object]:
+        return {
+            "outcome": self.outcome.value,
+            "source": self.source,
+            "errors": list(self.errors),
+            "changed": list(self.changed),
+        }
+
+
+def _leaves(value: object, prefix: str = "") -> Iterator[tuple[str, object]]:
+    if isinstance(value, Mapping):
+        for key, item in value.items():
+            yield from _leaves(item, f"{prefix}{key}.")
+    else:
+        yield prefix.rstrip("."), value
+
+
+def changed_paths(old: SupervisorConfig, new: SupervisorConfig) -> tuple[str, ...]:
+    """Dotted paths of every leaf setting that differs between two configs."""
+    old_leaves = dict(_leaves(old.model_dump(mode="json")))
+    new_leaves = dict(_leaves(new.model_dump(mode="json")))
+    keys = sorted(set(old_leaves) | set(new_leaves))
+    return tuple(k for k in keys if old_leaves.get(k) != new_leaves.get(k))
+
+
+def restart_only(paths: tuple[str, ...]) -> tuple[str, ...]:
+    """The subset of ``paths`` that cannot change without a restart."""
+    return tuple(
+        p for p in paths if any(p == x.rstrip(".") or p.startswith(x) for x in RESTART_ONLY_PREFIXES)
+    )
+
+
+Loader = Callable[[Path], SupervisorConfig]
+
+
+def _config_errors(exc: Exception) -> tuple[str, ...]:
+    errors = getattr(exc, "errors", None)
+    if isinstance(errors, list) and errors:
+        return tuple(str(e) for e in errors)
+    return (str(exc) or type(exc).__name__,)
+
+
+@dataclass(slots=True)
+class _Validation:
+    source: str
+    thread: threading.Thread
+    result: SupervisorConfig | None = None
+    errors: tuple[str, ...] = ()
+    done: threading.Event = field(default_factory=threading.Event)
+
+
+class ReloadManager:
+    """Owns the reload state machine; driven by :meth:`poll` once per control tick."""
+
+    def __init__(
+        self,
+        path: Path | None,
+        current: SupervisorConfig,
+        apply: Callable[[SupervisorConfig], None],
+        loader: Loader,
+    ) -> None:
+        """
+        Args:
+            path: the config file to re-read; ``None`` (built-in defaults) refuses every reload.
+            current: the config in force.
+            apply: called from the tick at a safe point with the new config (the loop's hook).
+            loader: file → validated config; raises (``ConfigError``) on a bad file.
+        """
+        self._path = path
+        self.current = current
+        self._apply = apply
+        self._loader = loader
+        self._requested: str | None = None
+        self._validation: _Validation | None = None
+        self._pending: SupervisorConfig | None = None
+        self._pending_changed: tuple[str, ...] = ()
+        self.last: ReloadReport | None = None
+        self._verdicts: list[ReloadReport] = []
+        self._verdict_ready = threading.Condition()
+        self._generation = 0
+
+    @property
+    def pending(self) -> bool:
+        """A valid config waits for a safe point."""
+        return self._pending is not None
+
+    def request(self, source: str) -> int:
+        """Ask for a reload (signal-handler and thread safe: only stores a flag).
+
+        Returns:
+            A generation number; :meth:`wait_verdict` waits for a verdict newer than it.
+        """
+        self._requested = source
+        return self._generation
+
+    def wait_verdict(self, after_generation: int, timeout_s: float) -> ReloadReport | None:
+        """Block (not in the tick!) until a verdict newer than ``after_generation`` exists."""
+        with self._verdict_ready:
+            self._verdict_ready.wait_for(lambda: self._generation > after_generation, timeout_s)
+            return self.last if self._generation > after_generation else None
+
+    def poll(self, state: State) -> list[ReloadReport]:
+        """Advance the reload: start validation, collect its verdict, apply at a safe point.
+
+        Tick-path: never blocks (validation runs in its own thread).
+
+        Returns:
+            Verdicts reached at this tick (to journal, log and count).
+        """
+        reports: list[ReloadReport] = []
+        if self._requested is not None and self._validation is None:
+            source, self._requested = self._requested, None
+            self._start_validation(source)
+        validation = self._validation
+        if validation is not None and validation.done.is_set():
+            self._validation = None
+            report = self._judge(validation)
+            if report.outcome is ReloadOutcome.PENDING and state in SAFE_STATES:
+                report = self._apply_pending(validation.source)
+            reports.append(self._publish(report))
+        elif self._pending is not None and state in SAFE_STATES:
+            reports.append(self._publish(self._apply_pending("safe_point")))
+        return reports
+
+    def _apply_pending(self, source: str) -> ReloadReport:
+        assert self._pending is not None
+        new, self._pending = self._pending, None
+        self._apply(new)
+        self.current = new
+        return ReloadReport(ReloadOutcome.APPLIED, source, (), self._pending_changed)
+
+    def _start_validation(self, source: str) -> None:
+        path = self._path
+
+        def work() -> None:
+            try:
+                if path is None:
+                    raise ValueError("the daemon runs on built-in defaults (no --config); nothing to reload")
+                validation.result = self._loader(path)
+            except Exception as exc:  # ConfigError or anything a broken file can raise
+                validation.errors = _config_errors(exc)
+            finally:
+                validation.done.set()
+
+        validation = _Validation(source, threading.Thread(target=work, name="config-reload", daemon=True))
+        self._validation = validation
+        validation.thread.start()
+
+    def _judge(self, validation: _Validation) -> ReloadReport:
+        new = validation.result
+        if new is None:
+            return ReloadReport(ReloadOutcome.REFUSED, validation.source, validation.errors)
+        changed = changed_paths(self.current, new)
+        blocked = restart_only(changed)
+        if blocked:
+            errors = tuple(f"{p}: changing this needs a restart" for p in blocked)
+            return ReloadReport(ReloadOutcome.REFUSED, validation.source, errors, changed)
+        if not changed:
+            self._pending = None
+            return ReloadReport(ReloadOutcome.UNCHANGED, validation.source)
+        self._pending = new  # a newer valid file replaces an older pending one
+        self._pending_changed = changed
+        return ReloadReport(ReloadOutcome.PENDING, validation.source, (), changed)
+
+    def _publish(self, report: ReloadReport) -> ReloadReport:
+        with self._verdict_ready:
+            self.last = report
+            self._generation += 1
+            self._verdict_ready.notify_all()
+        return report

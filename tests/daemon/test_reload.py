@@ -1,0 +1,119 @@
+"""Reload decisions: validate off the tick, refuse bad files (old kept), apply only at safe points."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from supervisor.config.schema import SupervisorConfig
+from supervisor.core.types import State
+from supervisor.runtime.reload import ReloadManager, ReloadOutcome, ReloadReport, changed_paths
+
+
+class _Loader:
+    """Returns prepared configs per call (the real loader is exercised by the daemon tests)."""
+
+    def __init__(self, *results: SupervisorConfig | Exception) -> None:
+        self.results = list(results)
+
+    def __call__(self, path: Path) -> SupervisorConfig:
+        result = self.results.pop(0)
+        if isinstance(result, Exception):
+            raise result
+        return result
+
+
+class _BadFileError(Exception):
+    def __init__(self) -> None:
+        super().__init__("bad")
+        self.errors = ["cfg.yaml:3: proximity.warning_distance_m: must be greater than protective"]
+
+
+def _poll_until(manager: ReloadManager, state: State) -> list[ReloadReport]:
+    for _ in range(200):
+        reports = manager.poll(state)
+        if reports:
+            return reports
+        time.sleep(0.01)
+    raise AssertionError("no verdict")
+
+
+OLD = SupervisorConfig()
+NEW = SupervisorConfig.model_validate({"proximity": {"protective_distance_m": 1.5}})
+
+
+def test_a_bad_file_is_refused_with_its_errors_and_the_old_config_stays() -> None:
+    applied: list[SupervisorConfig] = []
+    manager = ReloadManager(Path("cfg.yaml"), OLD, applied.append, _Loader(_BadFileError()))
+
+    manager.request("sighup")
+    (report,) = _poll_until(manager, State.IDLE)
+
+    assert report.outcome is ReloadOutcome.REFUSED
+    assert report.errors == ("cfg.yaml:3: proximity.warning_distance_m: must be greater than protective",)
+    assert manager.current is OLD and applied == []
+
+
+def test_a_good_file_waits_while_executing_and_is_applied_when_idle() -> None:
+    applied: list[SupervisorConfig] = []
+    manager = ReloadManager(Path("cfg.yaml"), OLD, applied.append, _Loader(NEW))
+
+    manager.request("socket")
+    (pending,) = _poll_until(manager, State.EXECUTING)
+    still_pending = manager.poll(State.HOME)  # homing is not a safe point either
+    (applied_report,) = manager.poll(State.IDLE)
+
+    assert pending.outcome is ReloadOutcome.PENDING and still_pending == [] and applied == [NEW]
+    assert applied_report.outcome is ReloadOutcome.APPLIED
+    assert applied_report.changed == ("proximity.protective_distance_m",)
+    assert manager.current is NEW
+
+
+def test_a_good_file_at_a_safe_point_is_applied_at_once() -> None:
+    applied: list[SupervisorConfig] = []
+    manager = ReloadManager(Path("cfg.yaml"), OLD, applied.append, _Loader(NEW))
+
+    gen = manager.request("sighup")
+    (report,) = _poll_until(manager, State.ESTOP)
+
+    assert report.outcome is ReloadOutcome.APPLIED and applied == [NEW]
+    assert manager.wait_verdict(gen, 0.1) == report
+
+
+def test_changes_that_need_a_restart_are_refused() -> None:
+    manager = ReloadManager(
+        Path("c.yaml"),
+        OLD,
+        lambda c: None,
+        _Loader(
+            OLD.model_copy(
+                update={
+                    "daemon": OLD.daemon.model_copy(
+                        update={"metrics": OLD.daemon.metrics.model_copy(update={"port": 1234})}
+                    ),
+                }
+            )
+        ),
+    )
+
+    manager.request("sighup")
+    (report,) = _poll_until(manager, State.IDLE)
+
+    assert report.outcome is ReloadOutcome.REFUSED
+    assert report.errors == ("daemon.metrics.port: changing this needs a restart",)
+
+
+def test_an_identical_file_is_reported_unchanged_and_built_in_defaults_cannot_reload() -> None:
+    same = ReloadManager(Path("c.yaml"), OLD, lambda c: None, _Loader(SupervisorConfig()))
+    none = ReloadManager(None, OLD, lambda c: None, _Loader())
+
+    same.request("sighup")
+    none.request("sighup")
+
+    assert _poll_until(same, State.IDLE)[0].outcome is ReloadOutcome.UNCHANGED
+    assert _poll_until(none, State.IDLE)[0].outcome is ReloadOutcome.REFUSED
+
+
+def test_changed_paths_lists_leaves() -> None:
+    assert changed_paths(OLD, NEW) == ("proximity.protective_distance_m",)
+    assert changed_paths(OLD, OLD) == ()
