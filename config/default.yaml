@@ -1,0 +1,132 @@
+# gesture-supervisor reference configuration.
+#
+# Every key the program knows is listed here with its default value; unknown keys are errors,
+# every number has a range, and `gesture-supervisor check-config FILE` validates a file and
+# names the file, line and YAML path of every problem. Units: metres, seconds, radians.
+
+# --- gestures section: see supervisor/config/gestures.py ---
+# The gesture map. One entry per recognised gesture (`unknown` is never mapped):
+#   action          estop | stop | home | navigate | reset | none
+#                   estop: latched emergency stop (hold_s must be <= 0.15 s)
+#                   stop: controlled stop back to idle;  home: drive back to the start pose
+#                   navigate: drive with the pointed direction's twist (only `pointing`)
+#                   reset: request to clear a latched e-stop;  none: recognised, does nothing
+#   hold_s          how long the gesture must be held at or above min_confidence to act
+#   min_confidence  evidence below this confidence counts as no gesture
+gestures:
+  open_palm:
+    action: estop
+    hold_s: 0.0            # no hold: acts on the first consistent evidence (smoothing debounces)
+    min_confidence: 0.6
+  fist:
+    action: home
+    hold_s: 1.0
+    min_confidence: 0.7
+  pointing:
+    action: navigate
+    hold_s: 1.0
+    min_confidence: 0.7
+    # One entry per direction (image terms: N = up, E = image right); each is a body-frame
+    # twist {linear: m/s forward, angular: rad/s counter-clockwise} or `disabled`.
+    # Every direction must be listed. Twists must lie within control.max_*.
+    directions:
+      N: {linear: 0.3, angular: 0.0}
+      NE: {linear: 0.2, angular: -0.4}
+      E: {linear: 0.0, angular: -0.6}
+      SE: disabled
+      S: disabled           # no reversing: the camera does not see behind the robot
+      SW: disabled
+      W: {linear: 0.0, angular: 0.6}
+      NW: {linear: 0.2, angular: 0.4}
+  thumbs_up:
+    action: reset
+    hold_s: 2.0
+    min_confidence: 0.8
+  peace:
+    action: none
+    hold_s: 1.0
+    min_confidence: 0.7
+
+# --- control section: see supervisor/config/control.py ---
+# Timing and limits of the decision core. Ordering checked at load: one control period
+# <= hand_lost_timeout_s < max_duration_s, one control period <= evidence_stale_timeout_s.
+control:
+  rate_hz: 50.0                    # control ticks per second the core is stepped at
+  hand_lost_timeout_s: 0.3         # executing stops when the commanding gesture is gone this long
+  max_duration_s: 30.0             # executing stops after this long even if the gesture is held
+  evidence_stale_timeout_s: 0.5    # evidence older than this (or none yet) -> e-stop stale_evidence
+  max_linear_mps: 0.5              # no command is faster than this (m/s) ...
+  max_angular_radps: 1.5           # ... or turns faster than this (rad/s)
+  home:                            # return to the start pose (the first odometry seen)
+    position_tolerance_m: 0.05     # reached within this distance of the start position
+    heading_tolerance_rad: 0.1     # and within this angle of the start heading
+    rotate_in_place_rad: 0.5       # larger bearing errors turn on the spot first
+    linear_gain: 1.0               # m/s per metre still to go
+    angular_gain: 2.0              # rad/s per radian of heading error
+    max_linear_mps: 0.3            # <= control.max_linear_mps
+    max_angular_radps: 0.8         # <= control.max_angular_radps
+    timeout_s: 60.0                # homing longer than this stops (cause home_timeout)
+
+# --- proximity section: see supervisor/config/proximity.py ---
+# Separation zones, measured from the camera to the nearest person (distance minus its
+# uncertainty). Inside the protective distance: stop (person_in_protective_zone, latched).
+# Between protective and warning distance: the speed scale falls linearly from 1.0 at the
+# warning distance to min_speed_scale at the protective distance.
+# `gesture-supervisor check-config` prints the resolved distances.
+proximity:
+  mode: iso_ts_15066               # iso_ts_15066: protective distance from `separation` below;
+                                   # explicit: protective_distance_m / warning_distance_m as given
+  protective_distance_m: 1.2       # explicit mode only
+  warning_distance_m: 2.5          # explicit mode only; must be greater than protective_distance_m
+  warning_margin_m: 1.5            # iso_ts_15066 mode: warning = protective + this
+  min_speed_scale: 0.2             # speed scale at the protective distance
+  auto_clear_after_s: null         # seconds the zone must stay empty for the stop to clear by
+                                   # itself; null: it needs a reset like any other e-stop
+  lost_in_zone_timeout_s: null     # a person lost from view inside the zone counts as there
+                                   # until seen outside it, or (if set) nobody seen this long
+  separation:                      # ISO/TS 15066: Sp = Sh + Sr + Ss + C + Zd + Zr
+    human_speed_mps: 1.6           # approaching person (ISO 13855 walking speed)
+    pipeline_latency_s: 0.12       # capture -> evidence latency, p99 from the perception benchmark
+    control_period_s: 0.02         # one control tick (1 / control.rate_hz)
+    bus_latency_s: 0.005           # decision -> drives acting on the stop frame
+    robot_max_speed_mps: 0.5       # fastest approach of the robot (largest navigate speed)
+    robot_deceleration_mps2: 1.0   # guaranteed braking deceleration (quick stop)
+    intrusion_distance_m: 0.85     # C: reach beyond the measured position (ISO 13855 arm reach)
+    human_uncertainty_m: 0.25      # Zd: person position uncertainty
+    robot_uncertainty_m: 0.02      # Zr: robot position uncertainty
+  camera:                          # pinhole model of the camera that sees people
+    image_width_px: 1280
+    image_height_px: 720
+    focal_length_px: null          # give this or horizontal_fov_deg (the other null)
+    horizontal_fov_deg: 60.0
+    mounting_height_m: null        # camera height above the floor; null: unknown
+    pitch_deg: 0.0                 # downward tilt of the optical axis
+  body:                            # adult body segment priors (joint centre to joint centre)
+    shoulder_width_m: 0.35
+    hip_width_m: 0.24
+    torso_length_m: 0.50
+    upper_arm_m: 0.29
+    forearm_m: 0.25
+    thigh_m: 0.42
+    shank_m: 0.41
+    eye_distance_m: 0.063
+    ear_distance_m: 0.15
+    scale_sigma: 0.07              # relative spread of body size between adults
+  estimator:
+    min_landmark_score: 0.5        # a landmark counts when min(visibility, presence) reaches this
+    pixel_noise_px: 2.0            # landmark position noise, one sigma
+    min_foreshortening: 0.35       # segments seen shorter than this fraction are not used
+  tracking:                        # per-person Kalman tracking of the distance
+    process_accel_mps2: 2.0
+    max_coast_s: 0.5               # a person not seen this long is dropped
+    gate_sigma: 4.0
+    max_image_jump: 0.5            # in bounding-box heights per frame
+
+# --- perception section: see supervisor/config/perception.py ---
+perception: {}
+
+# --- can section: see supervisor/config/can.py ---
+can: {}
+
+# --- daemon section: see supervisor/config/daemon.py ---
+daemon: {}
