@@ -129,4 +129,34 @@ perception: {}
 can: {}
 
 # --- daemon section: see supervisor/config/daemon.py ---
-daemon: {}
+# How `gesture-supervisor run` behaves as a service. Nothing here changes what the robot does,
+# except journal.stop_on_journal_failure.
+daemon:
+  socket:                          # local control socket for `status`, `reset`, `reload`
+    path: null                     # null: $RUNTIME_DIRECTORY/control.sock under systemd,
+                                   #   /run/gesture-supervisor/control.sock as root,
+                                   #   else $XDG_RUNTIME_DIR/gesture-supervisor/control.sock
+    mode: "0660"                   # owner + group only (quote it: YAML reads 0660 as decimal)
+    group: null                    # group allowed to use it (e.g. gesture-operators); null: owner only
+  metrics:                         # Prometheus endpoint, read-only
+    enabled: true
+    address: 127.0.0.1             # loopback; anything else needs allow_non_loopback: true
+    port: 9109                     # 0 picks a free port (shown by `status`)
+    allow_non_loopback: false
+  journal:                         # append-only event journal (JSON lines)
+    enabled: true
+    dir: null                      # null: $STATE_DIRECTORY/journal under systemd,
+                                   #   /var/lib/gesture-supervisor/journal as root,
+                                   #   else ~/.local/state/gesture-supervisor/journal
+    max_bytes: 8388608             # rotate journal.jsonl beyond 8 MiB
+    rotate_count: 5                # keep journal.jsonl.1 ... .5
+    flush_interval_s: 1.0          # fsync at most this often: a power cut loses at most this
+    queue_size: 10000              # records buffered for the writer; overflow is counted as lost
+    stop_on_journal_failure: false # true: an unwritable journal is an e-stop; false: report, run on
+  watchdog:
+    enabled: true                  # WATCHDOG=1 from the control tick when the unit sets WatchdogSec
+    ping_fraction: 0.5             # ping every half watchdog interval
+  log:
+    level: info                    # debug | info | warning | error
+    format: text                   # text | json (one line per event either way)
+  status_interval_s: 0.2           # refresh of the status snapshot served on the socket
