@@ -58,35 +58,31 @@ class ModelsConfig(StrictModel):
     )
 
 
-class HandsConfig(StrictModel):
-    """MediaPipe HandLandmarker options."""
+class _LandmarkerThresholds(StrictModel):
+    """Score thresholds shared by MediaPipe's hand and pose landmarkers."""
 
-    num_hands: int = Field(default=2, ge=1, le=2, description="Most hands detected per frame.")
     min_detection_confidence: float = Field(
-        default=0.5, ge=0.0, le=1.0, description="Palm detector score threshold."
+        default=0.5, ge=0.0, le=1.0, description="Detector (palm / person) score threshold."
     )
     min_presence_confidence: float = Field(
-        default=0.5, ge=0.0, le=1.0, description="Hand presence score threshold."
-    )
-    min_tracking_confidence: float = Field(
-        default=0.5, ge=0.0, le=1.0, description="Tracking score below which the palm detector reruns."
-    )
-
-
-class PoseConfig(StrictModel):
-    """MediaPipe PoseLandmarker options."""
-
-    enabled: bool = Field(default=True, description="Run the pose landmarker (person distance).")
-    num_poses: int = Field(default=4, ge=1, le=10, description="Most people detected per frame.")
-    min_detection_confidence: float = Field(
-        default=0.5, ge=0.0, le=1.0, description="Person detector score threshold."
-    )
-    min_presence_confidence: float = Field(
-        default=0.5, ge=0.0, le=1.0, description="Pose presence score threshold."
+        default=0.5, ge=0.0, le=1.0, description="Presence score threshold."
     )
     min_tracking_confidence: float = Field(
         default=0.5, ge=0.0, le=1.0, description="Tracking score below which the detector reruns."
     )
+
+
+class HandsConfig(_LandmarkerThresholds):
+    """MediaPipe HandLandmarker options."""
+
+    num_hands: int = Field(default=2, ge=1, le=2, description="Most hands detected per frame.")
+
+
+class PoseConfig(_LandmarkerThresholds):
+    """MediaPipe PoseLandmarker options."""
+
+    enabled: bool = Field(default=True, description="Run the pose landmarker (person distance).")
+    num_poses: int = Field(default=4, ge=1, le=10, description="Most people detected per frame.")
 
 
 class LandmarkFilterConfig(StrictModel):
@@ -122,7 +118,7 @@ class EvidenceFilterConfig(StrictModel):
     """Kalman filter over gesture class probabilities: one bad frame neither starts nor stops."""
 
     process_std: float = Field(
-        default=3.0, gt=0.0, le=100.0,
+        default=0.6, gt=0.0, le=100.0,
         description="Random-walk std of a class probability per sqrt(second).",
     )
     measurement_std: float = Field(
