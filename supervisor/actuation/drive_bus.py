@@ -1,0 +1,353 @@
+"""The edge that owns the CAN bus: two CiA 402 wheel drives plus the supervisor's own frames.
+
+Tick path, called from the control loop only (no threads, no notifier):
+
+* :meth:`DriveBus.read` drains every frame that arrived since the last tick without blocking,
+  feeds heartbeats, TPDOs and EMCYs to one :class:`~supervisor.actuation.drive_control.DriveController`
+  per wheel, passes ResetRequests through the :class:`~supervisor.actuation.reset_panel.ResetRequestFilter`,
+  and returns a :class:`DriveFeedback` (odometry, faults, reset request) for the core.
+* :meth:`DriveBus.write` turns the core's :class:`~supervisor.core.types.StepResult` into
+  frames: the EStop frame first in the tick that enters e-stop (and repeated while latched),
+  NMT start where needed, one RPDO1 per drive every tick, the SupervisorHeartbeat at its period.
+
+Nothing here raises into the loop: a failed send or receive (``can.CanError``, ``OSError``
+such as ENETDOWN/ENOBUFS) is counted and reported as ``bus_error`` in the next
+:meth:`read`. A frame received on one of the supervisor's own transmit ids means another node
+uses our id: also ``bus_error``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import can
+
+from supervisor.actuation import canopen_frames as co
+from supervisor.actuation.cia402 import Controlword
+from supervisor.actuation.drive_control import DriveController, DriveSnapshot
+from supervisor.actuation.kinematics import BaseGeometry, Odometry
+from supervisor.actuation.reset_panel import ResetRequestFilter, ResetVerdict
+from supervisor.actuation.supervisor_frames import (
+    Cause,
+    EStopFields,
+    HeartbeatFields,
+    SupervisorFrameCodec,
+    load_codec,
+)
+from supervisor.config.can import BusLogFormat, CanConfig
+from supervisor.core.types import CommandAction, Fault, Pose2D, State, StepResult
+
+logger = logging.getLogger(__name__)
+
+MAX_FRAMES_PER_READ = 2000  # a flooded bus must not starve the tick
+_MOTION_STATES = frozenset({State.EXECUTING, State.HOME})
+_MOTION_ACTIONS = frozenset({CommandAction.NAVIGATE, CommandAction.HOME})
+
+
+class BusOpenError(Exception):
+    """The configured CAN interface/channel could not be opened."""
+
+
+@dataclass(frozen=True, slots=True)
+class DriveFeedback:
+    """What the drives and the bus told us since the last tick."""
+
+    odometry: Pose2D | None
+    faults: frozenset[Fault]
+    reset_requested: bool
+    fault_reasons: dict[Fault, str] = field(default_factory=dict)
+    drives: tuple[DriveSnapshot, ...] = ()
+
+
+class FrameTap(Protocol):
+    """Something that wants to see every frame this edge sends or receives (recorder, demo)."""
+
+    def on_message_received(self, msg: can.Message) -> None: ...
+
+
+def open_bus(cfg: CanConfig) -> can.BusABC:
+    """Open the configured python-can bus (set-up path).
+
+    Raises:
+        BusOpenError: the interface is unknown or the channel cannot be opened.
+    """
+    try:
+        if cfg.interface in ("socketcan", "virtual"):
+            return can.Bus(interface=cfg.interface, channel=cfg.channel)
+        return can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate)
+    except (can.CanError, OSError, ValueError, ImportError) as exc:
+        raise BusOpenError(
+            f"cannot open CAN interface {cfg.interface!r} channel {cfg.channel!r}: {exc}"
+        ) from exc
+
+
+def open_bus_log(path: Path, fmt: BusLogFormat, channel: str) -> can.Listener:
+    """A python-can writer for the bus recording (set-up path).
+
+    Raises:
+        OSError: the file cannot be created.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if fmt == BusLogFormat.ASC:
+        return can.ASCWriter(path)
+    return can.CanutilsLogWriter(path, channel=channel)
+
+
+class DriveBus:
+    """Both wheel drives and the supervisor frames on one bus (see the module docstring)."""
+
+    def __init__(
+        self,
+        cfg: CanConfig,
+        bus: can.BusABC,
+        codec: SupervisorFrameCodec | None = None,
+        *,
+        taps: list[FrameTap] | None = None,
+        wall_clock: Callable[[], float] = time.time,
+    ) -> None:
+        self._cfg = cfg
+        self._bus = bus
+        self._codec = codec or load_codec(cfg)
+        self._geometry = BaseGeometry.from_config(cfg)
+        self._odometry = Odometry(self._geometry)
+        self.left = DriveController(cfg.left_node_id, cfg)
+        self.right = DriveController(cfg.right_node_id, cfg)
+        self._by_node = {cfg.left_node_id: self.left, cfg.right_node_id: self.right}
+        self._reset_filter = ResetRequestFilter(self._codec, cfg.reset_release_timeout_s)
+        self.taps: list[FrameTap] = list(taps or [])
+        self._wall_clock = wall_clock
+        self._bus_error: str | None = None
+        self._reset_pending = False
+        self._heartbeat_counter = 0
+        self._estop_counter = 0
+        self._last_heartbeat_t = float("-inf")
+        self._last_estop_t = float("-inf")
+        self._last_state: State | None = None
+        self._active_faults: frozenset[Fault] = frozenset()
+        self._closed = False
+        self.counters: dict[str, int] = {
+            "tx": 0,
+            "rx": 0,
+            "tx_errors": 0,
+            "rx_errors": 0,
+            "foreign_own_id": 0,
+        }
+
+    @classmethod
+    def open(cls, cfg: CanConfig) -> DriveBus:
+        """Open the configured bus (and the bus log, if configured) and build the edge.
+
+        Raises:
+            BusOpenError: the bus cannot be opened.
+            OSError: the bus log cannot be created.
+        """
+        bus = open_bus(cfg)
+        taps: list[FrameTap] = []
+        if cfg.bus_log is not None:
+            try:
+                taps.append(open_bus_log(cfg.bus_log, cfg.bus_log_format, cfg.channel))
+            except OSError:
+                bus.shutdown()
+                raise
+        return cls(cfg, bus, taps=taps)
+
+    @property
+    def bus(self) -> can.BusABC:
+        return self._bus
+
+    @property
+    def reset_refusals(self) -> dict[str, int]:
+        """How many ResetRequests were refused, by reason."""
+        return {verdict.value: n for verdict, n in self._reset_filter.refused.items()}
+
+    # --- read -----------------------------------------------------------------------------
+    def read(self, now: float) -> DriveFeedback:
+        """Drain the receive queue and conclude (tick path: never blocks, never raises)."""
+        for _ in range(MAX_FRAMES_PER_READ):
+            try:
+                msg = self._bus.recv(timeout=0.0)
+            except (can.CanError, OSError, ValueError) as exc:
+                self._note_bus_error("rx_errors", f"receive failed: {exc}")
+                break
+            if msg is None:
+                break
+            self.counters["rx"] += 1
+            self._tap(msg)
+            self._dispatch(msg, now)
+        reasons: dict[Fault, str] = {}
+        for side, drive in (("left", self.left), ("right", self.right)):
+            for fault, reason in drive.faults(now).items():
+                reasons.setdefault(fault, f"{side} drive (node {drive.node_id}): {reason}")
+        if self._bus_error is not None:
+            reasons[Fault.BUS_ERROR] = self._bus_error
+            self._bus_error = None
+        faults = frozenset(reasons)
+        self._log_fault_changes(faults, reasons)
+        reset, self._reset_pending = self._reset_pending, False
+        return DriveFeedback(
+            odometry=self._odometry.pose,
+            faults=faults,
+            reset_requested=reset,
+            fault_reasons=reasons,
+            drives=(self.left.snapshot(now), self.right.snapshot(now)),
+        )
+
+    def _dispatch(self, msg: can.Message, now: float) -> None:
+        if msg.is_error_frame:
+            self._note_bus_error("rx_errors", "error frame received")
+            return
+        if msg.is_extended_id or msg.is_remote_frame or msg.is_fd:
+            return  # not part of our protocol
+        cob_id = msg.arbitration_id
+        data = bytes(msg.data)
+        if cob_id == self._codec.reset_id:
+            verdict = self._reset_filter.offer(cob_id, data, now)
+            if verdict == ResetVerdict.ACCEPTED:
+                logger.info("reset request accepted from panel id 0x%03X", cob_id)
+                self._reset_pending = True
+            elif verdict not in (ResetVerdict.RELEASED, ResetVerdict.HELD):
+                logger.warning("reset request refused: %s", verdict.value)
+            return
+        if cob_id in (self._codec.heartbeat_id, self._codec.estop_id):
+            self.counters["foreign_own_id"] += 1
+            self._note_bus_error(None, f"another node sends on our id 0x{cob_id:03X}")
+            return
+        function, node_id = cob_id & 0x780, cob_id & 0x07F
+        drive = self._by_node.get(node_id)
+        if drive is None:
+            return
+        if function == co.HEARTBEAT_COB_BASE:
+            state = co.decode_heartbeat(data)
+            if state is not None:
+                drive.on_heartbeat(state, now)
+        elif function == co.PDO_COB_BASE[co.Pdo.TPDO1]:
+            tpdo1 = co.decode_tpdo1(data)
+            if tpdo1 is not None:
+                before = drive.drive_state
+                drive.on_tpdo1(tpdo1, now)
+                if drive.drive_state != before:
+                    logger.info("drive node %d: %s -> %s", node_id, before, drive.drive_state)
+        elif function == co.PDO_COB_BASE[co.Pdo.TPDO2]:
+            tpdo2 = co.decode_tpdo2(data)
+            if tpdo2 is not None:
+                drive.on_tpdo2(tpdo2)
+                self._update_odometry()
+        elif function == co.EMCY_COB_BASE:
+            emcy = co.decode_emcy(node_id, data)
+            if emcy is not None:
+                if not emcy.is_reset:
+                    logger.warning(
+                        "drive node %d EMCY 0x%04X: %s", node_id, emcy.error_code, emcy.description()
+                    )
+                drive.on_emcy(emcy)
+
+    def _update_odometry(self) -> None:
+        left, right = self.left.position_actual, self.right.position_actual
+        if left is not None and right is not None:
+            self._odometry.update(left, right)
+
+    def _log_fault_changes(self, faults: frozenset[Fault], reasons: dict[Fault, str]) -> None:
+        for fault in sorted(faults - self._active_faults):
+            logger.warning("fault %s: %s", fault.value, reasons[fault])
+        for fault in sorted(self._active_faults - faults):
+            logger.info("fault %s cleared", fault.value)
+        self._active_faults = faults
+
+    # --- write ----------------------------------------------------------------------------
+    def write(self, result: StepResult, now: float) -> None:
+        """Send this tick's frames for the core's decision (tick path: never raises)."""
+        state, command = result.state, result.command
+        latched = state == State.ESTOP
+        cause = Cause.from_text(result.causes[0] if result.causes else command.cause)
+        entering_estop = latched and self._last_state != State.ESTOP
+        self._last_state = state
+        if latched and (entering_estop or now - self._last_estop_t >= self._cfg.estop_repeat_period_s):
+            self._send_estop(cause, now)
+        want_motion = state in _MOTION_STATES and command.action in _MOTION_ACTIONS
+        left_v, right_v = (
+            self._geometry.wheel_velocities(command.linear, command.angular) if want_motion else (0, 0)
+        )
+        for drive, velocity in ((self.left, left_v), (self.right, right_v)):
+            plan = drive.plan(want_motion=want_motion, target_velocity=velocity, latched=latched, now=now)
+            if plan.nmt_start:
+                self._send(co.encode_nmt(co.NmtCommand.START, drive.node_id))
+            self._send(co.encode_rpdo1(drive.node_id, co.Rpdo1(int(plan.controlword), plan.target_velocity)))
+        if now - self._last_heartbeat_t >= self._cfg.supervisor_heartbeat_period_s - 1e-9:
+            self._last_heartbeat_t = now
+            self._send(
+                self._codec.encode_heartbeat(
+                    HeartbeatFields(
+                        state=state,
+                        cause=cause,
+                        speed_scale=result.speed_scale,
+                        faults=self._active_faults,
+                        latched=latched,
+                        motion_allowed=want_motion,
+                        counter=self._heartbeat_counter,
+                    )
+                )
+            )
+            self._heartbeat_counter = (self._heartbeat_counter + 1) % 256
+
+    def emergency_stop(self, cause: Cause, now: float) -> None:
+        """Best-effort quick stop of both drives and an EStop frame (shutdown and crash path)."""
+        self._send_estop(cause, now)
+        for drive in (self.left, self.right):
+            self._send(co.encode_rpdo1(drive.node_id, co.Rpdo1(int(Controlword.QUICK_STOP), 0)))
+
+    def _send_estop(self, cause: Cause, now: float) -> None:
+        self._last_estop_t = now
+        self._send(self._codec.encode_estop(EStopFields(cause, True, self._estop_counter)))
+        self._estop_counter = (self._estop_counter + 1) % 256
+
+    def _send(self, frame: co.Frame) -> bool:
+        msg = can.Message(
+            arbitration_id=frame.arbitration_id,
+            data=frame.data,
+            is_extended_id=False,
+            is_rx=False,
+            channel=self._cfg.channel,
+        )
+        try:
+            self._bus.send(msg, timeout=0.005)
+        except (can.CanError, OSError, ValueError) as exc:
+            self._note_bus_error("tx_errors", f"send 0x{frame.arbitration_id:03X} failed: {exc}")
+            return False
+        self.counters["tx"] += 1
+        msg.timestamp = self._wall_clock()
+        self._tap(msg)
+        return True
+
+    def _note_bus_error(self, counter: str | None, reason: str) -> None:
+        if counter is not None:
+            self.counters[counter] += 1
+        if self._bus_error is None:
+            self._bus_error = reason
+
+    def _tap(self, msg: can.Message) -> None:
+        for tap in self.taps:
+            try:
+                tap.on_message_received(msg)
+            except Exception:  # a broken recorder must not stop the drives
+                logger.exception("bus tap %r failed; removed", tap)
+                self.taps.remove(tap)
+                break
+
+    def close(self) -> None:
+        """Stop the taps and shut the bus down (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        for tap in self.taps:
+            stop = getattr(tap, "stop", None)
+            if callable(stop):
+                try:
+                    stop()
+                except Exception:
+                    logger.exception("closing bus tap %r failed", tap)
+        self._bus.shutdown()

@@ -1,0 +1,222 @@
+"""What the supervisor tells one CiA 402 drive each tick, and what it concludes from its answers.
+
+Pure (values and ``now`` in, values out): the edge (:mod:`supervisor.actuation.drive_bus`) feeds
+it decoded heartbeats, TPDOs and EMCYs and sends what :meth:`DriveController.plan` returns.
+
+Policy:
+
+* **Power only when motion is allowed.** While the core commands navigate/home the drive is
+  walked to *operation enabled* (shutdown → switch on → enable operation, one step per confirmed
+  statusword) and gets its target velocity; the velocity stays 0 until the statusword confirms
+  *operation enabled*. Power-up must finish within ``enable_timeout_s``.
+* **Otherwise quick stop, then disable.** A drive in *operation enabled* gets the quick-stop
+  controlword; the statusword must leave *operation enabled* within
+  ``quick_stop_confirm_timeout_s``; at standstill it gets *disable voltage*; it must be disabled
+  within ``stop_timeout_s``. Any miss is a ``drive_fault``.
+* **Faults.** Statusword fault / fault reaction, an EMCY, an undefined statusword, the wrong
+  mode of operation while enabled, or a missed deadline: ``drive_fault``. No heartbeat within
+  ``drive_heartbeat_timeout_s``, a non-operational NMT state, or no statusword within
+  ``drive_feedback_timeout_s``: ``drive_heartbeat_lost``. Nothing heard yet counts as lost.
+* **Fault reset only while latched.** A faulted drive gets a fault-reset edge at most every
+  ``fault_reset_retry_s``, and only while the core is latched in e-stop: that takes the drive to
+  *switch on disabled* (no power); the latch, not the drive, decides when motion may resume.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from supervisor.actuation.canopen_frames import PROFILE_VELOCITY_MODE, Emcy, NmtState, Tpdo1, Tpdo2
+from supervisor.actuation.cia402 import Controlword, DriveState, controlword_towards, decode_statusword
+from supervisor.config.can import CanConfig
+from supervisor.core.types import Fault
+
+_NEVER = float("-inf")
+
+
+@dataclass(frozen=True, slots=True)
+class DrivePlan:
+    """What to send to one drive this tick."""
+
+    controlword: Controlword
+    target_velocity: int
+    nmt_start: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class DriveSnapshot:
+    """Last known state of one drive (for logs, status and the demo)."""
+
+    node_id: int
+    nmt_state: NmtState | None
+    drive_state: DriveState | None
+    statusword: int | None
+    velocity_actual: int | None
+    position_actual: int | None
+    heartbeat_age_s: float | None
+
+
+class DriveController:
+    """Per-drive bookkeeping and the controlword policy (see the module docstring)."""
+
+    def __init__(self, node_id: int, cfg: CanConfig) -> None:
+        self.node_id = node_id
+        self._cfg = cfg
+        self._heartbeat_t = _NEVER
+        self._nmt_state: NmtState | None = None
+        self._tpdo1_t = _NEVER
+        self._tpdo1: Tpdo1 | None = None
+        self._tpdo2: Tpdo2 | None = None
+        self._drive_state: DriveState | None = None
+        self._emcy: Emcy | None = None
+        self._stopping_since: float | None = None
+        self._enabling_since: float | None = None
+        self._deadline_missed: str | None = None
+        self._fault_reset_t = _NEVER
+        self._fault_reset_pending_check = False
+        self._nmt_start_t = _NEVER
+        self._last_controlword = Controlword.DISABLE_VOLTAGE
+
+    # --- feedback -------------------------------------------------------------------------
+    def on_heartbeat(self, state: NmtState, now: float) -> None:
+        self._heartbeat_t = now
+        self._nmt_state = state
+
+    def on_tpdo1(self, pdo: Tpdo1, now: float) -> None:
+        self._tpdo1_t = now
+        self._tpdo1 = pdo
+        previous = self._drive_state
+        self._drive_state = decode_statusword(pdo.statusword)
+        if self._fault_reset_pending_check and self._drive_state not in (DriveState.FAULT, None):
+            # the drive took the fault reset: whatever its EMCY said is acknowledged
+            self._emcy = None
+            self._fault_reset_pending_check = False
+        if previous == DriveState.FAULT and self._drive_state == DriveState.SWITCH_ON_DISABLED:
+            self._emcy = None
+        if self._drive_state == DriveState.SWITCH_ON_DISABLED and self._enabling_since is None:
+            self._deadline_missed = None  # a missed deadline holds until the drive is safely unpowered
+
+    def on_tpdo2(self, pdo: Tpdo2) -> None:
+        self._tpdo2 = pdo
+
+    def on_emcy(self, emcy: Emcy) -> None:
+        self._emcy = None if emcy.is_reset else emcy
+
+    # --- conclusions ----------------------------------------------------------------------
+    @property
+    def drive_state(self) -> DriveState | None:
+        return self._drive_state
+
+    @property
+    def position_actual(self) -> int | None:
+        return None if self._tpdo2 is None else self._tpdo2.position_actual
+
+    def faults(self, now: float) -> dict[Fault, str]:
+        """Active faults of this drive, each with a short reason for the log."""
+        out: dict[Fault, str] = {}
+        cfg = self._cfg
+        if self._heartbeat_t == _NEVER:
+            out[Fault.DRIVE_HEARTBEAT_LOST] = "no heartbeat yet"
+        elif now - self._heartbeat_t > cfg.drive_heartbeat_timeout_s:
+            out[Fault.DRIVE_HEARTBEAT_LOST] = f"heartbeat {now - self._heartbeat_t:.3f}s old"
+        elif self._nmt_state != NmtState.OPERATIONAL:
+            out[Fault.DRIVE_HEARTBEAT_LOST] = f"NMT state {self._nmt_state.name if self._nmt_state else None}"
+        elif now - self._tpdo1_t > cfg.drive_feedback_timeout_s:
+            out[Fault.DRIVE_HEARTBEAT_LOST] = (
+                "no statusword TPDO" if self._tpdo1 is None else "statusword stale"
+            )
+        reasons: list[str] = []
+        if self._tpdo1 is not None:
+            if self._drive_state is None:
+                reasons.append(f"undefined statusword 0x{self._tpdo1.statusword:04X}")
+            elif self._drive_state in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE):
+                reasons.append(f"statusword {self._drive_state.value}")
+            elif (
+                self._drive_state == DriveState.OPERATION_ENABLED
+                and self._tpdo1.mode_display != PROFILE_VELOCITY_MODE
+            ):
+                reasons.append(
+                    f"mode of operation {self._tpdo1.mode_display}, expected {PROFILE_VELOCITY_MODE}"
+                )
+        if self._emcy is not None:
+            reasons.append(f"EMCY 0x{self._emcy.error_code:04X} {self._emcy.description()}")
+        if self._deadline_missed is not None:
+            reasons.append(self._deadline_missed)
+        if reasons:
+            out[Fault.DRIVE_FAULT] = "; ".join(reasons)
+        return out
+
+    def snapshot(self, now: float) -> DriveSnapshot:
+        return DriveSnapshot(
+            node_id=self.node_id,
+            nmt_state=self._nmt_state,
+            drive_state=self._drive_state,
+            statusword=None if self._tpdo1 is None else self._tpdo1.statusword,
+            velocity_actual=None if self._tpdo1 is None else self._tpdo1.velocity_actual,
+            position_actual=self.position_actual,
+            heartbeat_age_s=None if self._heartbeat_t == _NEVER else now - self._heartbeat_t,
+        )
+
+    # --- commands -------------------------------------------------------------------------
+    def plan(self, *, want_motion: bool, target_velocity: int, latched: bool, now: float) -> DrivePlan:
+        """The controlword and velocity for this tick (tick path: no I/O)."""
+        nmt_start = (
+            self._nmt_state != NmtState.OPERATIONAL and now - self._nmt_start_t >= self._cfg.nmt_start_retry_s
+        )
+        if nmt_start:
+            self._nmt_start_t = now
+        controlword, velocity = (
+            self._plan_motion(target_velocity, now)
+            if want_motion
+            else self._plan_stop(latched=latched, now=now)
+        )
+        self._last_controlword = controlword
+        return DrivePlan(controlword, velocity, nmt_start)
+
+    def _plan_motion(self, target_velocity: int, now: float) -> tuple[Controlword, int]:
+        self._stopping_since = None
+        state = self._drive_state
+        if state == DriveState.OPERATION_ENABLED:
+            self._enabling_since = None
+            return Controlword.ENABLE_OPERATION, target_velocity
+        if self._enabling_since is None:
+            self._enabling_since = now
+        elif now - self._enabling_since > self._cfg.enable_timeout_s and self._deadline_missed is None:
+            self._deadline_missed = f"not enabled within {self._cfg.enable_timeout_s}s (state {state})"
+        if state is None or state == DriveState.FAULT:
+            return Controlword.DISABLE_VOLTAGE, 0  # a fault is reset only while latched
+        step = controlword_towards(state, DriveState.OPERATION_ENABLED)
+        return (Controlword.DISABLE_VOLTAGE if step is None else step), 0
+
+    def _plan_stop(self, *, latched: bool, now: float) -> tuple[Controlword, int]:
+        cfg = self._cfg
+        self._enabling_since = None
+        state = self._drive_state
+        if state in (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE):
+            if self._stopping_since is None:
+                self._stopping_since = now
+            elapsed = now - self._stopping_since
+            if self._deadline_missed is None:
+                if state == DriveState.OPERATION_ENABLED and elapsed > cfg.quick_stop_confirm_timeout_s:
+                    self._deadline_missed = (
+                        f"quick stop not confirmed within {cfg.quick_stop_confirm_timeout_s}s"
+                    )
+                elif elapsed > cfg.stop_timeout_s:
+                    self._deadline_missed = f"not at standstill within {cfg.stop_timeout_s}s"
+            velocity = self._tpdo1.velocity_actual if self._tpdo1 is not None else 0
+            if state == DriveState.QUICK_STOP_ACTIVE and abs(velocity) <= cfg.standstill_counts_per_s:
+                return Controlword.DISABLE_VOLTAGE, 0  # transition 12: stopped, now remove power
+            return Controlword.QUICK_STOP, 0
+        self._stopping_since = None
+        wants_fault_reset = state == DriveState.FAULT or self._emcy is not None
+        if (
+            latched
+            and wants_fault_reset
+            and self._last_controlword != Controlword.FAULT_RESET
+            and now - self._fault_reset_t >= cfg.fault_reset_retry_s
+            and now - self._heartbeat_t <= cfg.drive_heartbeat_timeout_s
+        ):
+            self._fault_reset_t = now
+            self._fault_reset_pending_check = True
+            return Controlword.FAULT_RESET, 0
+        return Controlword.DISABLE_VOLTAGE, 0
