@@ -126,7 +126,33 @@ proximity:
 perception: {}
 
 # --- can section: see supervisor/config/can.py ---
-can: {}
+can:
+  interface: socketcan             # python-can interface: socketcan on the robot, virtual in-process
+  channel: vcan0                   # can0 on the robot; vcan0 for the HIL tests
+  bitrate: 500000                  # bit/s, for interfaces that set it (SocketCAN: `ip link` sets it)
+  left_node_id: 1                  # CANopen node ids of the CiA 402 wheel drives
+  right_node_id: 2
+  estop_frame_id: 0x010            # supervisor frames (config/supervisor.dbc); 11-bit, unique,
+  heartbeat_frame_id: 0x110        #   clear of the drives' CANopen COB-IDs
+  reset_panel_frame_id: 0x120      # ResetRequest accepted only from this id
+  reset_release_timeout_s: 0.5     # no pressed ResetRequest this long = button released
+  supervisor_heartbeat_period_s: 0.05  # SupervisorHeartbeat period (drives stop after 200 ms without)
+  estop_repeat_period_s: 0.1       # EStop frame repeated at this period while latched
+  drive_heartbeat_timeout_s: 0.35  # drive heartbeat older than this: drive_heartbeat_lost
+  drive_feedback_timeout_s: 0.2    # statusword TPDO older than this: drive_heartbeat_lost
+  quick_stop_confirm_timeout_s: 0.1  # statusword must leave "operation enabled" this fast: else drive_fault
+  stop_timeout_s: 2.0              # quick-stopped drive at standstill and disabled within this: else drive_fault
+  enable_timeout_s: 0.5            # power-up (shutdown, switch on, enable) within this: else drive_fault
+  fault_reset_retry_s: 1.0         # while latched, a faulted drive gets a fault reset at most this often
+  nmt_start_retry_s: 0.5           # NMT start to a non-operational drive at most this often
+  standstill_counts_per_s: 50      # |velocity actual| at or below this is standstill (counts/s)
+  wheel_radius_m: 0.08             # base geometry: differential drive
+  track_width_m: 0.40
+  gear_ratio: 10.0                 # motor turns per wheel turn
+  counts_per_turn: 4096            # encoder counts per motor turn (units of 0x6064, 0x606C, 0x60FF)
+  right_inverted: false            # true: right motor mounted mirrored
+  bus_log: null                    # record all bus traffic to this file; null: off
+  bus_log_format: candump          # candump (.log) | asc
 
 # --- daemon section: see supervisor/config/daemon.py ---
 # How `gesture-supervisor run` behaves as a service. Nothing here changes what the robot does,
