@@ -14,7 +14,12 @@ import sys
 from collections.abc import Sequence
 
 # command name -> module under supervisor.cli (add a line here for a new command)
-COMMANDS: dict[str, str] = {}
+COMMANDS: dict[str, str] = {
+    "status": "status",
+    "reset": "reset",
+    "reload": "reload",
+    "journal": "journal",
+}
 
 
 def build_parser() -> argparse.ArgumentParser:

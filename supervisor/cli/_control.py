@@ -1,0 +1,51 @@
+"""Shared plumbing of the commands that talk to a running daemon (status, reset, reload, journal).
+
+Setup-path only. Finds the socket or journal the daemon uses: an explicit ``--socket`` / ``--dir``
+wins, else the ``daemon:`` section of ``--config`` (default: the reference config).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from supervisor.config.daemon import DaemonConfig
+from supervisor.config.loader import ConfigError, load_config
+
+
+def add_config_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--config FILE``: the daemon's config file (for its socket path and journal directory)."""
+    parser.add_argument(
+        "--config", type=Path, default=None, metavar="FILE",
+        help="the daemon's config file (default: config/default.yaml)",
+    )
+
+
+def add_socket_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--config`` plus ``--socket PATH`` and ``--timeout``."""
+    add_config_arguments(parser)
+    parser.add_argument("--socket", type=Path, default=None, metavar="PATH", help="control socket path")
+    parser.add_argument("--timeout", type=float, default=5.0, metavar="S", help="reply timeout (s)")
+    parser.add_argument("--json", action="store_true", help="print the daemon's reply as JSON")
+
+
+def daemon_config(args: argparse.Namespace) -> DaemonConfig | None:
+    """The ``daemon:`` section named by ``--config``, or ``None`` after printing its errors."""
+    try:
+        return load_config(args.config).daemon
+    except ConfigError as exc:
+        for line in exc.errors:
+            print(line, file=sys.stderr)
+        return None
+
+
+def socket_path(args: argparse.Namespace) -> Path | None:
+    """The control socket to use: ``--socket``, else the first existing candidate of the config."""
+    if args.socket is not None:
+        return Path(args.socket)
+    cfg = daemon_config(args)
+    if cfg is None:
+        return None
+    candidates = cfg.socket.candidate_paths()
+    return next((p for p in candidates if p.exists()), candidates[0])

@@ -1,0 +1,134 @@
+"""``gesture-supervisor journal``: print and filter the daemon's event journal.
+
+Reads the journal files directly (no daemon needed): ``--since`` takes an ISO time
+(``2026-05-01T12:00``, UTC unless it says otherwise) or an age (``90s``, ``10m``, ``2h``, ``1d``);
+``--kind`` may repeat; ``--follow`` keeps printing new records, across rotations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from supervisor.cli._control import add_config_arguments, daemon_config
+from supervisor.runtime.journal import JOURNAL_FILE, journal_files, matches, parse_lines, parse_ts
+
+_AGE = re.compile(r"^(\d+(?:\.\d+)?)([smhd])$")
+_UNIT_S = {"s": 1.0, "m": 60.0, "h": 3600.0, "d": 86400.0}
+_META = ("ts", "seq", "t", "kind")
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = sub.add_parser("journal", help="print and filter the daemon's event journal")
+    add_config_arguments(parser)
+    parser.add_argument("--dir", type=Path, default=None, help="journal directory (overrides --config)")
+    parser.add_argument("--since", default=None, help="ISO time or age like 10m, 2h, 1d")
+    parser.add_argument("--kind", action="append", default=None, help="only this kind (repeatable)")
+    parser.add_argument("--follow", "-f", action="store_true", help="keep printing new records")
+    parser.add_argument("--json", action="store_true", help="print records as JSON lines")
+    parser.set_defaults(func=run)
+
+
+def parse_since(text: str, now: float) -> float:
+    """``--since`` → epoch seconds.
+
+    Raises:
+        ValueError: neither an age nor an ISO time.
+    """
+    age = _AGE.match(text.strip())
+    if age:
+        return now - float(age.group(1)) * _UNIT_S[age.group(2)]
+    try:
+        return parse_ts(text.strip())
+    except ValueError:
+        raise ValueError(f"--since: '{text}' is neither an age (90s, 10m, 2h, 1d) nor an ISO time") from None
+
+
+def format_record(entry: dict[str, object]) -> str:
+    """One human line: time, kind, then the record's own fields as key=value."""
+    fields = " ".join(
+        f"{k}={json.dumps(v) if not isinstance(v, str) else v}" for k, v in entry.items() if k not in _META
+    )
+    return f"{entry.get('ts', '?')}  {entry.get('kind', '?'):<18} {fields}".rstrip()
+
+
+def read_current(directory: Path, keep_following: bool) -> Iterator[dict[str, object]]:
+    """Records of the current file; with ``keep_following``, then new ones, across rotations."""
+    path = directory / JOURNAL_FILE
+    handle = None
+    inode = None
+    try:
+        while True:
+            if handle is None:
+                try:
+                    handle = open(path, encoding="utf-8", errors="replace")  # noqa: SIM115
+                    inode = os.fstat(handle.fileno()).st_ino
+                except FileNotFoundError:
+                    if not keep_following:
+                        return
+                    time.sleep(0.2)
+                    continue
+            line = handle.readline()
+            if line.endswith("\n"):
+                yield from parse_lines([line])
+                continue
+            if not keep_following:
+                yield from parse_lines([line])
+                return
+            if line:  # a partial line: read it again once it is complete
+                handle.seek(handle.tell() - len(line.encode()))
+            time.sleep(0.2)
+            try:
+                rotated = path.stat().st_ino != inode
+            except FileNotFoundError:
+                rotated = True
+            if rotated:  # finish the old file, then open the new one from its start
+                yield from parse_lines(handle.read().splitlines())
+                handle.close()
+                handle = None
+    finally:
+        if handle is not None:
+            handle.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    directory: Path
+    if args.dir is not None:
+        directory = args.dir
+    else:
+        cfg = daemon_config(args)
+        if cfg is None:
+            return 2
+        directory = cfg.journal.resolved_dir()
+    try:
+        since = parse_since(args.since, time.time()) if args.since else None
+    except ValueError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    kinds = frozenset(args.kind) if args.kind else None
+    if not directory.is_dir():
+        print(f"journal: no journal directory {directory}", file=sys.stderr)
+        return 1
+
+    def emit(entry: dict[str, object]) -> None:
+        if matches(entry, since, kinds):
+            print(json.dumps(entry) if args.json else format_record(entry), flush=args.follow)
+
+    try:
+        for path in journal_files(directory):
+            if path.name != JOURNAL_FILE:
+                with open(path, encoding="utf-8", errors="replace") as handle:
+                    for entry in parse_lines(handle):
+                        emit(entry)
+        for entry in read_current(directory, args.follow):
+            emit(entry)
+    except OSError as exc:
+        print(f"journal: cannot read {directory}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
+    return 0
