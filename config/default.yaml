@@ -123,7 +123,45 @@ proximity:
     max_image_jump: 0.5            # in bounding-box heights per frame
 
 # --- perception section: see supervisor/config/perception.py ---
-perception: {}
+perception:
+  source: "camera:0"               # camera:INDEX | video:PATH | images:DIR | stream:URL | gst:PIPELINE
+  mirror: false                    # flip frames horizontally (selfie-style camera)
+  camera_timeout_s: 0.5            # no frame for this long -> camera_stall (a stop)
+  models:                          # env GESTURE_SUPERVISOR_HAND_MODEL / _POSE_MODEL override the paths
+    hand_model_path: null          # local hand_landmarker.task; null: verified copy in cache_dir
+    hand_model_sha256: null        # if set, the local hand model must have this SHA-256
+    pose_variant: lite             # lite | full: official pose bundle used from the cache
+    pose_model_path: null          # local pose landmarker .task; null: verified copy in cache_dir
+    pose_model_sha256: null        # if set, the local pose model must have this SHA-256
+    cache_dir: null                # `models fetch` target; null: ~/.cache/gesture-supervisor/models
+  hands:                           # MediaPipe HandLandmarker
+    min_detection_confidence: 0.5
+    min_presence_confidence: 0.5
+    min_tracking_confidence: 0.5
+    num_hands: 2                   # 1..2
+  pose:                            # MediaPipe PoseLandmarker (person distance)
+    min_detection_confidence: 0.5
+    min_presence_confidence: 0.5
+    min_tracking_confidence: 0.5
+    enabled: true                  # false: no person distances (nobody is ever seen!)
+    num_poses: 4                   # every person counts, not only the operator
+  landmark_filter:                 # constant-velocity Kalman filter per hand landmark
+    image_accel_std: 8.0           # process noise, image widths / s^2
+    image_measurement_std: 0.006   # image widths
+    world_accel_std: 2.0           # m / s^2
+    world_measurement_std: 0.004   # m
+    gate_mahalanobis: 5.0          # farther than this many sigmas from the prediction: outlier
+    max_consecutive_outliers: 2    # then the filter restarts from the measurement
+  evidence_filter:                 # Kalman filter over gesture class probabilities
+    process_std: 0.6               # per sqrt(s); with measurement_std sets the response time
+    measurement_std: 0.25
+    enter_threshold: 0.6           # a gesture is reported once its probability reaches this ...
+    exit_threshold: 0.4            # ... and kept until it falls below this
+    min_consistent_frames: 2       # and only if the classifier said it this many frames in a row
+  tracking:
+    max_match_distance: 0.2        # image widths a hand may move between frames and keep its id
+    dropout_s: 0.3                 # unseen this long: the track ends, its filters restart
+    operator_rule: largest         # the largest hand is the operator; kept while executing
 
 # --- can section: see supervisor/config/can.py ---
 can:
