@@ -1,0 +1,331 @@
+"""The perception pipeline: one frame in, the evidence the core consumes out.
+
+::
+
+    Frame ─▶ HandLandmarker ─▶ track ids ─▶ LandmarkSmoother ─▶ classify_hand ─▶ EvidenceFilter ─┐
+          └▶ PoseLandmarker ─▶ estimate_person_distance ─▶ DistanceTracker ─────────────────────┤
+                                                                            EvidenceSample ◀──┘
+
+``evidence_t`` of the sample is the frame's capture time. The operator's hand is chosen by
+:class:`~supervisor.smoothing.tracking.OperatorSelector` (largest hand; kept while the loop says
+it is executing, ``hold=True``). Every person in view goes into the sample, not only the
+operator. A person the pose model found but whose distance could not be measured at all is
+reported at distance 0 (inside the protective zone): an unranged person must not count as
+nobody.
+
+:meth:`PerceptionPipeline.observe` is the unsmoothed per-frame view (``detect`` uses it);
+:meth:`PerceptionPipeline.process` adds tracking and smoothing (``replay``, the daemon).
+Both raise :class:`~supervisor.perception.errors.ModelError` when MediaPipe fails; the camera
+evidence source turns that into the ``perception_error`` fault.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from supervisor.config.perception import PerceptionConfig
+from supervisor.config.proximity import ProximityConfig
+from supervisor.core.types import Direction, Gesture, HandEvidence, PersonEvidence
+from supervisor.gestures.classifier import GestureResult, classify_hand
+from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.perception.frames import Frame
+from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
+from supervisor.perception.models import ModelKind, resolve_model
+from supervisor.proximity.camera import CameraGeometry
+from supervisor.proximity.distance import DistanceEstimate, estimate_person_distance
+from supervisor.proximity.landmarks import PoseLandmarks
+from supervisor.proximity.tracker import DistanceTracker, PersonObservation, TrackedPerson
+from supervisor.proximity.zones import Zone, ZoneDistances, separation_distances, zone_of
+from supervisor.runtime.evidence import EvidenceSample
+from supervisor.smoothing.evidence_filter import EvidenceFilter, FilteredGesture
+from supervisor.smoothing.landmark_filter import LandmarkSmoother
+from supervisor.smoothing.tracking import CentroidTracker, OperatorSelector
+
+Box = tuple[float, float, float, float]
+
+try:  # the classifier's hysteresis tracker (gestures work); until it lands: the raw sector
+    from supervisor.gestures.direction import DirectionTracker
+except ImportError:  # pragma: no cover - temporary
+
+    class DirectionTracker:  # type: ignore[no-redef]
+        def update(self, angle_deg: float) -> Direction:
+            return Direction.from_angle(angle_deg)
+
+
+@dataclass(frozen=True, slots=True)
+class HandObservation:
+    """One hand in one frame, after classification (and, in ``process``, smoothing)."""
+
+    landmarks: HandLandmarks
+    result: GestureResult  # this frame's classifier answer
+    track_id: int | None = None
+    filtered: FilteredGesture | None = None  # None in observe(): no history
+    direction_smoothed: Direction | None = None  # Direction after hysteresis (process only)
+    is_operator: bool = False
+
+    @property
+    def bbox(self) -> Box:
+        return self.landmarks.bbox_px()
+
+
+@dataclass(frozen=True, slots=True)
+class PersonReading:
+    """One person in one frame."""
+
+    pose: PoseLandmarks
+    score: float
+    bbox: Box
+    estimate: DistanceEstimate | None
+    zone: Zone | None
+
+
+@dataclass(frozen=True, slots=True)
+class PerceptionResult:
+    """Everything the pipeline saw in one frame."""
+
+    frame_index: int
+    t_capture: float
+    hands: tuple[HandObservation, ...]  # operator first, then largest first
+    persons: tuple[PersonReading, ...]
+    tracked_persons: tuple[TrackedPerson, ...] = ()
+    sample: EvidenceSample | None = None  # process() only
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def operator(self) -> HandObservation | None:
+        return next((h for h in self.hands if h.is_operator), None)
+
+
+@dataclass(slots=True)
+class _HandTrack:
+    smoother: LandmarkSmoother
+    evidence: EvidenceFilter
+    direction: DirectionTracker
+
+
+@contextmanager
+def _timed(timings: dict[str, float], stage: str) -> Iterator[None]:
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[stage] = timings.get(stage, 0.0) + time.perf_counter() - start
+
+
+def _person_score(pose: PoseLandmarks) -> float:
+    scores = [pose.score(i) for i in range(len(pose.visibility))]
+    return float(sum(scores) / len(scores))
+
+
+class PerceptionPipeline:
+    """Hands and people from frames, smoothed into evidence. Not thread-safe: one caller."""
+
+    def __init__(
+        self,
+        perception: PerceptionConfig,
+        proximity: ProximityConfig,
+        *,
+        hand_model: Path,
+        pose_model: Path | None,
+        mode: RunMode = RunMode.VIDEO,
+    ) -> None:
+        """Load the landmarkers (setup-path).
+
+        Raises:
+            ModelError: a model cannot be loaded.
+        """
+        self._cfg = perception
+        self._proximity = proximity
+        self.mode = mode
+        self._hands = HandLandmarkerEdge(hand_model, perception.hands, mode)
+        self._pose: PoseLandmarkerEdge | None = None
+        try:
+            if pose_model is not None and perception.pose.enabled:
+                self._pose = PoseLandmarkerEdge(pose_model, perception.pose, mode)
+        except BaseException:
+            self._hands.close()
+            raise
+        self._camera = CameraGeometry.from_config(proximity.camera)
+        self.zones: ZoneDistances = separation_distances(proximity)
+        tracking = perception.tracking
+        self._hand_ids = CentroidTracker(tracking.max_match_distance, tracking.dropout_s)
+        self._operator = OperatorSelector()
+        self._tracks: dict[int, _HandTrack] = {}
+        self._people = DistanceTracker(proximity.tracking)
+
+    @classmethod
+    def from_config(
+        cls, perception: PerceptionConfig, proximity: ProximityConfig, mode: RunMode = RunMode.VIDEO
+    ) -> PerceptionPipeline:
+        """Resolve and verify the model files, then load them.
+
+        Raises:
+            ModelError: a model is missing (the message says how to get it), fails its SHA-256
+                check, or MediaPipe cannot load it.
+        """
+        hand = resolve_model(ModelKind.HAND, perception.models).path
+        pose = resolve_model(ModelKind.POSE, perception.models).path if perception.pose.enabled else None
+        return cls(perception, proximity, hand_model=hand, pose_model=pose, mode=mode)
+
+    @property
+    def operator_track(self) -> int | None:
+        return self._operator.operator
+
+    def close(self) -> None:
+        """Release both landmarkers. Safe to call twice."""
+        self._hands.close()
+        if self._pose is not None:
+            self._pose.close()
+
+    def __enter__(self) -> PerceptionPipeline:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- per frame -------------------------------------------------------------------------
+
+    def _read_persons(self, frame: Frame, timings: dict[str, float]) -> tuple[PersonReading, ...]:
+        if self._pose is None:
+            return ()
+        with _timed(timings, "pose"):
+            poses = self._pose.detect(frame)
+        readings = []
+        with _timed(timings, "distance"):
+            for pose in poses:
+                estimate = estimate_person_distance(
+                    pose, self._camera, self._proximity.body, self._proximity.estimator
+                )
+                zone = None if estimate is None else zone_of(estimate.distance_m, self.zones)
+                readings.append(PersonReading(pose, _person_score(pose), pose.bbox_px(), estimate, zone))
+        return tuple(readings)
+
+    def observe(self, frame: Frame) -> PerceptionResult:
+        """Raw per-frame view: every hand classified on its own, every person ranged on their own.
+
+        Raises:
+            ModelError: MediaPipe failed on this frame.
+        """
+        timings: dict[str, float] = {}
+        with _timed(timings, "hand"):
+            hands = self._hands.detect(frame)
+        persons = self._read_persons(frame, timings)
+        with _timed(timings, "classification"):
+            observed = [HandObservation(h, classify_hand(h)) for h in hands]
+        # Operator rule without history: the largest hand first.
+        observed.sort(key=lambda o: -o.landmarks.area_px())
+        if observed:
+            observed[0] = _with_operator(observed[0])
+        return PerceptionResult(frame.index, frame.t_capture, tuple(observed), persons, timings_s=timings)
+
+    def process(self, frame: Frame, *, hold: bool = False) -> PerceptionResult:
+        """Full pipeline on one frame of a stream (frames in capture order).
+
+        Args:
+            frame: the newest frame.
+            hold: the loop is executing a command; keep the current operator.
+
+        Raises:
+            ModelError: MediaPipe failed on this frame.
+        """
+        timings: dict[str, float] = {}
+        t = frame.t_capture
+        with _timed(timings, "hand"):
+            hands = self._hands.detect(frame)
+        persons = self._read_persons(frame, timings)
+
+        with _timed(timings, "smoothing"):
+            centroids = [_centroid(h) for h in hands]
+            ids = self._hand_ids.update(centroids, t)
+            for closed in self._hand_ids.closed:
+                self._tracks.pop(closed, None)
+            smoothed: dict[int, HandLandmarks] = {}
+            for track_id, hand in zip(ids, hands, strict=True):
+                track = self._tracks.get(track_id) or self._new_track(track_id)
+                smoothed[track_id] = track.smoother.update(hand, t)
+            tracked = self._people.update(
+                tuple(
+                    PersonObservation(p.estimate, p.bbox, p.score) for p in persons if p.estimate is not None
+                ),
+                t,
+            )
+
+        with _timed(timings, "classification"):
+            observations: dict[int, HandObservation] = {}
+            for track_id, landmarks in smoothed.items():
+                result = classify_hand(landmarks)
+                track = self._tracks[track_id]
+                filtered = track.evidence.update(result.gesture, result.confidence, t)
+                direction = None
+                if result.angle_deg is not None:
+                    direction = track.direction.update(result.angle_deg)
+                observations[track_id] = HandObservation(
+                    landmarks, result, track_id, filtered, direction
+                )
+            for track_id, track in self._tracks.items():
+                if track_id not in observations:  # live track, hand not seen this frame
+                    track.evidence.update(None, 0.0, t)
+            areas = {k: o.landmarks.area_px() for k, o in observations.items()}
+            operator = self._operator.choose(areas, self._hand_ids.live_ids, hold=hold)
+            ordered = tuple(
+                _with_operator(observations[k]) if k == operator else observations[k]
+                for k in self._operator.order(areas, operator)
+            )
+
+        sample = EvidenceSample(
+            evidence_t=t,
+            hand=self._operator_evidence(observations.get(operator) if operator is not None else None),
+            persons=self._person_evidence(tracked, persons),
+        )
+        return PerceptionResult(frame.index, t, ordered, persons, tracked, sample, timings)
+
+    def _new_track(self, track_id: int) -> _HandTrack:
+        cfg = self._cfg
+        track = _HandTrack(
+            LandmarkSmoother(cfg.landmark_filter, cfg.tracking.dropout_s),
+            EvidenceFilter(cfg.evidence_filter),
+            DirectionTracker(),
+        )
+        self._tracks[track_id] = track
+        return track
+
+    def _operator_evidence(self, hand: HandObservation | None) -> HandEvidence | None:
+        if hand is None or hand.filtered is None or hand.filtered.gesture is None:
+            # The operator's hand is not seen this frame (or there is no operator).
+            return None
+        gesture = hand.filtered.gesture
+        pointing = gesture is Gesture.POINTING
+        direction = hand.direction_smoothed if pointing else None
+        return HandEvidence(
+            gesture=gesture,
+            confidence=hand.filtered.confidence,
+            direction=direction,
+            angle_deg=hand.result.angle_deg if pointing else None,
+            handedness=hand.landmarks.handedness,
+        )
+
+    @staticmethod
+    def _person_evidence(
+        tracked: tuple[TrackedPerson, ...], persons: tuple[PersonReading, ...]
+    ) -> tuple[PersonEvidence, ...]:
+        evidence = [p.evidence() for p in tracked]
+        # Detected but not ranged: count as inside the protective zone (see module docstring).
+        evidence += [PersonEvidence(distance_m=0.0) for p in persons if p.estimate is None]
+        return tuple(evidence)
+
+
+def _with_operator(obs: HandObservation) -> HandObservation:
+    return HandObservation(
+        obs.landmarks, obs.result, obs.track_id, obs.filtered, obs.direction_smoothed, is_operator=True
+    )
+
+
+def _centroid(hand: HandLandmarks) -> tuple[float, float]:
+    # In image widths on both axes, so the match distance is isotropic.
+    x = float(hand.image[:, 0].mean())
+    y = float(hand.image[:, 1].mean()) * hand.image_height / hand.image_width
+    return x, y
