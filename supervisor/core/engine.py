@@ -1,0 +1,354 @@
+"""The decision core: ``SupervisorCore(config).step(inputs, now) -> StepResult`` (pure).
+
+One tick, in this order:
+
+1. interpret the inputs (:mod:`supervisor.core.observation`): fresh evidence, held gesture,
+   nearest person, zone memory, speed scale;
+2. evaluate every failsafe rule (:mod:`supervisor.core.rules`); latch the stopping ones;
+   auto-clear proximity latches whose zone stayed empty long enough;
+3. a latch moves any state to ``estop`` in one step; in ``estop`` a reset request is accepted
+   only when no stopping rule is active, and lands in ``idle``;
+4. otherwise the gesture part of the state machine (:mod:`supervisor.core.fsm`) runs:
+   confirmation, hold-to-run executing, homing;
+5. the command follows from the state; an event is emitted for every transition, command change,
+   rule raised or cleared and reset request.
+
+No clock, no I/O, no threads: the same inputs and times give the same outputs. Tick-path.
+"""
+
+from __future__ import annotations
+
+from supervisor.config.gestures import PointingBinding, Twist
+from supervisor.config.schema import SupervisorConfig
+from supervisor.core.fsm import FsmModel, Trigger, allowed_triggers, build_machine
+from supervisor.core.homing import home_step
+from supervisor.core.observation import (
+    Held,
+    HoldTracker,
+    Observation,
+    ZoneMemory,
+    elapsed,
+    nearest_distance,
+    zone_flags,
+)
+from supervisor.core.rules import (
+    PROXIMITY_STOP,
+    RULES_BY_NAME,
+    STARTUP,
+    ClearClass,
+    Rule,
+    evaluate,
+    most_severe,
+)
+from supervisor.core.types import (
+    Action,
+    CommandAction,
+    Direction,
+    Event,
+    Gesture,
+    MotionCommand,
+    Pose2D,
+    State,
+    StepResult,
+    TickInputs,
+)
+from supervisor.proximity.zones import ZoneDistances, separation_distances
+
+
+class SupervisorCore:
+    """The pure safety decision core. Boots in ``estop`` with cause ``startup``.
+
+    Not thread-safe: one owner calls :meth:`step` once per control tick with a non-decreasing
+    ``now``.
+    """
+
+    def __init__(self, config: SupervisorConfig) -> None:
+        self.config = config
+        self.zones: ZoneDistances = separation_distances(config.proximity)
+        self._model = FsmModel()
+        self._machine = build_machine(self._model)
+        self._holds = HoldTracker(config.gestures)
+        self._zone = ZoneMemory(config.proximity.lost_in_zone_timeout_s)
+        self._latched: dict[str, float] = {STARTUP.name: float("-inf")}  # cause -> latched at
+        self._inactive_since: dict[str, float] = {}  # auto-clear latches: cause -> empty since
+        self._active: frozenset[str] = frozenset()
+        self._reset_input = False  # last tick's reset_requested, for the rising edge
+        self._reset_gesture_since: float | None = None  # hold already used for a reset request
+        self._start_pose: Pose2D | None = None
+        self._idle_since = float("-inf")
+        self._confirm_since = 0.0
+        self._candidate: Gesture | None = None
+        self._motion_since = 0.0
+        self._last_seen = 0.0
+        self._twist = (0.0, 0.0)
+        self._direction: Direction | None = None
+        self._stop_cause = STARTUP.name
+        self._signature: dict[str, object] | None = None  # last reported command, rounded
+        self._events: list[Event] = []
+        self._now = 0.0
+
+    # --- public ---------------------------------------------------------------------------
+
+    @property
+    def state(self) -> State:
+        """The controller state."""
+        return State(self._model.state)
+
+    @property
+    def latched_causes(self) -> tuple[str, ...]:
+        """Causes holding the e-stop latch, most severe first."""
+        return _by_severity(self._latched)
+
+    @property
+    def start_pose(self) -> Pose2D | None:
+        """The pose ``home`` returns to: the first odometry seen."""
+        return self._start_pose
+
+    def step(self, inputs: TickInputs, now: float) -> StepResult:
+        """Decide one tick.
+
+        Args:
+            inputs: everything known at this tick (evidence, faults, reset request, odometry).
+            now: the tick time, seconds on the same clock as ``inputs.evidence_t``.
+
+        Returns:
+            The state after the tick, the command for the drives, and what happened.
+        """
+        self._now = now
+        self._events = []
+        if self._start_pose is None and inputs.odometry is not None:
+            self._start_pose = inputs.odometry
+        obs = self._observe(inputs, now)
+        active = evaluate(obs)
+        self._report_rules(active)
+        self._update_latches(active, now)
+
+        if self._latched and self.state is not State.ESTOP:
+            worst = most_severe([RULES_BY_NAME[c] for c in self._latched])
+            self._fire(Trigger.FAILSAFE, worst.name if worst is not None else None)
+        reset = self._reset_request(inputs, obs)
+        if self.state is State.ESTOP:
+            self._estop_tick(active, reset)
+        else:
+            if reset is not None:
+                self._emit("reset", source=reset, accepted=False, reason="not latched")
+            self._gesture_tick(obs, inputs.odometry)
+
+        command = self._make_command(obs)
+        signature = _command_data(command, digits=2)
+        if signature != self._signature:
+            self._signature = signature
+            self._emit("command", **_command_data(command))
+        causes = self.latched_causes + tuple(
+            r.name for r in active if not r.action.latches and r.name not in self._latched
+        )
+        return StepResult(self.state, command, tuple(self._events), obs.speed_scale, causes)
+
+    # --- 1. inputs ------------------------------------------------------------------------
+
+    def _observe(self, inputs: TickInputs, now: float) -> Observation:
+        ctl = self.config.control
+        t = inputs.evidence_t
+        # evidence from the future means two clocks disagree: as untrustworthy as stale
+        fresh = t is not None and -ctl.period_s <= now - t <= ctl.evidence_stale_timeout_s
+        held = self._holds.update(inputs.hand if fresh else None, now)
+        if fresh:
+            nearest = nearest_distance(inputs.persons)
+            inside = self._zone.update(nearest, self.zones.protective_m, now)
+        else:
+            nearest, inside = None, self._zone.inside
+        warning, scale = zone_flags(nearest, inside, self.zones)
+        return Observation(now, fresh, inputs.faults, held, nearest, inside, warning, scale)
+
+    # --- 2. rules and latches -------------------------------------------------------------
+
+    def _report_rules(self, active: tuple[Rule, ...]) -> None:
+        names = frozenset(r.name for r in active)
+        for rule in active:
+            if rule.name not in self._active:
+                self._emit("fault", cause=rule.name, severity=rule.action.name.lower())
+        for name in sorted(self._active - names, key=list(RULES_BY_NAME).index):
+            self._emit("fault_cleared", cause=name)
+        self._active = names
+
+    def _update_latches(self, active: tuple[Rule, ...], now: float) -> None:
+        names = {r.name for r in active}
+        for rule in active:
+            if rule.action.latches:
+                self._latched.setdefault(rule.name, now)
+                self._inactive_since.pop(rule.name, None)
+        auto_after = self.config.proximity.auto_clear_after_s
+        for name in list(self._latched):
+            rule = RULES_BY_NAME[name]
+            if rule.clear is not ClearClass.AUTO_AFTER_CLEAR_TIME or auto_after is None or name in names:
+                continue
+            since = self._inactive_since.setdefault(name, now)
+            if elapsed(since, now, auto_after):
+                del self._latched[name]
+                del self._inactive_since[name]
+                self._emit("latch_cleared", cause=name, by=Trigger.AUTO_CLEAR.value)
+
+    # --- 3. e-stop and reset --------------------------------------------------------------
+
+    def _reset_request(self, inputs: TickInputs, obs: Observation) -> str | None:
+        """'request' or 'gesture' on the rising edge of a reset request, else None."""
+        edge = inputs.reset_requested and not self._reset_input
+        self._reset_input = inputs.reset_requested
+        if edge:
+            return "request"
+        held = obs.held
+        if held is None or held.action is not Action.RESET or not held.hold_elapsed(obs.now):
+            return None
+        if self._reset_gesture_since == held.since:  # one request per hold
+            return None
+        self._reset_gesture_since = held.since
+        return "gesture"
+
+    def _estop_tick(self, active: tuple[Rule, ...], reset: str | None) -> None:
+        if reset is not None:
+            blockers = [r.name for r in active if r.action.latches]
+            if blockers:
+                self._emit("reset", source=reset, accepted=False, reason="active: " + ", ".join(blockers))
+                return
+            self._emit("reset", source=reset, accepted=True, cleared=list(self.latched_causes))
+            self._latched.clear()
+            self._inactive_since.clear()
+            self._fire(Trigger.RESET, Trigger.RESET.value)
+        elif not self._latched:
+            self._fire(Trigger.AUTO_CLEAR, PROXIMITY_STOP.name)
+
+    # --- 4. gestures ----------------------------------------------------------------------
+
+    def _gesture_tick(self, obs: Observation, odometry: Pose2D | None) -> None:
+        held, now = obs.held, obs.now
+        # a gesture held since before idle began (across a reset or a stop) must be released first
+        if (
+            self.state is State.IDLE
+            and held is not None
+            and self._navigable(held)
+            and held.since >= self._idle_since
+        ):
+                self._candidate = held.gesture
+                self._model.candidate_action = held.action
+                self._confirm_since = now
+                self._fire(Trigger.GESTURE_SEEN)
+        if self.state is State.CONFIRMING:
+            self._confirming_tick(held, now)
+        if self.state is State.EXECUTING:
+            self._executing_tick(held, now)
+        elif self.state is State.HOME:
+            self._home_tick(held, now, odometry)
+
+    def _navigable(self, held: Held) -> bool:
+        if held.action is Action.HOME:
+            return True
+        return held.action is Action.NAVIGATE and self._pointing_twist(held) is not None
+
+    def _pointing_twist(self, held: Held) -> Twist | None:
+        binding = held.binding
+        return binding.twist_for(held.direction) if isinstance(binding, PointingBinding) else None
+
+    def _confirming_tick(self, held: Held | None, now: float) -> None:
+        if held is None or (held.gesture is self._candidate and not self._navigable(held)):
+            self._fire(Trigger.GESTURE_LOST)
+        elif held.gesture is not self._candidate:
+            self._fire(Trigger.GESTURE_CHANGED)
+        elif elapsed(self._confirm_since, now, held.binding.hold_s):
+            self._motion_since = self._last_seen = now
+            self._twist, self._direction = (0.0, 0.0), None
+            self._fire(Trigger.HOLD_ELAPSED)
+
+    def _stop_gesture(self, held: Held | None, now: float) -> bool:
+        return held is not None and held.action is Action.STOP and held.hold_elapsed(now)
+
+    def _executing_tick(self, held: Held | None, now: float) -> None:
+        ctl = self.config.control
+        if self._stop_gesture(held, now):
+            self._fire(Trigger.STOP_GESTURE)
+        elif elapsed(self._motion_since, now, ctl.max_duration_s):
+            self._fire(Trigger.MAX_DURATION)
+        elif held is not None and held.gesture is self._candidate:
+            twist = self._pointing_twist(held)
+            if twist is not None:
+                self._last_seen = now
+                self._twist, self._direction = (twist.linear, twist.angular), held.direction
+            else:  # pointing a disabled way: no motion that way, and the hold-to-run timer runs
+                self._twist, self._direction = (0.0, 0.0), held.direction
+        if self.state is State.EXECUTING and elapsed(self._last_seen, now, ctl.hand_lost_timeout_s):
+            self._fire(Trigger.HAND_LOST)
+
+    def _home_tick(self, held: Held | None, now: float, odometry: Pose2D | None) -> None:
+        home = self.config.control.home
+        if self._stop_gesture(held, now):
+            self._fire(Trigger.STOP_GESTURE)
+        elif odometry is None or self._start_pose is None:
+            self._fire(Trigger.ODOMETRY_MISSING)
+        elif elapsed(self._motion_since, now, home.timeout_s):
+            self._fire(Trigger.HOME_TIMEOUT)
+        else:
+            result = home_step(odometry, self._start_pose, home)
+            if result.reached:
+                self._fire(Trigger.HOME_REACHED)
+            else:
+                self._twist, self._direction = (result.linear, result.angular), None
+
+    # --- 5. command and events ------------------------------------------------------------
+
+    def _make_command(self, obs: Observation) -> MotionCommand:
+        state = self.state
+        scale = obs.speed_scale
+        if state is State.ESTOP:
+            worst = most_severe([RULES_BY_NAME[c] for c in self._latched])
+            cause = worst.name if worst is not None else PROXIMITY_STOP.name
+            action = worst.action.command if worst is not None else CommandAction.STOP
+            return MotionCommand(action, speed_scale=scale, cause=cause)
+        if state in (State.EXECUTING, State.HOME):
+            ctl = self.config.control
+            linear = _clamp(self._twist[0] * scale, ctl.max_linear_mps)
+            angular = _clamp(self._twist[1] * scale, ctl.max_angular_radps)
+            action = CommandAction.NAVIGATE if state is State.EXECUTING else CommandAction.HOME
+            return MotionCommand(action, linear, angular, self._direction, scale)
+        return MotionCommand(CommandAction.STOP, speed_scale=scale, cause=self._stop_cause)
+
+    def _fire(self, trigger: Trigger, cause: str | None = None) -> None:
+        source = self.state
+        if trigger not in allowed_triggers(source):
+            raise AssertionError(f"core bug: {trigger} fired in {source}")  # caught by table tests
+        if not self._machine.events[trigger.value].trigger(self._model):
+            raise AssertionError(f"core bug: {trigger} refused by its guard in {source}")
+        dest = self.state
+        cause = cause or trigger.value
+        if dest is State.IDLE:
+            self._idle_since = self._now
+            self._stop_cause = cause
+            self._candidate = None
+            self._model.candidate_action = None
+        self._emit("transition", **{"from": source.value, "to": dest.value, "cause": cause})
+
+    def _emit(self, kind: str, **data: object) -> None:
+        self._events.append(Event(self._now, kind, data))
+
+
+def _clamp(value: float, limit: float) -> float:
+    return max(-limit, min(limit, value))
+
+
+def _by_severity(latched: dict[str, float]) -> tuple[str, ...]:
+    order = list(RULES_BY_NAME)
+    return tuple(
+        sorted(latched, key=lambda name: (-RULES_BY_NAME[name].action, order.index(name)))
+    )
+
+
+def _command_data(command: MotionCommand, digits: int = 4) -> dict[str, object]:
+    if command.action in (CommandAction.NAVIGATE, CommandAction.HOME):
+        data: dict[str, object] = {"action": command.action.value}
+        if command.direction is not None:
+            data["direction"] = command.direction.value
+        data.update(
+            linear=round(command.linear, digits) + 0.0,  # + 0.0: no -0.0 in the output
+            angular=round(command.angular, digits) + 0.0,
+            speed_scale=round(command.speed_scale, digits),
+        )
+        return data
+    return {"action": command.action.value, "cause": command.cause}

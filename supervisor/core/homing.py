@@ -1,0 +1,50 @@
+"""Return-to-start controller for a differential base (pure).
+
+Proportional and saturated: far from the start it turns towards it (on the spot when the
+bearing error exceeds ``rotate_in_place_rad``) and drives, slowing down on the last metre; at the
+start position it turns to the start heading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from supervisor.config.control import HomeConfig
+from supervisor.core.types import Pose2D
+
+
+@dataclass(frozen=True, slots=True)
+class HomeStep:
+    """The twist towards the start pose, or ``reached``."""
+
+    linear: float
+    angular: float
+    reached: bool
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` in (-pi, pi]."""
+    wrapped = math.atan2(math.sin(angle), math.cos(angle))
+    return math.pi if wrapped == -math.pi else wrapped
+
+
+def _clamp(value: float, limit: float) -> float:
+    return max(-limit, min(limit, value))
+
+
+def home_step(pose: Pose2D, start: Pose2D, cfg: HomeConfig) -> HomeStep:
+    """The body-frame twist that brings ``pose`` back to ``start``."""
+    distance = pose.distance_to(start)
+    if distance <= cfg.position_tolerance_m:
+        heading_error = wrap_angle(start.theta - pose.theta)
+        if abs(heading_error) <= cfg.heading_tolerance_rad:
+            return HomeStep(0.0, 0.0, reached=True)
+        return HomeStep(0.0, _clamp(cfg.angular_gain * heading_error, cfg.max_angular_radps), False)
+    bearing = math.atan2(start.y - pose.y, start.x - pose.x)
+    error = wrap_angle(bearing - pose.theta)
+    angular = _clamp(cfg.angular_gain * error, cfg.max_angular_radps)
+    if abs(error) > cfg.rotate_in_place_rad:
+        return HomeStep(0.0, angular, False)
+    linear = min(cfg.max_linear_mps, cfg.linear_gain * distance) * math.cos(error)
+    return HomeStep(linear, angular, False)

@@ -1,0 +1,138 @@
+"""What the core makes of one tick's inputs before any rule or transition looks at them (pure).
+
+Two small memories live here, both advanced with the injected ``now``:
+
+* :class:`HoldTracker`: which mapped gesture is held (at or above its confidence) and since when;
+* :class:`ZoneMemory`: whether someone was inside the protective zone when last seen, so that a
+  person lost from view inside it keeps the robot stopped.
+
+Tick-path: no allocation beyond a few small values, no I/O.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from supervisor.config.gestures import GestureBinding, GesturesConfig
+from supervisor.core.types import Action, Direction, Fault, Gesture, HandEvidence, PersonEvidence
+from supervisor.proximity.zones import ZoneDistances, speed_scale
+
+
+# Timers compare differences of float times; this absorbs rounding (1/30 s steps do not sum exactly).
+TIME_EPS = 1e-9
+
+
+def elapsed(since: float, now: float, duration: float) -> bool:
+    """True once ``duration`` seconds have passed since ``since`` (up to float rounding)."""
+    return now - since >= duration - TIME_EPS
+
+
+@dataclass(frozen=True, slots=True)
+class Held:
+    """A mapped gesture seen at or above its minimum confidence, continuously since ``since``."""
+
+    gesture: Gesture
+    binding: GestureBinding
+    since: float
+    direction: Direction | None
+    confidence: float
+
+    @property
+    def action(self) -> Action:
+        return self.binding.action
+
+    def held_for(self, now: float) -> float:
+        return now - self.since
+
+    def hold_elapsed(self, now: float) -> bool:
+        return elapsed(self.since, now, self.binding.hold_s)
+
+
+class HoldTracker:
+    """Tracks the continuously held, confidently seen, mapped gesture.
+
+    A frame without a hand, with ``unknown``, or below the gesture's ``min_confidence`` ends the
+    hold: the next sighting starts a new one. The pointing direction may change within a hold.
+    """
+
+    def __init__(self, gestures: GesturesConfig) -> None:
+        self._gestures = gestures
+        self._gesture: Gesture | None = None
+        self._since = 0.0
+
+    def update(self, hand: HandEvidence | None, now: float) -> Held | None:
+        """Advance with this tick's (fresh) hand, or None when no hand counts."""
+        binding = None if hand is None else self._gestures.binding(hand.gesture)
+        if hand is None or binding is None or hand.confidence < binding.min_confidence:
+            self._gesture = None
+            return None
+        if hand.gesture is not self._gesture:
+            self._gesture = hand.gesture
+            self._since = now
+        return Held(hand.gesture, binding, self._since, hand.direction, hand.confidence)
+
+
+class ZoneMemory:
+    """Whether someone is, or was when last seen, inside the protective zone.
+
+    Persons are not told apart (track ids are not stable enough for safety): the memory clears
+    when people are in view and every one of them is outside the zone, or, if
+    ``lost_in_zone_timeout_s`` is set, when nobody has been in view that long.
+    """
+
+    def __init__(self, lost_timeout_s: float | None) -> None:
+        self._lost_timeout_s = lost_timeout_s
+        self._inside = False
+        self._nobody_since: float | None = None
+
+    @property
+    def inside(self) -> bool:
+        """The memory as it stands (used while the evidence is stale)."""
+        return self._inside
+
+    def update(self, nearest_m: float | None, protective_m: float, now: float) -> bool:
+        """Advance with the nearest effective distance (None: nobody in view); True if inside."""
+        if nearest_m is not None:
+            self._nobody_since = None
+            self._inside = nearest_m <= protective_m
+            return self._inside
+        if self._nobody_since is None:
+            self._nobody_since = now
+        timeout = self._lost_timeout_s
+        if self._inside and timeout is not None and elapsed(self._nobody_since, now, timeout):
+            self._inside = False
+        return self._inside
+
+
+@dataclass(frozen=True, slots=True)
+class Observation:
+    """One tick's inputs, interpreted. Rules are conditions over this value only."""
+
+    now: float
+    evidence_fresh: bool
+    faults: frozenset[Fault]
+    held: Held | None  # the held mapped gesture (fresh evidence only)
+    nearest_m: float | None  # nearest person, distance minus one sigma; None: nobody in view
+    in_protective_zone: bool  # inside now, or lost from view inside
+    in_warning_zone: bool
+    speed_scale: float  # 1.0 clear .. min_speed_scale at the protective distance, 0 inside
+
+    @property
+    def estop_gesture(self) -> bool:
+        held = self.held
+        return held is not None and held.action is Action.ESTOP and held.hold_elapsed(self.now)
+
+
+def nearest_distance(persons: tuple[PersonEvidence, ...]) -> float | None:
+    """Distance of the nearest person, taken one standard deviation closer (conservative)."""
+    if not persons:
+        return None
+    return max(0.0, min(p.distance_m - p.uncertainty_m for p in persons))
+
+
+def zone_flags(nearest_m: float | None, inside: bool, zones: ZoneDistances) -> tuple[bool, float]:
+    """(in warning zone, speed scale) for the nearest distance and the zone memory."""
+    if inside:
+        return False, 0.0
+    scale = speed_scale(nearest_m, zones)
+    return nearest_m is not None and nearest_m < zones.warning_m, scale
