@@ -17,7 +17,6 @@ from supervisor.config.gestures import GestureBinding, GesturesConfig
 from supervisor.core.types import Action, Direction, Fault, Gesture, HandEvidence, PersonEvidence
 from supervisor.proximity.zones import ZoneDistances, speed_scale
 
-
 # Timers compare differences of float times; this absorbs rounding (1/30 s steps do not sum exactly).
 TIME_EPS = 1e-9
 
