@@ -19,6 +19,8 @@ COMMANDS: dict[str, str] = {
     "reset": "reset",
     "reload": "reload",
     "journal": "journal",
+    "models": "models",
+    "detect": "detect",
 }
 
 

@@ -32,7 +32,7 @@ from mediapipe.tasks.python import BaseOptions, vision
 
 from supervisor.config.perception import HandsConfig, PoseConfig
 from supervisor.gestures.landmarks import HandLandmarks
-from supervisor.perception.errors import ModelError
+from supervisor.perception.errors import ModelError, ModelLoadError
 from supervisor.perception.frames import Frame
 from supervisor.perception.native_log import quiet_native_stderr, silence_python_loggers
 from supervisor.proximity.landmarks import PoseLandmarks
@@ -103,7 +103,7 @@ class _LandmarkerEdge:
                 blank = mp.Image(image_format=mp.ImageFormat.SRGB, data=np.zeros((64, 64, 3), np.uint8))
                 self._run(blank, self._timestamps.next(0.0))
             except (RuntimeError, OSError, ValueError) as exc:
-                raise ModelError(
+                raise ModelLoadError(
                     f"{self.what} model {model_path}: MediaPipe cannot load it ({exc}); "
                     f"is it a {self.what} .task bundle?"
                 ) from exc
@@ -155,7 +155,7 @@ class HandLandmarkerEdge(_LandmarkerEdge):
         """Load the hand bundle.
 
         Raises:
-            ModelError: MediaPipe cannot load ``model_path`` (corrupt, or not a hand bundle).
+            ModelLoadError: MediaPipe cannot load ``model_path`` (corrupt, or not a hand bundle).
         """
         self._cfg = cfg
         super().__init__(model_path, mode)
@@ -205,7 +205,7 @@ class PoseLandmarkerEdge(_LandmarkerEdge):
         """Load the pose bundle.
 
         Raises:
-            ModelError: MediaPipe cannot load ``model_path`` (corrupt, or not a pose bundle).
+            ModelLoadError: MediaPipe cannot load ``model_path`` (corrupt, or not a pose bundle).
         """
         self._cfg = cfg
         super().__init__(model_path, mode)

@@ -1,0 +1,61 @@
+"""JSON-ready views of perception results (``detect`` output, ``replay`` annotations).
+
+Field names follow the ``detect`` contract: a hand is
+``{"gesture", "confidence", "direction", "angle_deg", "handedness", "score", "bbox"}``, a person
+``{"distance_m", "uncertainty_m", "zone", "score", "bbox"}`` (bbox ``[x, y, w, h]`` in pixels).
+"""
+
+from __future__ import annotations
+
+from supervisor.perception.pipeline import HandObservation, PerceptionResult, PersonReading
+
+
+def _r(value: float | None, digits: int = 3) -> float | None:
+    return None if value is None else round(float(value), digits)
+
+
+def _box(box: tuple[float, float, float, float]) -> list[float]:
+    return [round(v, 1) for v in box]
+
+
+def hand_dict(hand: HandObservation) -> dict[str, object]:
+    """One hand: this frame's classifier answer (smoothed evidence added when there is one)."""
+    result = hand.result
+    out: dict[str, object] = {
+        "gesture": result.gesture.value,
+        "confidence": _r(result.confidence),
+        "direction": None if result.direction is None else result.direction.value,
+        "angle_deg": _r(result.angle_deg, 1),
+        "handedness": hand.landmarks.handedness,
+        "score": _r(hand.landmarks.handedness_score),
+        "bbox": _box(hand.bbox),
+    }
+    if hand.track_id is not None:
+        out["track_id"] = hand.track_id
+    if hand.filtered is not None:
+        out["filtered"] = {
+            "gesture": None if hand.filtered.gesture is None else hand.filtered.gesture.value,
+            "confidence": _r(hand.filtered.confidence),
+            "direction": None if hand.direction_smoothed is None else hand.direction_smoothed.value,
+        }
+    return out
+
+
+def person_dict(person: PersonReading) -> dict[str, object]:
+    """One person as measured in this frame (``distance_m`` null: not ranged)."""
+    estimate = person.estimate
+    return {
+        "distance_m": None if estimate is None else _r(estimate.distance_m, 2),
+        "uncertainty_m": None if estimate is None else _r(estimate.sigma_m, 2),
+        "zone": None if person.zone is None else person.zone.value,
+        "score": _r(person.score),
+        "bbox": _box(person.bbox),
+    }
+
+
+def result_dict(result: PerceptionResult) -> dict[str, object]:
+    """``{"hands": [...], "persons": [...]}``, hands in operator-rule order."""
+    return {
+        "hands": [hand_dict(h) for h in result.hands],
+        "persons": [person_dict(p) for p in result.persons],
+    }
