@@ -14,6 +14,7 @@ distance lies ``warning_margin_m`` beyond it. With ``mode: explicit`` both are t
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 from supervisor.config.proximity import ProximityConfig, SeparationConfig, ZoneMode
 
@@ -139,3 +140,20 @@ def speed_scale(distance_m: float | None, zones: ZoneDistances) -> float:
         return 0.0
     frac = (distance_m - zones.protective_m) / (zones.warning_m - zones.protective_m)
     return zones.min_speed_scale + (1.0 - zones.min_speed_scale) * frac
+
+
+class Zone(StrEnum):
+    """Which zone a distance falls in (``detect`` reports it per person)."""
+
+    PROTECTIVE = "protective"  # stop
+    WARNING = "warning"  # slowed down
+    CLEAR = "clear"
+
+
+def zone_of(distance_m: float, zones: ZoneDistances) -> Zone:
+    """The zone of a person at ``distance_m`` (the protective boundary itself counts as inside)."""
+    if distance_m <= zones.protective_m:
+        return Zone.PROTECTIVE
+    if distance_m < zones.warning_m:
+        return Zone.WARNING
+    return Zone.CLEAR

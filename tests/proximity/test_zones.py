@@ -1,0 +1,119 @@
+"""ISO/TS 15066 separation distance, the speed-scale ramp and the zone of a distance."""
+
+from __future__ import annotations
+
+import pytest
+from pydantic import ValidationError
+
+from supervisor.config.proximity import CameraConfig, ProximityConfig, ZoneMode
+from supervisor.proximity.zones import Zone, separation_distances, speed_scale, zone_of
+
+ISO = ProximityConfig.model_validate(
+    {
+        "mode": "iso_ts_15066",
+        "warning_margin_m": 1.0,
+        "min_speed_scale": 0.25,
+        "separation": {
+            "human_speed_mps": 1.6,
+            "pipeline_latency_s": 0.10,
+            "control_period_s": 0.02,
+            "bus_latency_s": 0.0,
+            "robot_max_speed_mps": 1.0,
+            "robot_deceleration_mps2": 2.0,
+            "intrusion_distance_m": 0.5,
+            "human_uncertainty_m": 0.1,
+            "robot_uncertainty_m": 0.05,
+        },
+    }
+)
+
+
+def test_iso_terms_by_hand() -> None:
+    # Tr = 0.10 + 0.02 + 0 = 0.12 s; Ts = 1.0 / 2.0 = 0.5 s
+    # Sh = 1.6 * 0.62 = 0.992; Sr = 1.0 * 0.12 = 0.12; Ss = 1 / 4 = 0.25
+    # Sp = 0.992 + 0.12 + 0.25 + 0.5 + 0.1 + 0.05 = 2.012
+    zones = separation_distances(ISO)
+    assert zones.terms is not None
+    assert zones.terms.reaction_time_s == pytest.approx(0.12)
+    assert zones.terms.stopping_time_s == pytest.approx(0.5)
+    assert zones.terms.human_m == pytest.approx(0.992)
+    assert zones.terms.robot_reaction_m == pytest.approx(0.12)
+    assert zones.terms.robot_stopping_m == pytest.approx(0.25)
+    assert zones.protective_m == pytest.approx(2.012)
+    assert zones.warning_m == pytest.approx(3.012)
+    assert zones.mode is ZoneMode.ISO_TS_15066
+
+
+def test_faster_robot_or_slower_pipeline_needs_more_room() -> None:
+    base = separation_distances(ISO).protective_m
+    def with_term(**term: float) -> ProximityConfig:
+        return ISO.model_copy(update={"separation": ISO.separation.model_copy(update=term)})
+
+    faster, slower = with_term(robot_max_speed_mps=1.5), with_term(pipeline_latency_s=0.3)
+    assert separation_distances(faster).protective_m > base
+    assert separation_distances(slower).protective_m > base
+
+
+def test_explicit_mode_uses_the_given_radii() -> None:
+    cfg = ProximityConfig(mode=ZoneMode.EXPLICIT, protective_distance_m=0.8, warning_distance_m=2.0)
+    zones = separation_distances(cfg)
+    assert (zones.protective_m, zones.warning_m, zones.terms) == (0.8, 2.0, None)
+    assert "explicit" in zones.describe()
+
+
+def test_explicit_warning_must_lie_beyond_protective() -> None:
+    with pytest.raises(ValidationError, match="warning_distance_m"):
+        ProximityConfig(mode=ZoneMode.EXPLICIT, protective_distance_m=2.0, warning_distance_m=1.5)
+
+
+def test_describe_names_every_term() -> None:
+    text = separation_distances(ISO).describe()
+    terms = ("protective 2.01 m", "warning 3.01 m", "Sh 0.99", "Sr 0.12", "Ss 0.25", "C 0.50", "Zd 0.10")
+    for term in (*terms, "Zr 0.05"):
+        assert term in text
+    assert separation_distances(ISO).as_dict()["terms"] == {
+        "Tr_s": 0.12, "Ts_s": 0.5, "Sh_m": 0.992, "Sr_m": 0.12, "Ss_m": 0.25,
+        "C_m": 0.5, "Zd_m": 0.1, "Zr_m": 0.05,
+    }
+
+
+@pytest.mark.parametrize(
+    ("distance", "expected"),
+    [
+        (None, 1.0),  # nobody in view
+        (10.0, 1.0),
+        (3.012, 1.0),  # at the warning distance
+        (2.512, 0.25 + 0.75 * 0.5),  # half-way
+        (2.013, 0.25 + 0.75 * 0.001),
+        (2.012, 0.0),  # the protective boundary itself stops
+        (0.5, 0.0),
+    ],
+)
+def test_speed_scale_ramp(distance: float | None, expected: float) -> None:
+    assert speed_scale(distance, separation_distances(ISO)) == pytest.approx(expected, abs=1e-9)
+
+
+def test_zone_of() -> None:
+    zones = separation_distances(ISO)
+    assert [zone_of(d, zones) for d in (1.0, 2.012, 2.5, 3.012, 9.0)] == [
+        Zone.PROTECTIVE, Zone.PROTECTIVE, Zone.WARNING, Zone.CLEAR, Zone.CLEAR,
+    ]
+
+
+def test_default_config_is_iso_and_ordered() -> None:
+    zones = separation_distances(ProximityConfig())
+    assert zones.mode is ZoneMode.ISO_TS_15066
+    assert 0.0 < zones.protective_m < zones.warning_m
+
+
+def test_camera_needs_exactly_one_intrinsic() -> None:
+    with pytest.raises(ValidationError, match="exactly one of focal_length_px and horizontal_fov_deg"):
+        CameraConfig(focal_length_px=900.0)
+    with pytest.raises(ValidationError, match="exactly one"):
+        CameraConfig(horizontal_fov_deg=None)
+    assert CameraConfig(focal_length_px=900.0, horizontal_fov_deg=None).focal_length_px == 900.0
+
+
+def test_unknown_key_is_refused() -> None:
+    with pytest.raises(ValidationError, match="extra"):
+        ProximityConfig.model_validate({"separation": {"human_speed": 1.6}})
