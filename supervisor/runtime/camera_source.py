@@ -1,0 +1,176 @@
+"""The camera evidence source: a frame source plus the perception pipeline, polled by the loop.
+
+Two threads do the work so that the control tick never waits for a camera or a model:
+
+* the :class:`~supervisor.perception.grabber.FrameGrabber` thread reads frames and keeps only the
+  newest (a video file is paced to real time and re-timed onto ``time.monotonic()``);
+* the perception thread takes the newest frame, runs
+  :meth:`~supervisor.perception.pipeline.PerceptionPipeline.process` and publishes the sample.
+
+:meth:`CameraEvidenceSource.poll` only copies the newest sample and adds faults:
+
+* ``camera_stall``: no frame for ``perception.camera_timeout_s`` (device unplugged, stream
+  frozen, video ended, read error);
+* ``perception_error``: MediaPipe (or anything else in the pipeline) failed on the newest frame,
+  or the perception thread died. It clears when a later frame succeeds; the core's latch decides
+  what that means for the robot.
+
+``evidence_t`` is the capture time on ``time.monotonic()``: the loop's ``now`` must come from
+the same clock. The loop may call :meth:`CameraEvidenceSource.set_operator_hold` with ``True``
+while it executes a command, so that the operator's hand is kept (see ``smoothing.tracking``).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+from supervisor.config.schema import SupervisorConfig
+from supervisor.core.types import Fault
+from supervisor.perception.frames import FrameSource, open_source
+from supervisor.perception.grabber import FrameGrabber, GrabberHealth
+from supervisor.perception.landmarkers import RunMode
+from supervisor.perception.pipeline import PerceptionPipeline
+from supervisor.runtime.evidence import EvidenceSample
+
+_log = logging.getLogger(__name__)
+_WAIT_S = 0.05  # perception thread: how long to wait for a frame before checking for stop
+
+
+@dataclass(frozen=True, slots=True)
+class CameraStats:
+    """Counters for status and metrics."""
+
+    frames: int  # frames the grabber received
+    dropped: int  # frames never processed because a newer one arrived
+    processed: int  # frames the pipeline finished
+    errors: int  # frames the pipeline failed on
+    last_timings_s: dict[str, float]  # per-stage seconds of the newest processed frame
+    last_latency_s: float | None  # capture -> sample published, newest frame
+
+
+class CameraEvidenceSource:
+    """:class:`~supervisor.runtime.evidence.EvidenceSource` over a camera, stream or video file."""
+
+    def __init__(
+        self,
+        source: FrameSource,
+        pipeline: PerceptionPipeline,
+        camera_timeout_s: float,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        self._clock = clock
+        self._grabber = FrameGrabber(source, camera_timeout_s, clock=clock)
+        self._pipeline = pipeline
+        self._lock = threading.Lock()
+        self._sample = EvidenceSample(evidence_t=None)
+        self._error: str | None = None
+        self._hold = False
+        self._processed = 0
+        self._errors = 0
+        self._timings: dict[str, float] = {}
+        self._latency: float | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="perception", daemon=True)
+        self._started = False
+
+    @classmethod
+    def open(cls, spec: str | None, cfg: SupervisorConfig) -> CameraEvidenceSource:
+        """Resolve the models, open the source (``spec`` or ``perception.source``) and start.
+
+        Setup-path: returns once both threads run; the first frame may still be on its way.
+
+        Raises:
+            SourceError: the device or file cannot be opened (the message names it).
+            ModelError: a model is missing, fails its SHA-256 check, or cannot be loaded.
+        """
+        pcfg = cfg.perception
+        pipeline = PerceptionPipeline.from_config(pcfg, cfg.proximity, RunMode.VIDEO)
+        try:
+            source = open_source(spec or pcfg.source, mirror=pcfg.mirror)
+        except BaseException:
+            pipeline.close()
+            raise
+        return cls(source, pipeline, pcfg.camera_timeout_s).start()
+
+    def start(self) -> CameraEvidenceSource:
+        """Start the grabber and perception threads (setup-path)."""
+        if not self._started:
+            self._started = True
+            self._grabber.start()
+            self._thread.start()
+        return self
+
+    def set_operator_hold(self, hold: bool) -> None:
+        """Hint from the loop: ``True`` while executing, so the operator is not switched."""
+        self._hold = hold
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                frame = self._grabber.next_frame(_WAIT_S)
+                if frame is None and self._grabber.health().finished:
+                    frame = self._grabber.next_frame(0.0)  # the last frame may have just landed
+                    if frame is None:
+                        break
+                if frame is None:
+                    continue
+                try:
+                    result = self._pipeline.process(frame, hold=self._hold)
+                except Exception as exc:  # a model failure is a fault, never a crash of the loop
+                    _log.error("perception failed on frame %d: %s", frame.index, exc)
+                    with self._lock:
+                        self._error = str(exc)
+                        self._errors += 1
+                    continue
+                assert result.sample is not None
+                with self._lock:
+                    self._sample = result.sample
+                    self._error = None
+                    self._processed += 1
+                    self._timings = result.timings_s
+                    self._latency = self._clock() - frame.t_capture
+        except BaseException as exc:  # the thread must not die silently: poll() reports it
+            _log.critical("perception thread died: %s", exc)
+            with self._lock:
+                self._error = f"perception thread died: {exc}"
+            raise
+
+    def poll(self, now: float) -> EvidenceSample:
+        """Newest sample with the current faults (tick-path: never blocks on I/O)."""
+        health: GrabberHealth = self._grabber.health(now)
+        with self._lock:
+            sample, error = self._sample, self._error
+            drained = not self._thread.is_alive() and self._started
+        faults = set(sample.faults)
+        if health.stalled:
+            faults.add(Fault.CAMERA_STALL)
+        if error is not None or (drained and not health.finished):
+            faults.add(Fault.PERCEPTION_ERROR)
+        return replace(sample, faults=frozenset(faults), finished=health.finished and drained)
+
+    def stats(self) -> CameraStats:
+        """Counters and the newest frame's stage timings (for status and metrics)."""
+        health = self._grabber.health()
+        with self._lock:
+            return CameraStats(
+                frames=health.frames,
+                dropped=health.dropped,
+                processed=self._processed,
+                errors=self._errors,
+                last_timings_s=dict(self._timings),
+                last_latency_s=self._latency,
+            )
+
+    def close(self) -> None:
+        """Stop both threads, release the source and the models. Safe to call twice."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(2.0)
+        self._grabber.close()
+        if not self._thread.is_alive():
+            self._pipeline.close()
