@@ -36,8 +36,9 @@ from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
 from supervisor.perception.models import ModelKind, resolve_model
 from supervisor.proximity.camera import CameraGeometry
-from supervisor.proximity.distance import DistanceEstimate, estimate_person_distance
+from supervisor.proximity.distance import DistanceEstimate
 from supervisor.proximity.landmarks import PoseLandmarks
+from supervisor.proximity.people import observe_person
 from supervisor.proximity.tracker import DistanceTracker, PersonObservation, TrackedPerson
 from supervisor.proximity.zones import Zone, ZoneDistances, separation_distances, zone_of
 from supervisor.runtime.evidence import EvidenceSample
@@ -74,13 +75,25 @@ class HandObservation:
 
 @dataclass(frozen=True, slots=True)
 class PersonReading:
-    """One person in one frame."""
+    """One person in one frame; ``observation`` is ``None`` when they could not be ranged."""
 
     pose: PoseLandmarks
-    score: float
-    bbox: Box
-    estimate: DistanceEstimate | None
+    observation: PersonObservation | None
     zone: Zone | None
+
+    @property
+    def estimate(self) -> DistanceEstimate | None:
+        return None if self.observation is None else self.observation.estimate
+
+    @property
+    def score(self) -> float:
+        if self.observation is not None:
+            return self.observation.score
+        return sum(self.pose.visibility) / len(self.pose.visibility)
+
+    @property
+    def bbox(self) -> Box:
+        return self.pose.bbox_px() if self.observation is None else self.observation.bbox
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,11 +127,6 @@ def _timed(timings: dict[str, float], stage: str) -> Iterator[None]:
         yield
     finally:
         timings[stage] = timings.get(stage, 0.0) + time.perf_counter() - start
-
-
-def _person_score(pose: PoseLandmarks) -> float:
-    scores = [pose.score(i) for i in range(len(pose.visibility))]
-    return float(sum(scores) / len(scores))
 
 
 class PerceptionPipeline:
@@ -197,11 +205,9 @@ class PerceptionPipeline:
         readings = []
         with _timed(timings, "distance"):
             for pose in poses:
-                estimate = estimate_person_distance(
-                    pose, self._camera, self._proximity.body, self._proximity.estimator
-                )
-                zone = None if estimate is None else zone_of(estimate.distance_m, self.zones)
-                readings.append(PersonReading(pose, _person_score(pose), pose.bbox_px(), estimate, zone))
+                obs = observe_person(pose, self._camera, self._proximity)
+                zone = None if obs is None else zone_of(obs.estimate.distance_m, self.zones)
+                readings.append(PersonReading(pose, obs, zone))
         return tuple(readings)
 
     def observe(self, frame: Frame) -> PerceptionResult:
@@ -247,12 +253,7 @@ class PerceptionPipeline:
             for track_id, hand in zip(ids, hands, strict=True):
                 track = self._tracks.get(track_id) or self._new_track(track_id)
                 smoothed[track_id] = track.smoother.update(hand, t)
-            tracked = self._people.update(
-                tuple(
-                    PersonObservation(p.estimate, p.bbox, p.score) for p in persons if p.estimate is not None
-                ),
-                t,
-            )
+            tracked = self._people.update(tuple(p.observation for p in persons if p.observation), t)
 
         with _timed(timings, "classification"):
             observations: dict[int, HandObservation] = {}
