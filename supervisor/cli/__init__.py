@@ -15,6 +15,8 @@ from collections.abc import Sequence
 
 # command name -> module under supervisor.cli (add a line here for a new command)
 COMMANDS: dict[str, str] = {
+    "check-config": "check_config",
+    "simulate": "simulate",
     "status": "status",
     "reset": "reset",
     "reload": "reload",

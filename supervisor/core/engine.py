@@ -83,7 +83,7 @@ class SupervisorCore:
         self._twist = (0.0, 0.0)
         self._direction: Direction | None = None
         self._stop_cause = STARTUP.name
-        self._signature: dict[str, object] | None = None  # last reported command, rounded
+        self._reported: MotionCommand | None = None  # last command given a "command" event
         self._events: list[Event] = []
         self._now = 0.0
 
@@ -135,9 +135,8 @@ class SupervisorCore:
             self._gesture_tick(obs, inputs.odometry)
 
         command = self._make_command(obs)
-        signature = _command_data(command, digits=2)
-        if signature != self._signature:
-            self._signature = signature
+        if _reportable_change(self._reported, command):
+            self._reported = command
             self._emit("command", **_command_data(command))
         causes = self.latched_causes + tuple(
             r.name for r in active if not r.action.latches and r.name not in self._latched
@@ -337,6 +336,21 @@ def _by_severity(latched: dict[str, float]) -> tuple[str, ...]:
     order = list(RULES_BY_NAME)
     return tuple(
         sorted(latched, key=lambda name: (-RULES_BY_NAME[name].action, order.index(name)))
+    )
+
+
+# Smaller changes of a twist or speed scale are not worth an event (homing changes every tick).
+COMMAND_EVENT_RESOLUTION = 0.05
+
+
+def _reportable_change(old: MotionCommand | None, new: MotionCommand) -> bool:
+    if old is None or (old.action, old.direction, old.cause) != (new.action, new.direction, new.cause):
+        return True
+    if new.action not in (CommandAction.NAVIGATE, CommandAction.HOME):
+        return False
+    return any(
+        abs(a - b) > COMMAND_EVENT_RESOLUTION
+        for a, b in ((old.linear, new.linear), (old.angular, new.angular), (old.speed_scale, new.speed_scale))
     )
 
 

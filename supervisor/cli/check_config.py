@@ -1,0 +1,55 @@
+"""``gesture-supervisor check-config FILE``: validate a configuration file.
+
+Prints one summary line and exits 0, or prints every error (``FILE:LINE: path: message``) on
+stderr and exits 2. Never a traceback for a bad file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from supervisor.config.loader import ConfigError, display_path, load_config
+from supervisor.config.schema import SupervisorConfig
+from supervisor.core.types import Action, Gesture
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = sub.add_parser(
+        "check-config", help="validate a configuration file (exit 0 valid, 2 invalid)"
+    )
+    parser.add_argument("file", metavar="FILE", help="the YAML configuration to check")
+    parser.set_defaults(func=run)
+
+
+def summary(cfg: SupervisorConfig) -> str:
+    """One line: the gesture map, the key timeouts and the resolved zone distances."""
+    # the proximity module computes the zones; imported here so the CLI starts fast
+    from supervisor.proximity.zones import separation_distances  # noqa: PLC0415
+
+    mapped = [
+        f"{g.value}={b.action.value}"
+        for g in Gesture
+        if (b := cfg.gestures.binding(g)) is not None and b.action is not Action.NONE
+    ]
+    enabled = sum(1 for twist in cfg.gestures.pointing.directions.values() if twist != "disabled")
+    zones = separation_distances(cfg.proximity)
+    ctl = cfg.control
+    return (
+        f"gestures {', '.join(mapped)} ({enabled}/8 directions enabled); "
+        f"hand lost {ctl.hand_lost_timeout_s} s, max duration {ctl.max_duration_s} s, "
+        f"stale evidence {ctl.evidence_stale_timeout_s} s at {ctl.rate_hz:g} Hz; "
+        f"zones: {zones.describe()}"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        cfg = load_config(args.file)
+    except ConfigError as exc:
+        for line in exc.errors:
+            print(line, file=sys.stderr)
+        print(f"{display_path(args.file)}: {len(exc.errors)} error(s)", file=sys.stderr)
+        return 2
+    print(f"{display_path(args.file)}: OK: {summary(cfg)}")
+    return 0

@@ -1,0 +1,42 @@
+"""``gesture-supervisor simulate SCENARIO.yaml [--config FILE]``: a scenario through the core.
+
+Prints one JSON object per line (transitions, command changes, faults, resets) and a final
+``summary``. Exit 0 when the scenario ran, 2 for a bad scenario or config (every error on stderr
+with file, line and YAML path).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from supervisor.config.loader import ConfigError, load_config
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = sub.add_parser("simulate", help="run a scenario file through the decision core")
+    parser.add_argument("scenario", metavar="SCENARIO.yaml", help="the scenario to run")
+    parser.add_argument(
+        "--config", metavar="FILE", default=None, help="configuration (default: config/default.yaml)"
+    )
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    # the core pulls in `transitions`: imported when the command runs, not at CLI start
+    from supervisor.core.simulation import load_scenario, run_scenario  # noqa: PLC0415
+
+    try:
+        scenario = load_scenario(args.scenario)
+        cfg = load_config(
+            args.config, overrides=scenario.config, overrides_origins=scenario.config_origins
+        )
+    except ConfigError as exc:
+        for line in exc.errors:
+            print(line, file=sys.stderr)
+        return 2
+    for record in run_scenario(scenario, cfg):
+        sys.stdout.write(json.dumps(record) + "\n")
+    sys.stdout.flush()
+    return 0

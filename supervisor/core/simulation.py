@@ -1,0 +1,318 @@
+"""Scenario files and the engine behind ``gesture-supervisor simulate`` (pure after loading).
+
+A scenario is a timeline of inputs; each step changes some of them and the rest persist::
+
+    rate_hz: 30            # evidence frames per second
+    duration: 10.0         # seconds simulated
+    config: {}             # overrides deep-merged onto the config file
+    steps:
+      - t: 0.0
+        reset: true                                   # one reset request at this time
+      - t: 0.5
+        hand: {gesture: pointing, direction: E, confidence: 0.95}
+      - t: 3.5
+        person: {distance_m: 0.6}                     # nearest person; null: nobody in view
+      - t: 5.0
+        fault: camera_stall                           # a fault name, a list of them, or null
+      - t: 6.0
+        frames: false                                 # the camera stops delivering (stale evidence)
+
+:meth:`Scenario.inputs_at` gives the core's inputs at any time, so the daemon's scenario source
+and :func:`run_scenario` read the same timeline. :func:`run_scenario` steps the core at every
+evidence frame and integrates the commanded twist with an ideal differential-base model, so
+that ``home`` really drives back. Loading reads a file (setup-path); everything else is pure.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
+
+from pydantic import Field, model_validator
+
+from supervisor.config.base import StrictModel
+from supervisor.config.loader import (
+    ConfigError,
+    Origins,
+    format_loc,
+    load_yaml_with_lines,
+    located_messages,
+    validate_model,
+)
+from supervisor.config.schema import SupervisorConfig
+from supervisor.core.engine import SupervisorCore
+from supervisor.core.types import (
+    CommandAction,
+    Direction,
+    Fault,
+    Gesture,
+    HandEvidence,
+    MotionCommand,
+    PersonEvidence,
+    Pose2D,
+    TickInputs,
+)
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+_EPS = 1e-9
+
+
+# --- the file format ------------------------------------------------------------------------
+
+
+class HandSpec(StrictModel):
+    """The operator's hand in a scenario step."""
+
+    gesture: Gesture = Field(description="Hand shape.")
+    confidence: float = Field(default=0.95, ge=0.0, le=1.0, description="Classifier confidence.")
+    direction: Direction | None = Field(default=None, description="Pointing direction.")
+    angle_deg: float | None = Field(default=None, ge=-360.0, le=360.0, description="Pointing angle.")
+
+    @model_validator(mode="after")
+    def _direction_for_pointing(self) -> HandSpec:
+        if self.gesture is Gesture.POINTING and self.direction is None:
+            raise ValueError("a pointing hand needs a direction (N NE E SE S SW W NW)")
+        return self
+
+    def evidence(self) -> HandEvidence:
+        return HandEvidence(self.gesture, self.confidence, self.direction, self.angle_deg)
+
+
+class PersonSpec(StrictModel):
+    """One person in view."""
+
+    distance_m: float = Field(ge=0.0, le=100.0, description="Distance from the camera.")
+    uncertainty_m: float = Field(default=0.0, ge=0.0, le=10.0, description="One standard deviation.")
+    track_id: int | None = Field(default=None, ge=0, description="Tracker id.")
+
+    def evidence(self) -> PersonEvidence:
+        return PersonEvidence(self.distance_m, self.uncertainty_m, self.track_id)
+
+
+class StepSpec(StrictModel):
+    """One step: only the keys given change the inputs."""
+
+    t: float = Field(ge=0.0, le=86400.0, description="Time of the step, seconds.")
+    reset: bool = Field(default=False, description="One reset request at this time.")
+    hand: HandSpec | None = Field(default=None, description="Hand in view; null: none.")
+    person: PersonSpec | None = Field(default=None, description="The one person in view; null: nobody.")
+    persons: list[PersonSpec] | None = Field(default=None, description="Everyone in view.")
+    fault: Fault | list[Fault] | None = Field(default=None, description="Active fault(s); null: none.")
+    frames: bool = Field(default=True, description="false: the camera stops delivering frames.")
+
+    @model_validator(mode="after")
+    def _one_person_key(self) -> StepSpec:
+        if {"person", "persons"} <= self.model_fields_set:
+            raise ValueError("give either person or persons, not both")
+        return self
+
+
+class ScenarioSpec(StrictModel):
+    """A whole scenario file."""
+
+    rate_hz: float = Field(default=30.0, gt=0.0, le=1000.0, description="Evidence frames per second.")
+    duration: float = Field(gt=0.0, le=86400.0, description="Seconds simulated.")
+    config: dict[str, Any] = Field(default_factory=dict, description="Config overrides.")
+    steps: list[StepSpec] = Field(default_factory=list, description="The timeline.")
+
+
+# --- the loaded timeline --------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Segment:
+    """Inputs from ``t`` until the next segment."""
+
+    t: float
+    hand: HandEvidence | None = None
+    persons: tuple[PersonEvidence, ...] = ()
+    faults: frozenset[Fault] = frozenset()
+    frames: bool = True
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: a piecewise-constant timeline of inputs."""
+
+    source: str
+    rate_hz: float
+    duration: float
+    segments: tuple[Segment, ...]
+    resets: tuple[float, ...] = ()
+    config: dict[str, Any] = field(default_factory=dict)
+    config_origins: Origins = field(default_factory=dict)
+
+    @cached_property
+    def _times(self) -> list[float]:
+        return [s.t for s in self.segments]
+
+    def frame_times(self) -> Iterator[float]:
+        """Every evidence frame time from 0 to ``duration`` inclusive."""
+        for k in range(self.frame_index(self.duration) + 1):
+            yield k / self.rate_hz
+
+    def frame_index(self, t: float) -> int:
+        """Index of the newest frame at or before ``t``."""
+        return math.floor(t * self.rate_hz + _EPS)
+
+    def segment_at(self, t: float) -> Segment:
+        """The inputs in force at ``t``."""
+        i = bisect.bisect_right(self._times, t + _EPS) - 1
+        return self.segments[max(i, 0)]
+
+    def inputs_at(self, t: float, odometry: Pose2D | None = None) -> TickInputs:
+        """The core's inputs at time ``t`` (the newest frame's evidence, the faults at ``t``).
+
+        A reset request is true for the ticks that see the first frame at or after the reset's
+        time, so a poller faster than the frame rate sees one short pulse (the core takes its
+        rising edge).
+        """
+        k = self.frame_index(t)
+        frame_t: float | None = k / self.rate_hz
+        seen = self.segment_at(k / self.rate_hz)
+        if not seen.frames:
+            frame_t = self._last_frame_before(seen)
+            seen = self.segment_at(frame_t) if frame_t is not None else Segment(0.0)
+        now = self.segment_at(t)
+        reset = any(math.ceil(r * self.rate_hz - _EPS) == k for r in self.resets)
+        return TickInputs(
+            evidence_t=frame_t,
+            hand=seen.hand,
+            persons=seen.persons,
+            faults=now.faults,
+            reset_requested=reset,
+            odometry=odometry,
+        )
+
+    def _last_frame_before(self, stalled: Segment) -> float | None:
+        # frames stopped at the first frames-false segment of this run of them
+        start = stalled
+        for seg in reversed(self.segments[: self.segments.index(stalled)]):
+            if seg.frames:
+                break
+            start = seg
+        k = math.ceil(start.t * self.rate_hz - _EPS) - 1
+        return k / self.rate_hz if k >= 0 else None
+
+
+def load_scenario(path: Path | str) -> Scenario:
+    """Read and validate a scenario file.
+
+    Raises:
+        ConfigError: the file is unusable; every message names file, line and YAML path.
+    """
+    doc = load_yaml_with_lines(path)
+    origins = doc.origins()
+    spec: ScenarioSpec = validate_model(ScenarioSpec, doc.data, origins, doc.source)
+    problems: list[tuple[tuple[str | int, ...], str]] = []
+    previous = 0.0
+    for i, step in enumerate(spec.steps):
+        if step.t < previous:
+            problems.append((("steps", i, "t"), f"{step.t} is earlier than the step before ({previous})"))
+        if step.t > spec.duration:
+            problems.append((("steps", i, "t"), f"{step.t} is after the end (duration {spec.duration})"))
+        previous = max(previous, step.t)
+    if problems:
+        raise ConfigError(located_messages(problems, origins, doc.source))
+    return Scenario(
+        source=doc.source,
+        rate_hz=spec.rate_hz,
+        duration=spec.duration,
+        segments=_segments(spec.steps),
+        resets=tuple(s.t for s in spec.steps if s.reset),
+        config=spec.config,
+        config_origins=doc.origins(("config",)),
+    )
+
+
+def _segments(steps: list[StepSpec]) -> tuple[Segment, ...]:
+    current = Segment(0.0)
+    out = [current]
+    for step in steps:
+        given = step.model_fields_set
+        hand = current.hand
+        if "hand" in given:
+            hand = step.hand.evidence() if step.hand is not None else None
+        persons = current.persons
+        if "person" in given:
+            persons = (step.person.evidence(),) if step.person is not None else ()
+        if "persons" in given:
+            persons = tuple(p.evidence() for p in step.persons or ())
+        faults = current.faults
+        if "fault" in given:
+            f = step.fault
+            faults = frozenset() if f is None else frozenset(f if isinstance(f, list) else [f])
+        frames = step.frames if "frames" in given else current.frames
+        current = Segment(step.t, hand, persons, faults, frames)
+        if out[-1].t == step.t:
+            out[-1] = current
+        else:
+            out.append(current)
+    return tuple(out)
+
+
+# --- running it -----------------------------------------------------------------------------
+
+
+def integrate(pose: Pose2D, linear: float, angular: float, dt: float) -> Pose2D:
+    """Ideal differential base: follow (linear, angular) exactly for ``dt`` seconds."""
+    if dt <= 0.0:
+        return pose
+    theta = pose.theta + angular * dt
+    if abs(angular) < 1e-9:
+        step = linear * dt
+        return Pose2D(pose.x + step * math.cos(pose.theta), pose.y + step * math.sin(pose.theta), theta)
+    radius = linear / angular
+    return Pose2D(
+        pose.x + radius * (math.sin(theta) - math.sin(pose.theta)),
+        pose.y - radius * (math.cos(theta) - math.cos(pose.theta)),
+        math.atan2(math.sin(theta), math.cos(theta)),
+    )
+
+
+def run_scenario(scenario: Scenario, config: SupervisorConfig) -> Iterator[dict[str, object]]:
+    """Run ``scenario`` through a fresh core; yield the ``simulate`` JSON objects.
+
+    One object per event (``transition``, ``command``, ``fault``, ``fault_cleared``,
+    ``latch_cleared``, ``reset``) and a final ``summary``.
+    """
+    core = SupervisorCore(config)
+    pose = Pose2D()
+    command = MotionCommand(CommandAction.ESTOP)
+    last_t = 0.0
+    counts = {"transition": 0, "command": 0}
+    for t in scenario.frame_times():
+        if command.action in (CommandAction.NAVIGATE, CommandAction.HOME):
+            pose = integrate(pose, command.linear, command.angular, t - last_t)
+        last_t = t
+        result = core.step(scenario.inputs_at(t, odometry=pose), t)
+        command = result.command
+        for event in result.events:
+            if event.kind in counts:
+                counts[event.kind] += 1
+            yield event.as_dict()
+    yield {
+        "kind": "summary",
+        "final_state": core.state.value,
+        "transitions": counts["transition"],
+        "commands": counts["command"],
+        "causes": list(core.latched_causes),
+        "pose": {"x": round(pose.x, 3), "y": round(pose.y, 3), "theta": round(pose.theta, 3)},
+    }
+
+
+__all__ = [
+    "ConfigError",
+    "Scenario",
+    "Segment",
+    "format_loc",
+    "integrate",
+    "load_scenario",
+    "run_scenario",
+]
