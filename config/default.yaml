@@ -95,32 +95,32 @@ proximity:
     human_uncertainty_m: 0.25      # Zd: person position uncertainty
     robot_uncertainty_m: 0.02      # Zr: robot position uncertainty
   camera:                          # pinhole model of the camera that sees people
-    image_width_px: 1280
+    image_width_px: 1280           # image size the intrinsics refer to (rescaled for other sizes)
     image_height_px: 720
     focal_length_px: null          # give this or horizontal_fov_deg (the other null)
-    horizontal_fov_deg: 60.0
-    mounting_height_m: null        # camera height above the floor; null: unknown
+    horizontal_fov_deg: 60.0       # horizontal field of view, used when focal_length_px is null
+    mounting_height_m: null        # camera height above the floor; enables the feet-on-floor cue
     pitch_deg: 0.0                 # downward tilt of the optical axis
   body:                            # adult body segment priors (joint centre to joint centre)
-    shoulder_width_m: 0.35
-    hip_width_m: 0.24
-    torso_length_m: 0.50
-    upper_arm_m: 0.29
-    forearm_m: 0.25
-    thigh_m: 0.42
-    shank_m: 0.41
-    eye_distance_m: 0.063
-    ear_distance_m: 0.15
-    scale_sigma: 0.07              # relative spread of body size between adults
-  estimator:
+    shoulder_width_m: 0.35         # left to right shoulder joint
+    hip_width_m: 0.24              # left to right hip joint
+    torso_length_m: 0.50           # mid-shoulders to mid-hips
+    upper_arm_m: 0.29              # shoulder to elbow
+    forearm_m: 0.25                # elbow to wrist
+    thigh_m: 0.42                  # hip to knee
+    shank_m: 0.41                  # knee to ankle
+    eye_distance_m: 0.063          # between the eye centres
+    ear_distance_m: 0.15           # ear to ear
+    scale_sigma: 0.07              # relative spread of body size between adults (shared by all cues)
+  estimator:                       # how landmarks become a distance (supervisor/proximity/distance.py)
     min_landmark_score: 0.5        # a landmark counts when min(visibility, presence) reaches this
     pixel_noise_px: 2.0            # landmark position noise, one sigma
     min_foreshortening: 0.35       # segments seen shorter than this fraction are not used
   tracking:                        # per-person Kalman tracking of the distance
-    process_accel_mps2: 2.0
-    max_coast_s: 0.5               # a person not seen this long is dropped
-    gate_sigma: 4.0
-    max_image_jump: 0.5            # in bounding-box heights per frame
+    process_accel_mps2: 2.0        # random acceleration of a person (process noise)
+    max_coast_s: 0.5               # a person not seen this long is dropped; until then it coasts
+    gate_sigma: 4.0                # farther than this many sigmas: outlier (nearer: believed at once)
+    max_image_jump: 0.5            # largest move between frames, in bounding-box heights, of one person
 
 # --- perception section: see supervisor/config/perception.py ---
 perception:
