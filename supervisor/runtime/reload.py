@@ -27,11 +27,11 @@ log = logging.getLogger(__name__)
 SAFE_STATES = frozenset({State.IDLE, State.ESTOP})
 
 # settings that only take effect on a restart: the bus, the source and models, the daemon's
-# own endpoints. A reload that changes them is refused rather than applied halfway.
+# own endpoints (the loop applies control.rate_hz itself). A reload that changes them is
+# refused rather than applied halfway.
 RESTART_ONLY_PREFIXES = (
     "can.",
     "perception.",
-    "control.rate_hz",
     "daemon.socket.",
     "daemon.metrics.",
     "daemon.journal.",
