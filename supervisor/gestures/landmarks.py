@@ -108,6 +108,13 @@ class HandLandmarks:
         result: FloatArray = self.image[:, :2] * scale
         return result
 
+    @property
+    def image_px3(self) -> FloatArray:
+        """(21, 3) image landmarks in pixels, z scaled by the width as MediaPipe scales it like x."""
+        scale = np.array([self.image_width, self.image_height, self.image_width], dtype=np.float64)
+        result: FloatArray = self.image * scale
+        return result
+
     def bbox_px(self) -> tuple[float, float, float, float]:
         """Bounding box ``(x, y, w, h)`` of the image landmarks in pixels."""
         px = self.image_px

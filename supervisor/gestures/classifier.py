@@ -1,0 +1,225 @@
+"""Rotation-invariant hand-shape classifier: landmarks in, gesture and a meaningful confidence out.
+
+How it decides (every threshold is hand-set, interpretable and listed in :class:`ClassifierParams`;
+the features are described in :mod:`supervisor.gestures.features`):
+
+1. Each finger gets a fuzzy *membership* in "extended" and in "folded" from its curl (the sum of
+   its joint flexion angles in 3D): logistic steps below ``finger_extended_below_deg`` and above
+   ``finger_folded_above_deg``. Between the two borders a finger is neither (a half-bent finger,
+   as in an "O"), which makes every template score low.
+2. The thumb likewise, from its *reach* (how far its tip sticks out beyond the index MCP across
+   the palm, plus how far it is from the nearest finger joint): a folded thumb lies on the
+   fingers or the palm, an extended one is out and free.
+3. "Thumb up" compares the thumb's direction in the image (pixels) with image up: within
+   ``thumb_up_tolerance_deg`` of vertical. This is the one shape decision that depends on image
+   orientation, on purpose: a thumbs-up turned upside down is a thumbs-down, which is
+   ``unknown``; so is a thumb held sideways.
+4. Every gesture is a template of required states (open palm: all five extended; fist: all
+   folded; thumbs up: fingers folded, thumb extended and up; pointing: index extended, the other
+   fingers and the thumb folded, and the index not aimed at the camera (its image length at least
+   ``index_in_plane_ratio`` palm lengths, else it has no image direction); peace: index and
+   middle extended, ring, pinky and thumb folded). A template's score is the product of the
+   memberships it requires.
+5. The best template wins when its score is at least ``min_score``; otherwise the hand is
+   ``unknown`` (OK sign, three or four fingers, call-me, I-love-you, thumbs down, pinch, ...).
+   Each extended/folded pair sums to at most 1 and any two templates differ in at least one
+   finger, so at most one template can score above 0.5: with ``min_score >= 0.5`` the decision
+   never depends on a tie.
+6. A hand whose palm is shorter than ``min_palm_px`` pixels in the image is ``unknown``: the
+   landmark model's answer for a hand that small is not reliable.
+
+Confidence is the winning template's score: near 1 only when *every* finger is clearly in its
+required state, falling towards ``min_score`` as any finger nears a border. For ``unknown`` it
+is ``1 - best score`` (how clearly the hand is none of the five). Left and right hands are
+treated alike: nothing depends on handedness, and every feature is unchanged by mirroring.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from supervisor.core.types import Direction, Gesture
+from supervisor.gestures.direction import angular_distance_deg
+from supervisor.gestures.features import HandFeatures, compute_features
+from supervisor.gestures.landmarks import HandLandmarks, Landmark
+
+_EXTENDED = True
+_FOLDED = False
+
+# Required (index, middle, ring, pinky, thumb) states per gesture.
+_TEMPLATES: dict[Gesture, tuple[bool, bool, bool, bool, bool]] = {
+    Gesture.OPEN_PALM: (_EXTENDED, _EXTENDED, _EXTENDED, _EXTENDED, _EXTENDED),
+    Gesture.FIST: (_FOLDED, _FOLDED, _FOLDED, _FOLDED, _FOLDED),
+    Gesture.THUMBS_UP: (_FOLDED, _FOLDED, _FOLDED, _FOLDED, _EXTENDED),
+    Gesture.POINTING: (_EXTENDED, _FOLDED, _FOLDED, _FOLDED, _FOLDED),
+    Gesture.PEACE: (_EXTENDED, _EXTENDED, _FOLDED, _FOLDED, _FOLDED),
+}
+
+
+@dataclass(frozen=True, slots=True)
+class ClassifierParams:
+    """Thresholds of the classifier: borders of logistic steps, each with a width.
+
+    "Extended" and "folded" have separate borders with an ambiguous band between them, so a
+    half-bent finger (an "O" shape) is neither and the hand ends up ``unknown``. Each pair
+    satisfies extended + folded <= 1, so at most one template can score above 0.5.
+
+    The defaults were set by hand from the geometry (a straight finger curls about 20-60°, a
+    curled one 150-250°, a thumb lying on the fingers reaches below 0.4 palm lengths, an
+    extended one 0.7-1.8) and checked against the development photographs, where no extended
+    finger curls more than 63° and no curled one less than 122° (apart from detector failures).
+    """
+
+    finger_extended_below_deg: float = 90.0  # curl below this: extended
+    finger_folded_above_deg: float = 120.0  # curl above this: folded
+    curl_width_deg: float = 7.0
+    thumb_reach_extended: float = 0.62  # thumb_out + thumb_gap, palm lengths
+    thumb_reach_folded: float = 0.5
+    thumb_reach_width: float = 0.03
+    thumb_up_tolerance_deg: float = 50.0  # from image vertical
+    thumb_up_width_deg: float = 6.0
+    index_in_plane_ratio: float = 0.4  # pointing: index image length / palm image length
+    index_in_plane_width: float = 0.06
+    min_palm_px: float = 20.0  # smaller hands are unknown
+    min_score: float = 0.5  # below: unknown (must be >= 0.5, see the module docstring)
+
+    def __post_init__(self) -> None:
+        if not 0.5 <= self.min_score <= 1.0:
+            raise ValueError(f"ClassifierParams.min_score: expected 0.5..1, got {self.min_score}")
+        widths = ("curl_width_deg", "thumb_reach_width", "thumb_up_width_deg",
+                  "index_in_plane_width")
+        for name in widths:
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"ClassifierParams.{name}: expected > 0")
+        for low, high in (
+            ("finger_extended_below_deg", "finger_folded_above_deg"),
+            ("thumb_reach_folded", "thumb_reach_extended"),
+        ):
+            if getattr(self, low) > getattr(self, high):
+                raise ValueError(f"ClassifierParams.{low}: must not exceed {high}")
+
+
+DEFAULT_PARAMS = ClassifierParams()
+
+
+@dataclass(frozen=True, slots=True)
+class Memberships:
+    """Fuzzy states of index, middle, ring, pinky and thumb, and of the two image directions."""
+
+    extended: tuple[float, float, float, float, float]
+    folded: tuple[float, float, float, float, float]
+    thumb_up: float
+    index_in_plane: float
+
+
+@dataclass(frozen=True, slots=True)
+class GestureResult:
+    """What the classifier makes of one hand.
+
+    Attributes:
+        gesture: the recognised gesture, ``UNKNOWN`` for any other shape.
+        confidence: 0..1, see the module docstring.
+        angle_deg: pointing only: index direction in the image, CCW from image right (N = 90).
+        direction: pointing only: the 8-sector ``Direction`` of ``angle_deg`` (no hysteresis; see
+            :class:`supervisor.gestures.direction.DirectionTracker` for streams).
+        scores: every template's score, for diagnostics.
+        memberships: fuzzy extended/folded state of every finger and the thumb direction.
+        features: the measured geometry.
+    """
+
+    gesture: Gesture
+    confidence: float
+    angle_deg: float | None = None
+    direction: Direction | None = None
+    scores: tuple[tuple[Gesture, float], ...] = ()
+    memberships: Memberships | None = None
+    features: HandFeatures | None = None
+
+
+def _logistic(x: float) -> float:
+    if x >= 0:
+        return 1.0 / (1.0 + math.exp(-x))
+    e = math.exp(x)
+    return e / (1.0 + e)
+
+
+def memberships(features: HandFeatures, params: ClassifierParams = DEFAULT_PARAMS) -> Memberships:
+    """Fuzzy "extended" and "folded" of every finger and the thumb, and "thumb up in the image"."""
+    shape = features.shape
+    width = params.curl_width_deg
+    extended = [_logistic((params.finger_extended_below_deg - c) / width) for c in shape.curl_deg]
+    folded = [_logistic((c - params.finger_folded_above_deg) / width) for c in shape.curl_deg]
+    reach, reach_w = shape.thumb_reach, params.thumb_reach_width
+    extended.append(_logistic((reach - params.thumb_reach_extended) / reach_w))
+    folded.append(_logistic((params.thumb_reach_folded - reach) / reach_w))
+    off_vertical = angular_distance_deg(features.thumb_angle_deg, 90.0)
+    thumb_up = _logistic((params.thumb_up_tolerance_deg - off_vertical) / params.thumb_up_width_deg)
+    in_plane = _logistic(
+        (features.index_length_ratio - params.index_in_plane_ratio) / params.index_in_plane_width
+    )
+    return Memberships(
+        extended=(extended[0], extended[1], extended[2], extended[3], extended[4]),
+        folded=(folded[0], folded[1], folded[2], folded[3], folded[4]),
+        thumb_up=thumb_up,
+        index_in_plane=in_plane,
+    )
+
+
+def classify_features(
+    features: HandFeatures, params: ClassifierParams = DEFAULT_PARAMS
+) -> GestureResult:
+    """Classify measured features (see the module docstring for the rule)."""
+    member = memberships(features, params)
+    scores: list[tuple[Gesture, float]] = []
+    for gesture, template in _TEMPLATES.items():
+        score = 1.0
+        for required, ext, fold in zip(template, member.extended, member.folded, strict=True):
+            score *= ext if required else fold
+        if gesture is Gesture.THUMBS_UP:
+            score *= member.thumb_up
+        elif gesture is Gesture.POINTING:
+            score *= member.index_in_plane
+        scores.append((gesture, score))
+    best, best_score = max(scores, key=lambda item: item[1])
+    gesture, confidence = best, best_score
+    if best_score < params.min_score:
+        gesture, confidence = Gesture.UNKNOWN, 1.0 - best_score
+    pointing = gesture is Gesture.POINTING
+    angle = features.index_angle_deg if pointing else None
+    return GestureResult(
+        gesture=gesture,
+        confidence=confidence,
+        angle_deg=angle,
+        direction=Direction.from_angle(angle) if angle is not None else None,
+        scores=tuple(scores),
+        memberships=member,
+        features=features,
+    )
+
+
+def classify_hand(
+    landmarks: HandLandmarks, params: ClassifierParams = DEFAULT_PARAMS
+) -> GestureResult:
+    """Classify one hand.
+
+    Args:
+        landmarks: one detected hand (image and world landmarks).
+        params: thresholds; the defaults are the measured ones.
+
+    Returns:
+        The gesture, its confidence and, for pointing, the angle and the 8-sector direction. A
+        hand too small to judge or with degenerate landmarks (no palm to measure against) is
+        ``unknown`` with confidence 0 and no features: never an error, never a command.
+    """
+    px = landmarks.image_px
+    palm_px = float(np.linalg.norm(px[Landmark.MIDDLE_MCP] - px[Landmark.WRIST]))
+    if palm_px < params.min_palm_px:
+        return GestureResult(Gesture.UNKNOWN, 0.0)
+    try:
+        features = compute_features(landmarks)
+    except ValueError:
+        return GestureResult(Gesture.UNKNOWN, 0.0)
+    return classify_features(features, params)
