@@ -15,7 +15,8 @@
    people sit behind him. PoseLandmarker in VIDEO mode, every person tracked by the Kalman
    distance tracker; the operator is the largest person (bounding-box area) of each frame. The
    Spearman correlation between frame index and the operator's smoothed distance must be
-   strongly negative.
+   strongly negative. The same detections are tracked once more with every third frame and a
+   10-frame gap removed, to show the tracker bridging missed detections.
 
 The pose landmarker runs through the project's perception edge with lowered score thresholds
 (``--min-confidence``, default 0.2): at MediaPipe's default 0.5 the lite model misses five of the
@@ -33,6 +34,7 @@ import csv
 import json
 import os
 import sys
+import time
 from dataclasses import dataclass
 from itertools import combinations
 from pathlib import Path
@@ -133,6 +135,25 @@ def evaluate_photos(
     return results
 
 
+def operator_distances(
+    per_frame: list[tuple[float, tuple[PersonObservation, ...]]], cfg: ProximityConfig
+) -> tuple[list[int], list[float]]:
+    """Track everyone; per frame with someone seen, the largest person's smoothed distance."""
+    tracker = DistanceTracker(cfg.tracking)
+    frames: list[int] = []
+    smoothed: list[float] = []
+    for index, (t, observations) in enumerate(per_frame):
+        seen = [p for p in tracker.update(observations, t) if not p.coasting]
+        if seen:
+            frames.append(index)
+            smoothed.append(max(seen, key=lambda p: p.bbox[2] * p.bbox[3]).distance_m)
+    return frames, smoothed
+
+
+def _rho(frames: list[int], values: list[float]) -> float:
+    return float(spearmanr(frames, values, nan_policy="omit").statistic) if len(frames) > 2 else float("nan")
+
+
 def evaluate_walking(
     data: Path, model: Path, pose_cfg: PoseConfig, cfg: ProximityConfig, fov_deg: float
 ) -> dict[str, object]:
@@ -140,46 +161,46 @@ def evaluate_walking(
     if not capture.isOpened():
         raise SystemExit(f"{data / WALKING_CLIP}: cannot open the video")
     fps = capture.get(cv2.CAP_PROP_FPS) or 30.0
-    tracker = DistanceTracker(cfg.tracking)
-    frames: list[int] = []
-    smoothed: list[float] = []
-    raw: list[float] = []
-    people_per_frame: list[int] = []
-    index = 0
+    per_frame: list[tuple[float, tuple[PersonObservation, ...]]] = []
+    stage_s: list[float] = []  # pose landmarker + distance estimate, per frame
     edge = PoseLandmarkerEdge(model, pose_cfg, RunMode.VIDEO)
     try:
         while True:
             ok, image = capture.read()
             if not ok:
                 break
+            index = len(per_frame)
             frame = Frame(np.asarray(image, dtype=np.uint8), index / fps, index)
+            start = time.perf_counter()
             observations = observe_people(
                 edge.detect(frame), camera_for(frame.width, frame.height, fov_deg), cfg
             )
-            tracked = tracker.update(observations, frame.t_capture)
-            people_per_frame.append(len(observations))
-            seen = [p for p in tracked if not p.coasting]
-            if seen:
-                operator = max(seen, key=lambda p: p.bbox[2] * p.bbox[3])
-                frames.append(index)
-                smoothed.append(operator.distance_m)
-                best = most_prominent(observations)
-                raw.append(best.estimate.distance_m if best else float("nan"))
-            index += 1
+            stage_s.append(time.perf_counter() - start)
+            per_frame.append((frame.t_capture, observations))
     finally:
         edge.close()
         capture.release()
-    rho_smoothed = float(spearmanr(frames, smoothed).statistic) if len(frames) > 2 else float("nan")
-    rho_raw = float(spearmanr(frames, raw, nan_policy="omit").statistic) if len(frames) > 2 else float("nan")
+    frames, smoothed = operator_distances(per_frame, cfg)
+    raw = [
+        best.estimate.distance_m if (best := most_prominent(obs)) else float("nan") for _, obs in per_frame
+    ]
+    # Missed detections: every third frame without anyone, and a 10-frame gap mid-clip.
+    dropped = [
+        (t, () if i % 3 == 2 or 60 <= i < 70 else obs) for i, (t, obs) in enumerate(per_frame)
+    ]
+    frames_dropped, smoothed_dropped = operator_distances(dropped, cfg)
     return {
-        "frames": index,
+        "frames": len(per_frame),
         "frames_with_operator": len(frames),
-        "max_people_in_frame": max(people_per_frame, default=0),
-        "spearman_rho": rho_smoothed,
-        "spearman_rho_raw": rho_raw,
+        "max_people_in_frame": max((len(obs) for _, obs in per_frame), default=0),
+        "spearman_rho": _rho(frames, smoothed),
+        "spearman_rho_raw": _rho(list(range(len(raw))), raw),
+        "spearman_rho_with_dropouts": _rho(frames_dropped, smoothed_dropped),
         "first_distance_m": smoothed[0] if smoothed else None,
         "last_distance_m": smoothed[-1] if smoothed else None,
         "distances_m": [round(d, 3) for d in smoothed],
+        "pose_stage_ms_p50": float(np.percentile(stage_s, 50) * 1000.0) if stage_s else None,
+        "pose_stage_ms_p99": float(np.percentile(stage_s, 99) * 1000.0) if stage_s else None,
     }
 
 
@@ -250,7 +271,9 @@ def main(argv: list[str] | None = None) -> int:
             f"walking clip: {w['frames_with_operator']}/{w['frames']} frames with the operator, up to "
             f"{w['max_people_in_frame']} people; smoothed distance {w['first_distance_m']:.2f} m -> "
             f"{w['last_distance_m']:.2f} m; Spearman rho {w['spearman_rho']:.3f} "
-            f"(raw per-frame {w['spearman_rho_raw']:.3f})"
+            f"(raw per-frame {w['spearman_rho_raw']:.3f}, with dropped detections "
+            f"{w['spearman_rho_with_dropouts']:.3f}); pose+distance per frame "
+            f"p50 {w['pose_stage_ms_p50']:.1f} ms, p99 {w['pose_stage_ms_p99']:.1f} ms"
         )
     return 0
 

@@ -48,6 +48,8 @@ def test_walking_man_comes_closer(report: dict[str, Any]) -> None:
     assert walking["frames"] == 144
     assert walking["frames_with_operator"] >= 140
     assert walking["spearman_rho"] <= -0.8
+    # the tracker bridges missed detections (every third frame and a 10-frame gap removed)
+    assert walking["spearman_rho_with_dropouts"] <= -0.8
     # "roughly 20 % closer over the clip"
     ratio = walking["last_distance_m"] / walking["first_distance_m"]
     assert 0.65 <= ratio <= 0.9
