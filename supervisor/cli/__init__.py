@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "journal": "journal",
     "models": "models",
     "detect": "detect",
+    "replay": "replay",
 }
 
 

@@ -119,6 +119,8 @@ class FrameSource:
 
     name: str = "source"
     live: bool = False
+    nominal_fps: float | None = None  # frames per second the source claims, if it says
+    frame_count: int | None = None  # frames in a finite source, if known
 
     def read(self) -> Frame | None:
         """Block until the next frame; ``None`` when a finite source is exhausted.
@@ -175,6 +177,9 @@ class CaptureSource(FrameSource):
             raise SourceError(self._open_error(spec, native))
         self._cap: cv2.VideoCapture | None = cap
         self._fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
+        self.nominal_fps = self._fps or None
+        count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+        self.frame_count = None if self.live or count <= 0 else count
 
     @staticmethod
     def _open_error(spec: SourceSpec, native: Sequence[str]) -> str:
@@ -246,6 +251,8 @@ class ImageFolderSource(FrameSource):
         self._mirror = mirror
         self._interval = interval_s
         self._index = 0
+        self.nominal_fps = 1.0 / interval_s
+        self.frame_count = len(self._files)
 
     @property
     def files(self) -> tuple[Path, ...]:
