@@ -1,0 +1,415 @@
+"""The daemon, two simulated drives and a bus recorder as separate processes on a real vcan0.
+
+Processes: ``gesture-supervisor run`` (the daemon, scenario source), two ``hil.drive_sim``
+drives (nodes 1 and 2), and the recorder (a python-can socket in this test process that also
+plays the operator panel and the fuzzer). Everything is checked from the recorded frames,
+decoded with the project's codecs (``config/supervisor.dbc``, the fixed PDO mapping).
+
+No timing assertions beyond "within 10x the configured timeout": inside the TCG VM Python runs
+about 15x slower than on the host (see hil/README.md). The rig's timeouts are loosened to match.
+"""
+
+from __future__ import annotations
+
+import random
+import signal
+import time
+from collections.abc import Iterator, Sequence
+from functools import partial
+from typing import TYPE_CHECKING, TypeVar
+
+import can
+import pytest
+from vcan_support import (
+    DRIVE_TIMEOUT_S,
+    STATE_TIMEOUT_S,
+    CanTarget,
+    Recorder,
+    Rig,
+    Stamped,
+    set_link,
+    wait_until,
+)
+
+if TYPE_CHECKING:
+    from supervisor.actuation.supervisor_frames import HeartbeatFields
+
+V = TypeVar("V")
+pytestmark = [pytest.mark.vcan, pytest.mark.slow]
+
+NO_HAND = {"hand": None}
+POINT_N = {"hand": {"gesture": "pointing", "direction": "N", "confidence": 0.95}}
+OPEN_PALM = {"hand": {"gesture": "open_palm", "confidence": 0.95}}
+LONG = 600.0  # scenario duration for tests that end the daemon themselves
+
+
+@pytest.fixture
+def rig(vcan: CanTarget, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
+    recorder = Recorder(vcan)
+    rig = Rig(vcan, recorder, tmp_path_factory.mktemp("rig"))
+    try:
+        yield rig
+    finally:
+        rig.stop_all()
+        recorder.close()
+        print(rig.report())  # shown by pytest when the test failed
+
+
+def _runs(values: Sequence[V]) -> list[V]:
+    """Consecutive duplicates collapsed: [a, a, b, a] -> [a, b, a]."""
+    out: list[V] = []
+    for value in values:
+        if not out or out[-1] != value:
+            out.append(value)
+    return out
+
+
+def _is_subsequence(needle: Sequence[object], hay: Sequence[object]) -> bool:
+    it = iter(hay)
+    return all(any(x == y for y in it) for x in needle)
+
+
+def _states(beats: Sequence[Stamped[HeartbeatFields]]) -> list[str]:
+    return [str(b.value.state) for b in beats]
+
+
+# --------------------------------------------------------------------------------------------
+
+
+def test_scenario_drives_the_expected_frame_sequence(rig: Rig) -> None:
+    from supervisor.actuation.cia402 import Controlword, DriveState
+    from supervisor.actuation.kinematics import BaseGeometry
+    from supervisor.actuation.supervisor_frames import Cause
+
+    rig.start_drives()
+    scenario = rig.write_scenario(
+        [
+            {"t": 0.0, **NO_HAND},
+            {"t": 1.0, "reset": True},
+            {"t": 2.0, **POINT_N},  # held 1 s -> executing, forward at 0.3 m/s (default map)
+            {"t": 6.0, **NO_HAND},  # hand lost -> controlled stop back to idle
+            {"t": 8.0, **OPEN_PALM},  # -> e-stop, latched
+            {"t": 8.5, **NO_HAND},
+        ],
+        duration=10.0,
+    )
+    daemon = rig.start_daemon(scenario)
+    latched = rig.wait_heartbeat(
+        lambda h: h.state == "estop" and h.cause == Cause.ESTOP_GESTURE, "e-stop from the open palm"
+    )
+    if daemon.alive:  # a finite scenario may end the daemon by itself; else end it as systemd would
+        time.sleep(1.0)
+        daemon.signal(signal.SIGTERM)
+    assert daemon.wait(60) == 0, daemon.tail()
+
+    # the supervisor's view: boot latched, reset to idle, confirm, execute, stop, e-stop
+    beats = rig.heartbeats()
+    assert beats[0].value.state == "estop" and beats[0].value.cause == Cause.STARTUP
+    states = _runs(_states(beats))
+    assert _is_subsequence(["estop", "idle", "confirming", "executing", "idle", "estop"], states), states
+    assert "executing" not in states[states.index("executing") + 1 :], states
+
+    forward = BaseGeometry.from_config(rig.can_cfg).wheel_velocities(0.3, 0.0)
+    estop_frames = rig.estops(since=latched.t - 5.0)
+    assert estop_frames, "no EStop frame after the open palm"
+    first_estop_t = min(
+        f.t for f in rig.estops() if f.t > beats[0].t + 1.0 and f.value.cause == Cause.ESTOP_GESTURE
+    )
+    for index, node in enumerate(rig.nodes):
+        rpdos = rig.rpdos(node)
+        words = [r.value.controlword for r in rpdos]
+        # frame by frame, repeats collapsed: disabled while latched and idle, the power-up
+        # sequence only when motion is allowed, quick stop then disable, disabled while latched,
+        # and on SIGTERM the shutdown quick stop
+        expected = [
+            Controlword.DISABLE_VOLTAGE,
+            Controlword.SHUTDOWN,
+            Controlword.SWITCH_ON,
+            Controlword.ENABLE_OPERATION,
+            Controlword.QUICK_STOP,
+            Controlword.DISABLE_VOLTAGE,
+        ]
+        got = _runs(words)
+        assert got in (expected, [*expected, Controlword.QUICK_STOP]), f"node {node}: {[hex(w) for w in got]}"
+        moving = [r for r in rpdos if r.value.target_velocity != 0]
+        assert moving, f"node {node}: no target velocity was ever sent"
+        assert {r.value.controlword for r in moving} == {Controlword.ENABLE_OPERATION}
+        assert {r.value.target_velocity for r in moving} == {forward[index]}, f"node {node}"
+        assert all(r.t < first_estop_t for r in moving), "motion after the e-stop"
+        # the drive confirmed: enabled before it got a velocity, then quick stop, then disabled
+        tpdo_states = _runs([s.value[0] for s in rig.tpdo1s(node)])
+        assert _is_subsequence(
+            [
+                DriveState.SWITCH_ON_DISABLED,
+                DriveState.OPERATION_ENABLED,
+                DriveState.QUICK_STOP_ACTIVE,
+                DriveState.SWITCH_ON_DISABLED,
+            ],
+            tpdo_states,
+        ), f"node {node}: {tpdo_states}"
+        first_enabled_t = next(s.t for s in rig.tpdo1s(node) if s.value[0] == DriveState.OPERATION_ENABLED)
+        assert moving[0].t > first_enabled_t, "velocity sent before the drive reported operation enabled"
+    # motion only while the supervisor said so
+    during = [b for b in beats if moving[0].t <= b.t <= moving[-1].t]
+    assert during and all(b.value.state == "executing" and b.value.motion_allowed for b in during)
+
+
+def test_sigkill_of_the_daemon_stops_both_drives_by_themselves(rig: Rig) -> None:
+    from supervisor.actuation.cia402 import DriveState
+
+    drives = rig.start_drives()
+    daemon = rig.start_daemon(
+        rig.write_scenario([{"t": 0.0, **NO_HAND}, {"t": 1.0, "reset": True}, {"t": 2.0, **POINT_N}], LONG)
+    )
+
+    def both_moving() -> bool:
+        return all(
+            any(
+                s.value[0] == DriveState.OPERATION_ENABLED and s.value[1].velocity_actual > 0
+                for s in rig.tpdo1s(n)
+            )
+            for n in rig.nodes
+        )
+
+    wait_until(both_moving, 2 * STATE_TIMEOUT_S, "both drives moving")
+    killed_at = time.time()
+    daemon.signal(signal.SIGKILL)
+    assert daemon.wait(30) == -signal.SIGKILL
+
+    def stopped(node: int) -> object:
+        after = rig.tpdo1s(node, since=killed_at)
+        return next(
+            (s for s in after if s.value[0] == DriveState.FAULT and s.value[1].velocity_actual == 0), None
+        )
+
+    for node in rig.nodes:
+        wait_until(
+            partial(stopped, node),
+            10 * DRIVE_TIMEOUT_S + STATE_TIMEOUT_S,
+            f"drive {node} stopped in fault",
+        )
+        after = rig.tpdo1s(node, since=killed_at)
+        left_enabled = next(s for s in after if s.value[0] != DriveState.OPERATION_ENABLED)
+        # a controlled stop (quick stop, then fault), within 10x its own timeout (TCG VM)
+        assert left_enabled.value[0] in (DriveState.QUICK_STOP_ACTIVE, DriveState.FAULT_REACTION_ACTIVE)
+        assert left_enabled.t - killed_at < 10 * DRIVE_TIMEOUT_S
+        assert drives[node].alive, drives[node].tail()
+    assert not rig.rpdos(rig.nodes[0], since=killed_at + 0.5), "someone still commands the drive"
+
+
+@pytest.mark.parametrize(
+    ("signum", "cause_name", "fault_name"),
+    [
+        (signal.SIGUSR2, "DRIVE_HEARTBEAT_LOST", "drive_heartbeat_lost"),  # the drive stops its heartbeat
+        (signal.SIGUSR1, "DRIVE_FAULT", "drive_fault"),  # the drive raises a fault (EMCY + fault bit)
+    ],
+    ids=["heartbeat_lost", "drive_fault"],
+)
+def test_a_failing_drive_latches_estop_while_moving(
+    rig: Rig, signum: int, cause_name: str, fault_name: str
+) -> None:
+    from supervisor.actuation.supervisor_frames import Cause
+    from supervisor.core.types import Fault
+
+    drives = rig.start_drives()
+    daemon = rig.start_daemon(
+        rig.write_scenario([{"t": 0.0, **NO_HAND}, {"t": 1.0, "reset": True}, {"t": 2.0, **POINT_N}], LONG)
+    )
+    rig.wait_heartbeat(lambda h: h.state == "executing" and h.motion_allowed, "executing")
+    wait_until(
+        lambda: any(r.value.target_velocity != 0 for r in rig.rpdos(rig.nodes[0])), STATE_TIMEOUT_S, "motion"
+    )
+    failing = rig.nodes[1]
+    injected_at = time.time()
+    drives[failing].signal(signum)
+    beat = rig.wait_heartbeat(
+        lambda h: h.state == "estop", "e-stop after the drive failed", since=injected_at
+    )
+    assert beat.value.latched and not beat.value.motion_allowed
+    assert beat.value.cause == Cause[cause_name], beat.value
+    assert Fault(fault_name) in beat.value.faults, beat.value
+    estops = [e for e in rig.estops(since=injected_at) if e.value.cause == Cause[cause_name]]
+    assert estops, "no EStop frame with the cause"
+    # from the tick that decided the e-stop on (its EStop frame goes first), no motion to any drive
+    for node in rig.nodes:
+        assert all(r.value.target_velocity == 0 for r in rig.rpdos(node, since=estops[0].t)), f"node {node}"
+    if fault_name == "drive_fault":
+        emcy = rig.recorder.frames([0x080 + failing], since=injected_at)
+        assert emcy and bytes(emcy[0].data[:2]) != b"\x00\x00", "no EMCY with an error code"
+    time.sleep(2.0)
+    assert daemon.alive, daemon.tail()
+    assert rig.heartbeats()[-1].value.state == "estop"
+
+
+def test_link_down_latches_bus_error_and_stays_latched_after_link_up(rig: Rig) -> None:
+    from supervisor.actuation.supervisor_frames import Cause
+
+    rig.start_drives()
+    daemon = rig.start_daemon(rig.write_scenario([{"t": 0.0, **NO_HAND}, {"t": 1.0, "reset": True}], LONG))
+    rig.wait_heartbeat(lambda h: h.state == "idle", "idle after the scripted reset")
+
+    try:
+        set_link(rig.target.channel, up=False)
+    except PermissionError:
+        pytest.skip("setting the link down needs CAP_NET_ADMIN (root; the VM runs the suite as root)")
+    try:
+        time.sleep(3.0)
+        assert daemon.alive, daemon.tail()
+    finally:
+        set_link(rig.target.channel, up=True)
+    up_at = time.time()
+    first = rig.wait_heartbeat(lambda h: True, "heartbeats again after link up", since=up_at)
+    assert first.value.state == "estop" and first.value.latched
+    assert first.value.cause == Cause.BUS_ERROR, first.value
+    assert "bus_error" in daemon.log(), daemon.tail()
+    # the bus is fine again, drives recover (fault reset while latched): still latched
+    time.sleep(5.0)
+    assert daemon.alive, daemon.tail()
+    later = rig.heartbeats(since=up_at)
+    assert later[-1].t > up_at + 4.0
+    assert all(b.value.state == "estop" and b.value.latched for b in later), _states(later)
+    # ... until the operator resets, once nothing is faulty any more
+    rig.wait_heartbeat(lambda h: not h.faults, "no active faults after link up", since=up_at)
+    pressed_at = time.time()
+    rig.press_reset()
+    rig.wait_heartbeat(
+        lambda h: h.state == "idle" and not h.latched, "idle after the reset", since=pressed_at
+    )
+
+
+# ids the drives listen to (NMT, SYNC, their RPDOs and SDO requests): a forged command addressed to
+# a drive is the drive's problem, not the supervisor's; leaving them out also means every RPDO on
+# the bus is the daemon's.
+def _drive_inbound_ids(nodes: Sequence[int]) -> set[int]:
+    ids = {0x000, 0x080}
+    for node in nodes:
+        ids |= {base + node for base in (0x200, 0x300, 0x400, 0x500, 0x600)}
+    return ids
+
+
+def _fuzz_frames(rig: Rig, count: int, seed: int) -> list[can.Message]:
+    rng = random.Random(seed)
+    excluded = _drive_inbound_ids(rig.nodes)
+    frames: list[can.Message] = []
+    while len(frames) < count:
+        extended = rng.random() < 0.1
+        arbitration_id = rng.getrandbits(29 if extended else 11)
+        if not extended and arbitration_id in excluded:
+            continue
+        data = bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 8)))
+        if not extended and arbitration_id == rig.codec.reset_id:
+            checked = rig.codec.decode_reset(data)
+            if checked is not None and checked.crc_ok:
+                continue  # a valid ResetRequest is not fuzz
+        remote = rng.random() < 0.03
+        frames.append(
+            can.Message(
+                arbitration_id=arbitration_id,
+                is_extended_id=extended,
+                is_remote_frame=remote,
+                data=b"" if remote else data,
+                dlc=len(data),
+            )
+        )
+    # a share aimed at what the daemon reads: panel, heartbeats, TPDOs, EMCY of both drives
+    targets = [rig.codec.reset_id] + [base + n for n in rig.nodes for base in (0x080, 0x180, 0x280, 0x700)]
+    for i in range(0, count, 4):
+        arbitration_id = rng.choice(targets)
+        data = bytes(rng.getrandbits(8) for _ in range(rng.choice((1, 4, 7, 8))))
+        checked = rig.codec.decode_reset(data) if arbitration_id == rig.codec.reset_id else None
+        if checked is None or not checked.crc_ok:
+            frames[i] = can.Message(arbitration_id=arbitration_id, data=data, is_extended_id=False)
+    return frames
+
+
+def test_can_fuzz_causes_no_motion_no_crash_no_reset(rig: Rig) -> None:
+    from supervisor.actuation.cia402 import Controlword, DriveState
+
+    rig.start_drives()
+    daemon = rig.start_daemon(rig.write_scenario([{"t": 0.0, **NO_HAND}], LONG))  # boots latched
+    start = time.time()
+    for msg in _fuzz_frames(rig, 3000, seed=20261212):
+        rig.recorder.send_message(msg)  # from the recorder's socket: fuzz is not in the recording
+    fuzz_end = time.time()
+    rig.wait_heartbeat(lambda h: True, "a heartbeat after the fuzz", since=fuzz_end + 1.0)
+    assert daemon.alive, daemon.tail()
+    assert "Traceback" not in daemon.log(), daemon.tail()
+    beats = rig.heartbeats(since=start)
+    assert all(b.value.state == "estop" and b.value.latched and not b.value.motion_allowed for b in beats)
+    for node in rig.nodes:
+        rpdos = rig.rpdos(node)
+        assert rpdos, f"no RPDO to node {node}"
+        assert all(r.value.target_velocity == 0 for r in rpdos)
+        assert all(r.value.controlword != Controlword.ENABLE_OPERATION for r in rpdos)
+        assert all(s.value[0] != DriveState.OPERATION_ENABLED for s in rig.tpdo1s(node))
+    # not stuck either: once the garbage is gone, a real reset is accepted
+    rig.wait_heartbeat(lambda h: not h.faults, "no active faults after the fuzz", since=fuzz_end)
+    pressed_at = time.time()
+    rig.press_reset()
+    rig.wait_heartbeat(lambda h: h.state == "idle", "idle after a valid reset", since=pressed_at)
+
+
+def _still_latched(rig: Rig, seconds: float, what: str) -> None:
+    since = time.time()
+    time.sleep(seconds)
+    beats = rig.heartbeats(since=since)
+    assert beats, f"no heartbeats while checking {what}"
+    assert all(b.value.state == "estop" and b.value.latched for b in beats), f"{what}: {_states(beats)}"
+
+
+def test_forged_reset_requests_are_refused(rig: Rig) -> None:
+    from supervisor.actuation.supervisor_frames import Cause
+
+    drives = rig.start_drives()
+    daemon = rig.start_daemon(
+        rig.write_scenario([{"t": 0.0, **NO_HAND}], LONG),
+        config_extra={"can": {"reset_release_timeout_s": 3.0}},
+    )
+    rig.wait_heartbeat(lambda h: h.state == "estop" and not h.faults, "latched at boot, drives healthy")
+
+    # wrong id: a perfect press on the neighbouring id and on the highest id
+    for frame_id in (rig.codec.reset_id + 1, 0x7FF):
+        for pressed in (False, True, False):
+            rig.send_reset(pressed, frame_id=frame_id)
+    _still_latched(rig, 2.0, "wrong id")
+    # bad CRC
+    for pressed in (False, True, False):
+        rig.send_reset(pressed, corrupt_crc=True)
+    _still_latched(rig, 2.0, "bad CRC")
+    # repeated counter: released with counter c, then "pressed" again with counter c
+    counter = rig.send_reset(False)
+    rig.send_reset(True, counter=counter)
+    _still_latched(rig, 2.0, "repeated counter")
+    assert "stale_counter" in daemon.log() and "bad_crc" in daemon.log(), daemon.tail()
+
+    # the same rig does accept a real press (so the refusals above mean something) ...
+    rig.press_reset()
+    rig.wait_heartbeat(lambda h: h.state == "idle", "idle after a valid press")
+    # ... and a held button resets once: press and keep holding while an e-stop comes
+    rig.send_reset(True)
+    time.sleep(0.2)
+    frozen = drives[rig.nodes[1]]
+    frozen.signal(signal.SIGSTOP)  # the right drive goes silent -> drive_heartbeat_lost
+    try:
+        lost_at = time.time()
+        deadline = lost_at + STATE_TIMEOUT_S
+        while not any(b.value.state == "estop" for b in rig.heartbeats(since=lost_at)):
+            rig.send_reset(True)  # held
+            assert time.time() < deadline, "no e-stop after the drive went silent"
+            time.sleep(0.1)
+    finally:
+        frozen.signal(signal.SIGCONT)
+    beat = rig.heartbeats(since=lost_at)[-1].value
+    assert beat.cause in (Cause.DRIVE_HEARTBEAT_LOST, Cause.DRIVE_FAULT), beat
+    held_since = time.time()
+    while time.time() < held_since + 4.0:  # still held, the drive is back: must stay latched
+        rig.send_reset(True)
+        time.sleep(0.1)
+    assert all(b.value.state == "estop" for b in rig.heartbeats(since=lost_at)), "a held button reset"
+    rig.send_reset(False)
+    rig.wait_heartbeat(lambda h: not h.faults, "drive healthy again", since=held_since)
+    pressed_at = time.time()
+    rig.press_reset()
+    rig.wait_heartbeat(
+        lambda h: h.state == "idle", "idle after releasing and pressing again", since=pressed_at
+    )
