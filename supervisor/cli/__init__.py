@@ -24,6 +24,8 @@ COMMANDS: dict[str, str] = {
     "models": "models",
     "detect": "detect",
     "replay": "replay",
+    "run": "run",
+    "demo": "demo",
 }
 
 
