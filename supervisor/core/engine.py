@@ -214,7 +214,7 @@ class SupervisorCore:
             self._inactive_since.clear()
             self._fire(Trigger.RESET, Trigger.RESET.value)
         elif not self._latched:
-            self._fire(Trigger.AUTO_CLEAR, PROXIMITY_STOP.name)
+            self._fire(Trigger.AUTO_CLEAR)
 
     # --- 4. gestures ----------------------------------------------------------------------
 
