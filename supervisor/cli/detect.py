@@ -8,7 +8,8 @@ Each image gives one JSON object (``--json``) or one line::
      "bbox": [x, y, w, h]}]}
 
 Hands come in operator-rule order (largest first). A video gives one object per frame with
-``"frame"`` and ``"t"`` (media seconds) added; a folder stands for the images in it. The answers
+``"frame"`` and ``"t"`` (media seconds) added; a folder stands for the images in it; a live
+source spec (``camera:0``, ``stream:URL``, ``gst:PIPELINE``) gives its first ``--max-frames``. The answers
 are per image, unsmoothed (the daemon and ``replay`` smooth over time).
 
 A file that cannot be read gives ``{"file": ..., "error": ...}`` (and a line on stderr), the
@@ -38,6 +39,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument("paths", nargs="+", metavar="PATH", help="image, video file or folder of images")
     parser.add_argument("--json", action="store_true", help="one JSON object per image / frame")
     parser.add_argument("--no-pose", action="store_true", help="skip the pose model (no persons)")
+    parser.add_argument(
+        "--max-frames", type=int, default=30, metavar="N",
+        help="frames to take from a live source (camera:N, stream:URL, gst:PIPELINE); default 30",
+    )
     add_config_argument(parser)
     parser.set_defaults(func=run)
 
@@ -102,13 +107,14 @@ class _Detector:
             self._still.close()
 
 
-def _records(detector: _Detector, path: Path) -> Iterator[dict[str, object]]:
+def _records(detector: _Detector, path: Path, max_frames: int) -> Iterator[dict[str, object]]:
     from supervisor.perception.frames import (  # noqa: PLC0415
         IMAGE_SUFFIXES,
         Frame,
         SourceKind,
         SourceSpec,
         open_source,
+        parse_source_spec,
         read_image,
     )
     from supervisor.perception.landmarkers import RunMode  # noqa: PLC0415
@@ -120,15 +126,20 @@ def _records(detector: _Detector, path: Path) -> Iterator[dict[str, object]]:
         return
     frames = 0
     spec = SourceSpec(SourceKind.VIDEO, str(path))
+    if not path.exists() and (live := parse_source_spec(str(path))).live:
+        spec = live
+    limit = max_frames if spec.live else None
     with open_source(spec) as source, detector.pipeline(RunMode.VIDEO) as pipe:
         for frame in source:
+            if limit is not None and frames >= limit:
+                break
             frames += 1
             found = result_dict(pipe.observe(frame))
             yield {"file": str(path), "frame": frame.index, "t": round(frame.t_capture, 3), **found}
     if frames == 0:
         from supervisor.perception.errors import SourceError  # noqa: PLC0415
 
-        raise SourceError(f"video file {path}: no frame could be decoded (empty or corrupt?)")
+        raise SourceError(f"{spec}: no frame could be decoded (empty or corrupt?)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -146,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         for path in _expand(args.paths):
             try:
-                for record in _records(detector, path):
+                for record in _records(detector, path, args.max_frames):
                     print(json.dumps(record) if args.json else _human(record), flush=True)
             except SourceError as exc:
                 status = 2
