@@ -123,6 +123,7 @@ class DriveBus:
         self._wall_clock = wall_clock
         self._bus_error: str | None = None
         self._reset_pending = False
+        self._positions_changed = False
         self._heartbeat_counter = 0
         self._estop_counter = 0
         self._last_heartbeat_t = float("-inf")
@@ -179,6 +180,9 @@ class DriveBus:
             self.counters["rx"] += 1
             self._tap(msg)
             self._dispatch(msg, now)
+        if self._positions_changed:  # once per tick, with both wheels' newest positions
+            self._positions_changed = False
+            self._update_odometry()
         reasons: dict[Fault, str] = {}
         for side, drive in (("left", self.left), ("right", self.right)):
             for fault, reason in drive.faults(now).items():
@@ -236,7 +240,7 @@ class DriveBus:
             tpdo2 = co.decode_tpdo2(data)
             if tpdo2 is not None:
                 drive.on_tpdo2(tpdo2)
-                self._update_odometry()
+                self._positions_changed = True
         elif function == co.EMCY_COB_BASE:
             emcy = co.decode_emcy(node_id, data)
             if emcy is not None:
@@ -263,7 +267,7 @@ class DriveBus:
         """Send this tick's frames for the core's decision (tick path: never raises)."""
         state, command = result.state, result.command
         latched = state == State.ESTOP
-        cause = Cause.from_text(result.causes[0] if result.causes else command.cause)
+        cause = Cause.from_text(result.causes[0]) if result.causes else Cause.NONE
         entering_estop = latched and self._last_state != State.ESTOP
         self._last_state = state
         if latched and (entering_estop or now - self._last_estop_t >= self._cfg.estop_repeat_period_s):

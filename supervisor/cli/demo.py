@@ -1,0 +1,189 @@
+"""``gesture-supervisor demo``: the whole daemon on a virtual CAN bus, no hardware needed.
+
+The real control loop, core and CANopen edge run on python-can's ``virtual`` bus with two
+simulated CiA 402 drives (``hil.drive_sim.DriveSim``) in the same process, driven by the built-in
+scenario ``config/scenarios/demo.yaml`` (reset, point, hold, drive, open palm e-stop, reset,
+fist → home). It prints each transition, the frames on the bus decoded by the DBC and the
+CANopen object names (a periodic frame is printed when its content changes, at most every
+half second while only its values move; counts at the end) and the robot pose from the
+drives' odometry. It ends by itself with exit 0.
+
+By default time is simulated: one clock (``FakeClock``) jumps from tick to tick and the
+drives are stepped by the same clock after every tick, so the run is faster than real time
+and frame for frame what it would be in real time. ``--real-time`` runs on the wall clock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from supervisor.config.loader import ConfigError, load_config
+
+if TYPE_CHECKING:
+    import can
+
+    from hil.drive_sim import DriveSim
+    from supervisor.actuation.frame_names import FrameDescriber
+    from supervisor.runtime.control_loop import Clock, TickRecord
+
+DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "demo.yaml"
+VALUE_PRINT_GAP_S = 0.5
+POSE_PRINT_GAP_S = 1.0
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = sub.add_parser("demo", help="the daemon on a virtual CAN bus with two simulated drives")
+    parser.add_argument(
+        "--config", metavar="FILE", default=None, help="configuration (default: config/default.yaml)"
+    )
+    parser.add_argument(
+        "--scenario", metavar="FILE", type=Path, default=DEFAULT_SCENARIO, help="scenario to play"
+    )
+    parser.add_argument(
+        "--real-time", action="store_true", help="run on the wall clock instead of simulated time"
+    )
+    parser.add_argument(
+        "--all-frames", action="store_true", help="print every frame (floods: 200+ per second)"
+    )
+    parser.set_defaults(func=run)
+
+
+class DemoPrinter:
+    """Bus tap and loop observer that prints what happens (see the module docstring)."""
+
+    def __init__(self, describer: FrameDescriber, clock: Clock, *, all_frames: bool = False) -> None:
+        self._describer = describer
+        self._clock = clock
+        self._all = all_frames
+        self._t0: float | None = None
+        self._last: dict[str, tuple[str, str, float]] = {}  # kind -> (content, major, printed at)
+        self.counts: Counter[str] = Counter()
+        self._last_pose_t = float("-inf")
+        self._last_command: tuple[tuple[object, object], float] = ((None, None), float("-inf"))
+
+    def _t(self, now: float | None = None) -> float:
+        now = self._clock.now() if now is None else now
+        if self._t0 is None:
+            self._t0 = now
+        return now - self._t0
+
+    def on_message_received(self, msg: can.Message) -> None:
+        t = self._t()
+        d = self._describer.describe(msg.arbitration_id, bytes(msg.data))
+        direction = "RX" if msg.is_rx else "TX"
+        key = f"{direction} {d.kind}"
+        self.counts[key] += 1
+        major = d.content.split(",")[0]
+        last = self._last.get(key)
+        changed = last is None or last[0] != d.content
+        due = last is None or last[1] != major or t - last[2] >= VALUE_PRINT_GAP_S
+        if self._all or (changed and due):
+            self._last[key] = (d.content, major, t)
+            print(f"{t:7.3f}  {direction} 0x{msg.arbitration_id:03X} {d.text}")
+
+    def on_tick(self, record: TickRecord) -> None:
+        t = self._t(record.now)
+        result = record.result
+        moving = False
+        for event in result.events:
+            data = {k: v for k, v in event.as_dict().items() if k not in ("t", "kind")}
+            if event.kind == "transition":
+                moving = True
+                print(f"{t:7.3f}  == transition {data.get('from')} -> {data.get('to')} ({data.get('cause')})")
+            elif event.kind == "command":
+                # homing changes its twist every tick: print a new action at once, values at most 2/s
+                action = (data.get("action"), data.get("direction"))
+                if action != self._last_command[0] or t - self._last_command[1] >= VALUE_PRINT_GAP_S:
+                    self._last_command = (action, t)
+                    print(f"{t:7.3f}  == command {' '.join(f'{k}={v}' for k, v in data.items())}")
+            elif event.kind in ("reset", "fault", "fault_cleared", "latch_cleared"):
+                print(f"{t:7.3f}  == {event.kind} {' '.join(f'{k}={v}' for k, v in data.items())}")
+        in_motion = result.command.is_motion
+        if moving or (in_motion and t - self._last_pose_t >= POSE_PRINT_GAP_S):
+            self.print_pose(record)
+
+    def print_pose(self, record: TickRecord) -> None:
+        t = self._t(record.now)
+        self._last_pose_t = t
+        pose = record.feedback.odometry
+        if pose is None:
+            print(f"{t:7.3f}  pose: no odometry yet")
+        else:
+            print(f"{t:7.3f}  pose x={pose.x:+.3f} m y={pose.y:+.3f} m theta={pose.theta:+.3f} rad")
+
+
+class SimStepper:
+    """Loop observer: steps the simulated drives on the loop's clock after each tick's frames."""
+
+    def __init__(self, sims: list[DriveSim]) -> None:
+        self.sims = sims
+
+    def on_tick(self, record: TickRecord) -> None:
+        for sim in self.sims:
+            sim.step(record.now)
+
+
+def run(args: argparse.Namespace) -> int:
+    import can  # noqa: PLC0415
+
+    from hil.drive_sim import DriveSim, DriveSimOptions  # noqa: PLC0415
+    from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
+    from supervisor.actuation.frame_names import FrameDescriber  # noqa: PLC0415
+    from supervisor.actuation.supervisor_frames import load_codec  # noqa: PLC0415
+    from supervisor.cli.run import with_can_overrides  # noqa: PLC0415
+    from supervisor.runtime.control_loop import ControlLoop, FakeClock, MonotonicClock  # noqa: PLC0415
+    from supervisor.runtime.sources import ScenarioSource, SourceError  # noqa: PLC0415
+
+    try:
+        source = ScenarioSource.from_file(args.scenario)
+        scenario = source.scenario
+        cfg = load_config(args.config, overrides=scenario.config, overrides_origins=scenario.config_origins)
+    except SourceError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    except ConfigError as exc:
+        for line in exc.errors:
+            print(line, file=sys.stderr)
+        return 2
+    channel = f"gesture-demo-{os.getpid()}"
+    cfg = with_can_overrides(cfg, interface="virtual", channel=channel)
+    codec = load_codec(cfg.can)
+    clock: Clock = MonotonicClock() if args.real_time else FakeClock()
+    describer = FrameDescriber(codec, {cfg.can.left_node_id: "left", cfg.can.right_node_id: "right"})
+    printer = DemoPrinter(describer, clock, all_frames=args.all_frames)
+    sims = [
+        DriveSim(
+            can.Bus(interface="virtual", channel=channel),
+            DriveSimOptions(node_id=node, supervisor_heartbeat_id=cfg.can.heartbeat_frame_id),
+            codec=codec,
+        )
+        for node in (cfg.can.left_node_id, cfg.can.right_node_id)
+    ]
+    drives = DriveBus(cfg.can, can.Bus(interface="virtual", channel=channel), codec, taps=[printer])
+    loop = ControlLoop(cfg, source, drives, clock=clock, observers=[SimStepper(sims), printer])
+    print(
+        f"gesture-supervisor demo: {args.scenario.name} ({scenario.duration:.1f} s) "
+        f"at {cfg.control.rate_hz:.0f} Hz "
+        f"on virtual CAN, drives node {cfg.can.left_node_id} (left) and {cfg.can.right_node_id} (right), "
+        f"{'real time' if args.real_time else 'simulated time'}"
+    )
+    wall_start = time.monotonic()
+    try:
+        code = loop.run()
+    finally:
+        loop.close()
+        for sim in sims:
+            sim.bus.shutdown()
+    wall = time.monotonic() - wall_start
+    record = loop.last_record
+    if record is not None:
+        printer.print_pose(record)
+        print(f"final state {record.result.state.value}; {loop.ticks} ticks in {wall:.2f} s wall time")
+    print("frames:", ", ".join(f"{k} x{n}" for k, n in sorted(printer.counts.items())))
+    return code

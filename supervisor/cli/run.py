@@ -1,0 +1,164 @@
+"""``gesture-supervisor run --config FILE --source SPEC``: the daemon.
+
+Sources: ``scenario:PATH`` (the ``simulate`` format), ``evidence-log:PATH`` (JSON lines, see
+:mod:`supervisor.runtime.sources`), ``camera`` (``perception.source`` from the config) or
+``camera:SPEC`` (a camera index, video file, stream URL or image folder).
+
+The bus comes from the ``can:`` section; ``--interface``/``--channel``/``--bus-log`` override it.
+Exit codes: 0 clean stop (SIGTERM/SIGINT or a finished source), 1 runtime failure (bus cannot
+be opened, error inside the loop), 2 bad input (config, source file, arguments).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from supervisor.config.loader import ConfigError, load_config
+
+if TYPE_CHECKING:
+    from supervisor.config.schema import SupervisorConfig
+    from supervisor.runtime.evidence import EvidenceSource
+
+log = logging.getLogger("supervisor.cli.run")
+
+EXIT_BAD_INPUT = 2
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = sub.add_parser("run", help="run the supervisor daemon: source -> core -> CAN drives")
+    parser.add_argument(
+        "--config", metavar="FILE", default=None, help="configuration (default: config/default.yaml)"
+    )
+    parser.add_argument(
+        "--source", metavar="SPEC", required=True,
+        help="scenario:PATH | evidence-log:PATH | camera | camera:SPEC",
+    )  # fmt: skip
+    parser.add_argument("--interface", help="override can.interface (e.g. socketcan, virtual)")
+    parser.add_argument("--channel", help="override can.channel (e.g. vcan0)")
+    parser.add_argument(
+        "--bus-log", metavar="PATH", type=Path, help="record all bus traffic (.log candump, .asc)"
+    )
+    parser.add_argument(
+        "--linger", action="store_true",
+        help="keep running (latched on stale evidence) after a finite source ends, until SIGTERM",
+    )  # fmt: skip
+    parser.add_argument(
+        "--no-services", action="store_true",
+        help="run the bare loop: no control socket, metrics, journal or systemd notify",
+    )  # fmt: skip
+    parser.add_argument("--log-level", default=None, help="override daemon.log.level (DEBUG, INFO, ...)")
+    parser.set_defaults(func=run)
+
+
+def with_can_overrides(
+    cfg: SupervisorConfig,
+    *,
+    interface: str | None = None,
+    channel: str | None = None,
+    bus_log: Path | None = None,
+) -> SupervisorConfig:
+    """The config with command-line bus overrides applied (validated again)."""
+    update: dict[str, object] = {}
+    if interface:
+        update["interface"] = interface
+    if channel:
+        update["channel"] = channel
+    if bus_log is not None:
+        update["bus_log"] = bus_log
+        if bus_log.suffix.lower() == ".asc":
+            update["bus_log_format"] = "asc"
+    if not update:
+        return cfg
+    can_cfg = type(cfg.can).model_validate({**cfg.can.model_dump(), **update})
+    return cfg.model_copy(update={"can": can_cfg})
+
+
+def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
+    """Config and source (set-up path). Raises ConfigError / SourceError for bad input."""
+    from supervisor.runtime.sources import ScenarioSource, SourceError, open_source  # noqa: PLC0415
+
+    spec: str = args.source
+    if spec.startswith("scenario:"):
+        source = ScenarioSource.from_file(Path(spec.partition(":")[2]))
+        scenario = source.scenario
+        cfg = load_config(args.config, overrides=scenario.config, overrides_origins=scenario.config_origins)
+        return with_can_overrides(
+            cfg, interface=args.interface, channel=args.channel, bus_log=args.bus_log
+        ), source
+    cfg = with_can_overrides(
+        load_config(args.config), interface=args.interface, channel=args.channel, bus_log=args.bus_log
+    )
+    if spec == "camera" or spec.startswith("camera:"):
+        from supervisor.runtime.camera_source import CameraEvidenceSource  # noqa: PLC0415
+
+        try:
+            return cfg, CameraEvidenceSource.open(spec.partition(":")[2] or None, cfg)
+        except Exception as exc:  # perception's SourceError / ModelError name the device or model
+            raise SourceError(str(exc)) from exc
+    return cfg, open_source(spec)
+
+
+def _configure_logging(cfg: SupervisorConfig, level: str | None) -> None:
+    from supervisor.runtime.log_setup import configure_logging  # noqa: PLC0415
+
+    log_cfg = cfg.daemon.log
+    if level:
+        log_cfg = type(log_cfg).model_validate({**log_cfg.model_dump(), "level": level.upper()})
+    configure_logging(log_cfg)
+    logging.getLogger("transitions").setLevel(logging.WARNING)  # it logs every callback at INFO
+
+
+def run(args: argparse.Namespace) -> int:
+    from pydantic import ValidationError  # noqa: PLC0415
+
+    from supervisor.actuation.drive_bus import BusOpenError, DriveBus  # noqa: PLC0415
+    from supervisor.runtime.control_loop import ControlLoop  # noqa: PLC0415
+    from supervisor.runtime.sources import SourceError  # noqa: PLC0415
+
+    try:
+        cfg, source = _load(args)
+    except ConfigError as exc:
+        for line in exc.errors:
+            print(line, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (SourceError, ValidationError) as exc:
+        print(f"gesture-supervisor run: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    _configure_logging(cfg, args.log_level)
+    try:
+        drives = DriveBus.open(cfg.can)
+    except (BusOpenError, OSError) as exc:
+        source.close()
+        print(f"gesture-supervisor run: {exc}", file=sys.stderr)
+        return 1
+    services = None
+    if not args.no_services:
+        from supervisor.runtime.daemon_services import DaemonServices, DaemonStartError  # noqa: PLC0415
+
+        services = DaemonServices(cfg, Path(args.config) if args.config else None, source=args.source)
+        try:
+            services.start()
+        except DaemonStartError as exc:
+            drives.close()
+            source.close()
+            print(f"gesture-supervisor run: {exc}", file=sys.stderr)
+            return 1
+    loop = ControlLoop(cfg, source, drives, stop_when_source_finished=not args.linger)
+    if services is not None:
+        services.attach(loop)
+    log.info(
+        "control loop at %.0f Hz on %s %s, source %s; latched until the drives are healthy and reset",
+        cfg.control.rate_hz, cfg.can.interface, cfg.can.channel, args.source,
+    )  # fmt: skip
+    code = 1
+    try:
+        code = loop.run()
+    finally:
+        if services is not None:
+            services.stop(loop, code)
+        loop.close()
+    return code

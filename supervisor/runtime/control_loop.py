@@ -1,0 +1,360 @@
+"""The daemon's fixed-rate loop: read (drives, bus, evidence) → decide (core) → write (drives).
+
+One :class:`ControlLoop` owns one core, one evidence source and one :class:`DriveBus`. Each tick:
+
+1. ``drives.read(now)``: drive feedback (odometry, drive and bus faults, panel reset requests);
+2. ``source.poll(now)``: the newest evidence (the loop runs at ``control.rate_hz`` whatever the
+   evidence rate is);
+3. ``core.step(inputs, now)``;
+4. ``drives.write(result, now)``: RPDOs, EStop and SupervisorHeartbeat of this tick;
+5. every observer's ``on_tick(record)``; each transition is logged once.
+
+Time comes from one :class:`Clock` at the edge (``MonotonicClock`` in the daemon, ``FakeClock``
+in tests and the demo), so the loop can be stepped tick by tick with :meth:`ControlLoop.tick`.
+
+Start-up: the evidence source is not polled until the drives report healthy (or
+``startup_timeout_s`` passed); until then the core sees no evidence and stays latched, so the
+drives are held stopped until the supervisor is healthy *and* reset.
+
+Ending: :meth:`request_stop` (SIGTERM/SIGINT in :meth:`run`) or a finished source ends the loop
+after the current tick with quick-stop and EStop frames (cause ``shutdown``), exit code 0. Any
+exception inside a tick sends quick-stop and EStop frames (cause ``internal_error``) first and
+ends with exit code 1.
+
+Hooks for the daemon services (systemd notify, control socket, metrics, journal): ``observers``
+(called in the loop thread after every tick), :meth:`request_reset` (an operator reset, same
+conditions as any reset), :meth:`call_at_safe_point` / :meth:`request_config` (run something in
+the loop thread when the core is idle or latched, e.g. swap the config). The request methods are
+thread-safe.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from types import FrameType
+from typing import Protocol
+
+from supervisor.actuation.drive_bus import DriveBus, DriveFeedback
+from supervisor.actuation.supervisor_frames import Cause
+from supervisor.config.schema import SupervisorConfig
+from supervisor.core.engine import SupervisorCore
+from supervisor.core.types import Fault, State, StepResult, TickInputs
+from supervisor.runtime.evidence import EvidenceSample, EvidenceSource
+
+logger = logging.getLogger(__name__)
+
+_Handler = Callable[[int, FrameType | None], object] | int | None
+EXIT_OK = 0
+EXIT_FAILURE = 1
+_SAFE_STATES = frozenset({State.IDLE, State.ESTOP})
+_DRIVE_FAULTS = frozenset({Fault.BUS_ERROR, Fault.DRIVE_FAULT, Fault.DRIVE_HEARTBEAT_LOST})
+
+
+class Core(Protocol):
+    """What the loop needs of the decision core (``supervisor.core.SupervisorCore``)."""
+
+    def step(self, inputs: TickInputs, now: float) -> StepResult: ...
+
+
+class Clock(Protocol):
+    """The loop's one clock."""
+
+    def now(self) -> float: ...
+
+    def sleep_until(self, deadline: float, stop: threading.Event) -> None:
+        """Return at ``deadline`` or as soon as ``stop`` is set."""
+        ...
+
+
+class MonotonicClock:
+    """``time.monotonic`` (the daemon)."""
+
+    def now(self) -> float:
+        return time.monotonic()
+
+    def sleep_until(self, deadline: float, stop: threading.Event) -> None:
+        delay = deadline - time.monotonic()
+        if delay > 0:
+            stop.wait(delay)
+
+
+class FakeClock:
+    """A clock that jumps to each deadline at once: runs the loop faster than real time."""
+
+    def __init__(self, start: float = 0.0) -> None:
+        self.t = start
+
+    def now(self) -> float:
+        return self.t
+
+    def sleep_until(self, deadline: float, stop: threading.Event) -> None:
+        self.t = max(self.t, deadline)
+
+
+@dataclass(frozen=True, slots=True)
+class TickRecord:
+    """Everything one tick saw and decided (what observers receive)."""
+
+    index: int
+    now: float
+    sample: EvidenceSample
+    feedback: DriveFeedback
+    inputs: TickInputs
+    result: StepResult
+
+
+class LoopObserver(Protocol):
+    """Called in the loop thread after each tick; must return quickly and must not raise."""
+
+    def on_tick(self, record: TickRecord) -> None: ...
+
+
+def _no_evidence() -> EvidenceSample:
+    return EvidenceSample(evidence_t=None)
+
+
+class ControlLoop:
+    """read → decide → write at ``config.control.rate_hz`` (see the module docstring)."""
+
+    def __init__(
+        self,
+        config: SupervisorConfig,
+        source: EvidenceSource,
+        drives: DriveBus,
+        *,
+        core: Core | None = None,
+        core_factory: Callable[[SupervisorConfig], Core] | None = None,
+        clock: Clock | None = None,
+        observers: Iterable[LoopObserver] = (),
+        startup_timeout_s: float = 10.0,
+        stop_when_source_finished: bool = True,
+    ) -> None:
+        self.config = config
+        self.source = source
+        self.drives = drives
+        self._core_factory = core_factory or _default_core_factory
+        self.core: Core = core if core is not None else self._core_factory(config)
+        self.clock: Clock = clock or MonotonicClock()
+        self.observers: list[LoopObserver] = list(observers)
+        self.period_s = 1.0 / config.control.rate_hz
+        self.startup_timeout_s = startup_timeout_s
+        self.stop_when_source_finished = stop_when_source_finished
+        self.ticks = 0
+        self.overruns = 0
+        self.last_record: TickRecord | None = None
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._reset_injected = False
+        self._safe_point_calls: list[Callable[[ControlLoop], None]] = []
+        self._first_tick_t: float | None = None
+        self._source_started = False
+        self._source_finished = False
+        self._operator_hold = False
+        self._last_overrun_log = float("-inf")
+        self.exit_reason: str | None = None
+
+    # --- thread-safe requests -------------------------------------------------------------
+    def request_stop(self, reason: str = "requested") -> None:
+        """End the loop after the current tick (quick stop, exit 0)."""
+        self.exit_reason = self.exit_reason or reason
+        self._stop.set()
+
+    def request_reset(self) -> None:
+        """An operator reset for the next tick (the core applies the usual conditions)."""
+        with self._lock:
+            self._reset_injected = True
+
+    def call_at_safe_point(self, fn: Callable[[ControlLoop], None]) -> None:
+        """Run ``fn(loop)`` in the loop thread at the start of the first tick in idle or e-stop."""
+        with self._lock:
+            self._safe_point_calls.append(fn)
+
+    def request_config(self, config: SupervisorConfig, on_applied: Callable[[], None] | None = None) -> None:
+        """Swap the config (and build a new core from it) at a safe point.
+
+        The new core boots latched (cause ``startup``), so a reload never restarts motion; the
+        ``can:`` section is not re-applied to the open bus (that needs a restart).
+        """
+
+        def _swap(loop: ControlLoop) -> None:
+            if config.can != loop.config.can:
+                logger.warning("config reload: the can section changed; it takes effect on restart")
+            loop.config = config
+            loop.core = loop._core_factory(config)
+            loop.period_s = 1.0 / config.control.rate_hz
+            logger.info("config applied at a safe point; core latched until reset")
+            if on_applied is not None:
+                on_applied()
+
+        self.call_at_safe_point(_swap)
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    # --- one tick -------------------------------------------------------------------------
+    def tick(self, now: float) -> TickRecord:
+        """Run one tick at ``now`` (tick path). Exceptions propagate to :meth:`run`."""
+        if self._first_tick_t is None:
+            self._first_tick_t = now
+        self._run_safe_point_calls()
+        feedback = self.drives.read(now)
+        sample = self._poll_source(feedback, now)
+        with self._lock:
+            injected, self._reset_injected = self._reset_injected, False
+        inputs = TickInputs(
+            evidence_t=sample.evidence_t,
+            hand=sample.hand,
+            persons=sample.persons,
+            faults=sample.faults | feedback.faults,
+            reset_requested=feedback.reset_requested or sample.reset_requested or injected,
+            odometry=feedback.odometry,
+        )
+        result = self.core.step(inputs, now)
+        self.drives.write(result, now)
+        self._hint_operator_hold(result.state)
+        record = TickRecord(self.ticks, now, sample, feedback, inputs, result)
+        self.ticks += 1
+        self.last_record = record
+        self._log_events(result)
+        for observer in list(self.observers):
+            try:
+                observer.on_tick(record)
+            except Exception:  # an observer is a service, not a safety function
+                logger.exception("loop observer %r failed; removed", observer)
+                self.observers.remove(observer)
+        if sample.finished and not self._source_finished:
+            self._source_finished = True
+            logger.info("evidence source finished")
+            if self.stop_when_source_finished:
+                self.request_stop("source finished")
+        return record
+
+    def _hint_operator_hold(self, state: State) -> None:
+        # a camera source keeps the commanding operator's hand while a command runs
+        hold = state in (State.EXECUTING, State.HOME)
+        if hold != self._operator_hold:
+            self._operator_hold = hold
+            hint = getattr(self.source, "set_operator_hold", None)
+            if callable(hint):
+                hint(hold)
+
+    def _run_safe_point_calls(self) -> None:
+        record = self.last_record
+        if record is not None and record.result.state not in _SAFE_STATES:
+            return
+        with self._lock:
+            calls, self._safe_point_calls = self._safe_point_calls, []
+        for fn in calls:
+            fn(self)
+
+    def _poll_source(self, feedback: DriveFeedback, now: float) -> EvidenceSample:
+        if not self._source_started:
+            healthy = not (feedback.faults & _DRIVE_FAULTS)
+            waited = now - (self._first_tick_t if self._first_tick_t is not None else now)
+            if not healthy and waited < self.startup_timeout_s:
+                return _no_evidence()
+            self._source_started = True
+            if healthy:
+                logger.info("drives healthy after %.3f s; evidence source started", waited)
+            else:
+                logger.warning(
+                    "drives not healthy after %.1f s (%s); evidence source started, robot stays latched",
+                    waited,
+                    ", ".join(sorted(f.value for f in feedback.faults & _DRIVE_FAULTS)),
+                )
+        return self.source.poll(now)
+
+    @staticmethod
+    def _log_events(result: StepResult) -> None:
+        for event in result.events:
+            data = event.as_dict()
+            if event.kind == "transition":
+                logger.info(
+                    "transition %s -> %s (%s)",
+                    data.get("from"),
+                    data.get("to"),
+                    data.get("cause"),
+                    extra={"event": data},
+                )
+            elif event.kind in ("fault", "reset", "latch_cleared", "fault_cleared"):
+                logger.info(
+                    "%s %s",
+                    event.kind,
+                    {k: v for k, v in data.items() if k not in ("t", "kind")},
+                    extra={"event": data},
+                )
+            else:
+                logger.debug("%s %s", event.kind, data, extra={"event": data})
+
+    # --- the loop -------------------------------------------------------------------------
+    def run(self, *, max_ticks: int | None = None, install_signal_handlers: bool = True) -> int:
+        """Run until stopped; returns the exit code (0 clean stop, 1 error inside the loop)."""
+        restore = self._install_signals() if install_signal_handlers else {}
+        try:
+            return self._run(max_ticks)
+        finally:
+            for signum, handler in restore.items():
+                signal.signal(signum, handler)
+
+    def _run(self, max_ticks: int | None) -> int:
+        clock = self.clock
+        deadline = clock.now()
+        try:
+            while not self._stop.is_set() and (max_ticks is None or self.ticks < max_ticks):
+                self.tick(deadline)
+                deadline += self.period_s
+                late = clock.now() - deadline
+                if late > self.period_s:  # overrun: skip the missed ticks instead of bursting
+                    skipped = int(late // self.period_s)
+                    self.overruns += skipped
+                    deadline += skipped * self.period_s
+                    now = clock.now()
+                    if now - self._last_overrun_log > 10.0:
+                        self._last_overrun_log = now
+                        logger.warning("control loop overrun: %d ticks skipped so far", self.overruns)
+                clock.sleep_until(deadline, self._stop)
+        except Exception:
+            logger.exception("unhandled error in the control loop: quick stop and e-stop frames out")
+            self.exit_reason = "internal_error"
+            self._final_stop(Cause.INTERNAL_ERROR)
+            return EXIT_FAILURE
+        logger.info("control loop stopping (%s): quick stop frames out", self.exit_reason or "max ticks")
+        self._final_stop(Cause.SHUTDOWN)
+        return EXIT_OK
+
+    def _final_stop(self, cause: Cause) -> None:
+        try:
+            self.drives.emergency_stop(cause, self.clock.now())
+        except Exception:  # the bus is already broken; nothing more can go out
+            logger.exception("final quick stop failed")
+
+    def _install_signals(self) -> dict[signal.Signals, _Handler]:
+        if threading.current_thread() is not threading.main_thread():
+            return {}
+
+        def _on_signal(signum: int, _frame: FrameType | None) -> None:
+            self.request_stop(signal.Signals(signum).name)
+
+        previous: dict[signal.Signals, _Handler] = {}
+        for signum in (signal.SIGTERM, signal.SIGINT):
+            previous[signum] = signal.getsignal(signum)
+            signal.signal(signum, _on_signal)
+        return previous
+
+    def close(self) -> None:
+        """Close the source and the bus (idempotent enough: each closes once)."""
+        try:
+            self.source.close()
+        finally:
+            self.drives.close()
+
+
+def _default_core_factory(config: SupervisorConfig) -> Core:
+    core: Core = SupervisorCore(config)
+    return core
