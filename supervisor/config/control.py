@@ -71,7 +71,7 @@ class ControlConfig(StrictModel):
         rate = info.data.get("rate_hz")
         if rate is not None and value < 1.0 / rate:
             raise ValueError(
-                f"{value} s is shorter than one control period ({1.0 / rate:.3f} s at rate_hz {rate})"
+                f"{value} s is shorter than one control period ({1.0 / rate:.3f} s at rate_hz {rate:g})"
             )
         return value
 

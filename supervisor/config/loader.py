@@ -31,6 +31,7 @@ Loc = tuple[str | int, ...]
 # YAML path -> (file shown in messages, 1-based line)
 Origins = dict[Loc, tuple[str, int]]
 
+_PLAIN_COLLECTIONS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 _MAX_DEPTH = 64  # deeper than any config; stops alias loops (a: &a [*a])
 
 
@@ -147,6 +148,9 @@ class _Builder:
         self.lines.setdefault(loc, node.start_mark.line + 1)
         if depth > _MAX_DEPTH:
             self._error(node, loc, f"nested deeper than {_MAX_DEPTH} levels (alias loop?)")
+            return None
+        if isinstance(node, MappingNode | SequenceNode) and node.tag not in _PLAIN_COLLECTIONS:
+            self._error(node, loc, f"unsupported YAML tag '{node.tag}'")
             return None
         if isinstance(node, MappingNode):
             return self._mapping(node, loc, depth)
