@@ -194,9 +194,9 @@ class DaemonServices:
         """Journal, metrics, status, watchdog, READY and reload for one finished tick. Tick-path."""
         result = record.result
         now = record.now
-        self._finish_reset(record)
         for event in result.events:
             self._on_event(event)
+        self._finish_reset(record)
         self._state = result.state
         self._observe(record)
         if not self.notifier.is_ready and not (record.feedback.faults & _DRIVE_FAULTS):
