@@ -1,0 +1,181 @@
+"""Frame sources on real files, a generated video, and stall detection (no models needed)."""
+
+from __future__ import annotations
+
+import shutil
+import threading
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from perception.helpers import write_video
+from supervisor.perception.errors import SourceError
+from supervisor.perception.frames import (
+    Frame,
+    FrameSource,
+    ImageFolderSource,
+    SourceKind,
+    open_source,
+    parse_source_spec,
+    read_image,
+)
+from supervisor.perception.grabber import FrameGrabber
+
+
+@pytest.mark.parametrize(
+    ("spec", "kind", "target"),
+    [
+        ("camera:2", SourceKind.CAMERA, "2"),
+        ("0", SourceKind.CAMERA, "0"),
+        ("video:/x/clip.mp4", SourceKind.VIDEO, "/x/clip.mp4"),
+        ("clip.avi", SourceKind.VIDEO, "clip.avi"),
+        ("rtsp://cam.local/stream", SourceKind.STREAM, "rtsp://cam.local/stream"),
+        ("gst:v4l2src ! appsink", SourceKind.GSTREAMER, "v4l2src ! appsink"),
+        ("images:/data/frames", SourceKind.IMAGES, "/data/frames"),
+    ],
+)
+def test_parse_source_spec(spec: str, kind: SourceKind, target: str) -> None:
+    parsed = parse_source_spec(spec)
+    assert (parsed.kind, parsed.target) == (kind, target)
+
+
+@pytest.mark.parametrize(
+    ("spec", "needle"), [("", "empty"), ("camera:abc", "must be a number"), ("webcam:1", "unknown kind")]
+)
+def test_bad_source_spec_is_a_clear_error(spec: str, needle: str) -> None:
+    with pytest.raises(SourceError, match=needle):
+        parse_source_spec(spec)
+
+
+def test_image_folder_in_name_order_with_media_time(tmp_path: Path, data_dir: Path) -> None:
+    people = sorted((data_dir / "people").glob("*.jpg"))[:3]
+    for i, src in enumerate(reversed(people)):
+        shutil.copy(src, tmp_path / f"{i:02d}.jpg")
+    (tmp_path / "notes.txt").write_text("not an image")
+    with open_source(f"images:{tmp_path}") as source:
+        frames = list(source)
+    assert [f.index for f in frames] == [0, 1, 2]
+    assert [f.t_capture for f in frames] == pytest.approx([0.0, 1 / 30, 2 / 30])
+    assert frames[0].image_bgr.shape == cv2.imread(str(people[-1])).shape  # 00.jpg is the last one
+
+
+def test_empty_image_folder_is_a_clear_error(tmp_path: Path) -> None:
+    with pytest.raises(SourceError, match="no image files"):
+        ImageFolderSource(tmp_path)
+
+
+def test_real_video_frames_carry_media_timestamps(data_dir: Path) -> None:
+    with open_source(f"video:{data_dir / 'people/assemblyai__video__walking.mp4'}") as source:
+        assert source.nominal_fps == pytest.approx(30.0)
+        frames = [f for _, f in zip(range(10), source, strict=False)]
+    assert [f.index for f in frames] == list(range(10))
+    assert [f.t_capture for f in frames] == pytest.approx([i / 30 for i in range(10)], abs=1e-3)
+    assert frames[0].image_bgr.shape == (720, 1280, 3)
+
+
+def test_generated_video_round_trip_and_mirror(tmp_path: Path) -> None:
+    rng = np.random.default_rng(1)
+    frames = [np.full((48, 64, 3), 10 * i, np.uint8) for i in range(12)]
+    frames[0][:, :32] = 200  # left half bright: mirrored it is the right half
+    frames[0] = frames[0] + rng.integers(0, 3, frames[0].shape, dtype=np.uint8)
+    path = write_video(tmp_path / "gen.mp4", frames, fps=25.0)
+    with open_source(f"video:{path}") as source:
+        plain = list(source)
+    with open_source(f"video:{path}", mirror=True) as source:
+        mirrored = list(source)
+    assert len(plain) == 12 == len(mirrored)
+    assert plain[-1].t_capture == pytest.approx(11 / 25, abs=1e-3)
+    assert plain[0].image_bgr[:, :32].mean() > 150 > plain[0].image_bgr[:, 32:].mean()
+    assert mirrored[0].image_bgr[:, 32:].mean() > 150 > mirrored[0].image_bgr[:, :32].mean()
+
+
+def test_missing_camera_is_a_clear_error() -> None:
+    with pytest.raises(SourceError, match="camera 9: cannot open"):
+        open_source("camera:9")
+
+
+def test_missing_empty_and_corrupt_files_are_clear_errors(tmp_path: Path) -> None:
+    empty = tmp_path / "empty.mp4"
+    empty.write_bytes(b"")
+    corrupt = tmp_path / "corrupt.jpg"
+    corrupt.write_bytes(b"\xff\xd8 this is not a jpeg")
+    with pytest.raises(SourceError, match="not found"):
+        open_source(f"video:{tmp_path / 'nothere.mp4'}")
+    with pytest.raises(SourceError, match=r"empty\.mp4: cannot be opened or decoded"):
+        open_source(f"video:{empty}")
+    with pytest.raises(SourceError, match=r"corrupt\.jpg: cannot be decoded"):
+        read_image(corrupt)
+
+
+class _StoppingSource(FrameSource):
+    """A live source that delivers ``n`` frames and then blocks, like an unplugged camera."""
+
+    name = "stopping"
+    live = True
+
+    def __init__(self, n: int) -> None:
+        self._n = n
+        self._i = 0
+        self.released = threading.Event()
+
+    def read(self) -> Frame | None:
+        if self._i >= self._n:
+            self.released.wait()  # blocks until close(): the driver never returns
+            return None
+        self._i += 1
+        return Frame(np.zeros((8, 8, 3), np.uint8), float(self._i), self._i - 1)
+
+    def close(self) -> None:
+        self.released.set()
+
+
+class _FailingSource(_StoppingSource):
+    def read(self) -> Frame | None:
+        if self._i >= self._n:
+            raise OSError("device disconnected")
+        return super().read()
+
+
+def test_a_source_that_stops_delivering_is_reported_as_stalled() -> None:
+    source = _StoppingSource(3)
+    grabber = FrameGrabber(source, timeout_s=0.5).start()
+    try:
+        assert grabber.next_frame(2.0) is not None
+        while grabber.health().frames < 3:
+            grabber.next_frame(0.1)
+        arrived = grabber.health()
+        assert arrived.frames == 3 and not arrived.finished
+        assert arrived.age_s is not None
+        now = grabber._last_arrival  # type: ignore[attr-defined]  # the newest arrival, to reason from
+        assert not grabber.health(now + 0.4).stalled
+        assert grabber.health(now + 0.6).stalled
+    finally:
+        grabber.close(join_timeout=0.1)  # returns although the read never does
+        source.close()  # lets the abandoned reader thread end
+
+
+def test_a_read_error_ends_the_source_without_raising() -> None:
+    grabber = FrameGrabber(_FailingSource(2), timeout_s=5.0).start()
+    try:
+        while not grabber.health().finished:
+            grabber.next_frame(0.1)
+        health = grabber.health()
+    finally:
+        grabber.close()
+    assert health.finished and health.stalled
+    assert health.error is not None and "device disconnected" in health.error
+
+
+def test_a_fast_source_drops_old_frames_and_keeps_the_newest() -> None:
+    grabber = FrameGrabber(_StoppingSource(20), timeout_s=5.0).start()
+    try:
+        while grabber.health().frames < 20:
+            threading.Event().wait(0.01)
+        newest = grabber.next_frame(1.0)
+        health = grabber.health()
+    finally:
+        grabber.close()
+    assert newest is not None and newest.index == 19
+    assert health.dropped == 19
