@@ -210,12 +210,19 @@ def validation_messages(
         The messages, ordered by file and line.
     """
     located = []
+    seen_union_locs: set[Loc] = set()
     for err in exc.errors(include_url=False):
-        loc = _yaml_loc(tuple(err["loc"]), data)
+        pyd_loc = tuple(err["loc"])
+        loc = _yaml_loc(pyd_loc, data)
+        if len(loc) < len([p for p in pyd_loc if p != "[key]"]):
+            # a union member's error: report one per YAML place, not one per member
+            if loc in seen_union_locs:
+                continue
+            seen_union_locs.add(loc)
         where, line = _origin(loc, origins, source)
         message = _describe(err, loc)
         if err["type"] == "extra_forbidden" and model is not None:
-            allowed = _allowed_keys(model, tuple(err["loc"])[:-1])
+            allowed = _allowed_keys(model, pyd_loc[:-1])
             if allowed:
                 message += f" (expected one of: {', '.join(allowed)})"
         located.append((where, line, f"{where}:{line}: {format_loc(loc)}: {message}"))
@@ -276,7 +283,7 @@ def _yaml_loc(loc: Loc, data: Any) -> Loc:
             node = node[part]
         elif part == "[key]":
             break
-        elif last:
+        elif last and isinstance(node, dict):
             out.append(part)  # a missing key: reported at its parent's line
         # otherwise a union tag pydantic put into the location: not in the YAML
     return tuple(out)
@@ -304,7 +311,7 @@ def _describe(err: Any, loc: Loc) -> str:
         return f"unknown key '{loc[-1] if loc else value}'"
     if kind in ("enum", "literal_error"):
         expected = ", ".join(_QUOTED.findall(str(ctx.get("expected", ""))))
-        return f"unknown {_noun(err['loc'])} {_show(value)} (expected one of: {expected})"
+        return f"unknown {_noun(tuple(err['loc']), loc)} {_show(value)} (expected one of: {expected})"
     if kind in _BOUNDS:
         bound = next(iter(ctx.values()), "?")
         return f"{_show(value)} is out of range (must be {_BOUNDS[kind]} {bound})"
@@ -320,11 +327,12 @@ def _describe(err: Any, loc: Loc) -> str:
     return f"{err['msg']} (got {_show(value)})"
 
 
-def _noun(pyd_loc: tuple[Any, ...]) -> str:
-    names = [p for p in pyd_loc if isinstance(p, str)]
-    if names and names[-1] == "[key]":
-        field_name = names[-3] if len(names) >= 3 else "key"
-        return field_name[:-1] if field_name.endswith("s") else field_name
+def _noun(pyd_loc: tuple[Any, ...], loc: Loc) -> str:
+    """What the bad value names: the field (``action``), or for a bad mapping key its singular."""
+    names = [p for p in loc if isinstance(p, str)]
+    if pyd_loc and pyd_loc[-1] == "[key]":
+        parent = names[-2] if len(names) >= 2 else "key"
+        return parent[:-1] if parent.endswith("s") else parent
     return names[-1] if names else "value"
 
 

@@ -30,9 +30,9 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
-from pydantic import Field, model_validator
+from pydantic import BeforeValidator, Field, model_validator
 
 from supervisor.config.base import StrictModel
 from supervisor.config.loader import (
@@ -95,6 +95,10 @@ class PersonSpec(StrictModel):
         return PersonEvidence(self.distance_m, self.uncertainty_m, self.track_id)
 
 
+def _as_list(value: object) -> object:
+    return [value] if isinstance(value, str) else value
+
+
 class StepSpec(StrictModel):
     """One step: only the keys given change the inputs."""
 
@@ -103,7 +107,9 @@ class StepSpec(StrictModel):
     hand: HandSpec | None = Field(default=None, description="Hand in view; null: none.")
     person: PersonSpec | None = Field(default=None, description="The one person in view; null: nobody.")
     persons: list[PersonSpec] | None = Field(default=None, description="Everyone in view.")
-    fault: Fault | list[Fault] | None = Field(default=None, description="Active fault(s); null: none.")
+    fault: Annotated[list[Fault] | None, BeforeValidator(_as_list)] = Field(
+        default=None, description="Active fault name(s); null: none."
+    )
     frames: bool = Field(default=True, description="false: the camera stops delivering frames.")
 
     @model_validator(mode="after")
@@ -246,8 +252,7 @@ def _segments(steps: list[StepSpec]) -> tuple[Segment, ...]:
             persons = tuple(p.evidence() for p in step.persons or ())
         faults = current.faults
         if "fault" in given:
-            f = step.fault
-            faults = frozenset() if f is None else frozenset(f if isinstance(f, list) else [f])
+            faults = frozenset(step.fault or ())
         frames = step.frames if "frames" in given else current.frames
         current = Segment(step.t, hand, persons, faults, frames)
         if out[-1].t == step.t:
