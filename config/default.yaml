@@ -111,6 +111,7 @@ proximity:
     shank_m: 0.41                  # knee to ankle
     eye_distance_m: 0.063          # between the eye centres
     ear_distance_m: 0.15           # ear to ear
+    ear_to_shoulder_m: 0.20        # ear to the shoulder joint of the same side
     scale_sigma: 0.07              # relative spread of body size between adults (shared by all cues)
   estimator:                       # how landmarks become a distance (supervisor/proximity/distance.py)
     min_landmark_score: 0.5        # a landmark counts when min(visibility, presence) reaches this
@@ -146,7 +147,7 @@ perception:
     enabled: true                  # false: no person distances (nobody is ever seen!)
     num_poses: 4                   # every person counts, not only the operator
   landmark_filter:                 # constant-velocity Kalman filter per hand landmark
-    image_accel_std: 8.0           # process noise, image widths / s^2
+    image_accel_std: 4.0           # process noise, image widths / s^2 (a waving hand: ~4)
     image_measurement_std: 0.006   # image widths
     world_accel_std: 2.0           # m / s^2
     world_measurement_std: 0.004   # m

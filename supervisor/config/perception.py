@@ -89,7 +89,7 @@ class LandmarkFilterConfig(StrictModel):
     """Constant-velocity Kalman filter per landmark (image and world coordinates)."""
 
     image_accel_std: float = Field(
-        default=8.0, gt=0.0, le=1000.0,
+        default=4.0, gt=0.0, le=1000.0,
         description="Process noise: acceleration std of image landmarks (image widths/s^2).",
     )
     image_measurement_std: float = Field(
