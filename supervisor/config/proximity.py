@@ -128,6 +128,9 @@ class BodyPriors(StrictModel):
         default=0.063, gt=0.01, le=0.2, description="Between the eye centres (pupils)."
     )
     ear_distance_m: float = Field(default=0.15, gt=0.05, le=0.4, description="Ear to ear.")
+    ear_to_shoulder_m: float = Field(
+        default=0.20, gt=0.05, le=0.5, description="Ear to the shoulder joint of the same side."
+    )
     scale_sigma: float = Field(
         default=0.07, ge=0.0, le=0.5,
         description="Relative spread of overall body size between adults; shared by every "

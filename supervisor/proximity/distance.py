@@ -64,6 +64,11 @@ _CUES: tuple[_Cue, ...] = (
     _Cue("shank", "shank_m",
          (((_L.LEFT_KNEE,), (_L.LEFT_ANKLE,)), ((_L.RIGHT_KNEE,), (_L.RIGHT_ANKLE,))),
          0.06, 0.25),
+    # Ear to shoulder runs mostly upright, so it survives a person turned sideways when the
+    # shoulder line is edge-on; the head's posture makes it a loose prior.
+    _Cue("neck", "ear_to_shoulder_m",
+         (((_L.LEFT_EAR,), (_L.LEFT_SHOULDER,)), ((_L.RIGHT_EAR,), (_L.RIGHT_SHOULDER,))),
+         0.15, 0.30),
     _Cue("eyes", "eye_distance_m", (((_L.LEFT_EYE,), (_L.RIGHT_EYE,)),), 0.07, 0.40),
     _Cue("ears", "ear_distance_m", (((_L.LEFT_EAR,), (_L.RIGHT_EAR,)),), 0.08, 0.40),
 )
@@ -72,6 +77,13 @@ _CUES: tuple[_Cue, ...] = (
 # and widen the uncertainty (a shortened segment then reads too far, never too near).
 _UNKNOWN_ORIENTATION_SIGMA = 0.35
 _OUTLIER_SIGMAS = 3.0
+_MIN_DEPTH_M = 0.05
+# Last resort when no landmark passes min_landmark_score: every landmark counts, MediaPipe's
+# guesses for points outside the frame included, each widened by 1/sqrt(max(score, this)).
+_FALLBACK_MIN_SCORE = 0.0
+_MIN_SCORE_WEIGHT = 0.01
+_WORLD_DEPTH_NOISE_M = 0.03  # MediaPipe world landmark depth error, absolute
+_WORLD_NOISE_M = 0.01  # MediaPipe world landmark error per coordinate, absolute
 _TORSO_POINTS = (_L.LEFT_SHOULDER, _L.RIGHT_SHOULDER, _L.LEFT_HIP, _L.RIGHT_HIP)
 _FOOT_POINTS = (_L.LEFT_HEEL, _L.RIGHT_HEEL, _L.LEFT_FOOT_INDEX, _L.RIGHT_FOOT_INDEX)
 _GROUND_HEIGHT_SIGMA_M = 0.03  # mounting height and foot-landmark height above the floor
@@ -117,11 +129,13 @@ def _group_point(px: FloatArray, group: tuple[int, ...]) -> FloatArray:
 
 @dataclass(frozen=True, slots=True)
 class _View:
-    """One pose prepared for measuring: pixels, world points, focal length, thresholds."""
+    """One pose prepared for measuring: pixels, world points, camera, thresholds."""
 
     pose: PoseLandmarks
     px: FloatArray
     world: FloatArray | None
+    world_centre: FloatArray | None  # torso centre in world coordinates
+    camera: CameraGeometry
     focal: float
     est: EstimatorConfig
     min_score: float
@@ -130,29 +144,50 @@ class _View:
 def _side_depth(
     view: _View, side: tuple[tuple[int, ...], tuple[int, ...]], length_m: float, cue: _Cue
 ) -> tuple[float, float] | None:
-    """(depth, relative measurement sigma) from one side of a cue, or None if unusable."""
+    """(torso-centre depth, relative measurement sigma) from one side of a cue, or None."""
     score = min(view.pose.score(i) for i in side[0] + side[1])
     if score < view.min_score:
         return None
-    px = view.px
-    length_px = float(np.linalg.norm(_group_point(px, side[1]) - _group_point(px, side[0])))
+    a_px, b_px = _group_point(view.px, side[0]), _group_point(view.px, side[1])
+    length_px = float(np.linalg.norm(b_px - a_px))
     if length_px <= 1e-6:
         return None
-    if view.world is not None:
-        w = _group_point(view.world, side[1]) - _group_point(view.world, side[0])
+    offset_m = 0.0
+    if view.world is not None and view.world_centre is not None:
+        a_w, b_w = _group_point(view.world, side[0]), _group_point(view.world, side[1])
+        w = b_w - a_w
         full = float(np.linalg.norm(w))
         if full <= 1e-6:
             return None
-        ratio = float(np.linalg.norm(w[:2])) / full
+        # First-order perspective: off the optical axis a segment's depth extent also shows in
+        # the image, shifted along the ray through its midpoint.
+        mid = (a_px + b_px) / 2.0
+        pose = view.pose
+        ray = np.array(view.camera.ray(float(mid[0]), float(mid[1]), pose.image_width, pose.image_height))
+        ratio = float(np.linalg.norm(w[:2] - ray * w[2])) / full
         if ratio < view.est.min_foreshortening:
             return None
-        orientation_sigma = cue.depth_noise * math.sqrt(max(0.0, 1.0 - ratio * ratio)) / ratio
+        # Depth noise relative to the segment's length, plus absolute world-landmark noise, which
+        # dominates on short segments (eyes, ears).
+        orientation_sigma = math.hypot(
+            cue.depth_noise * math.sqrt(max(0.0, 1.0 - min(ratio, 1.0) ** 2)),
+            _WORLD_NOISE_M * math.sqrt(2.0) / full,
+        ) / ratio
+        # The segment (e.g. the eyes) need not be at the torso's depth: the world landmarks say
+        # how far in front of or behind it it is.
+        offset_m = float(np.clip((a_w[2] + b_w[2]) / 2.0 - view.world_centre[2], -0.5, 0.5))
     else:
         ratio = 1.0
         orientation_sigma = _UNKNOWN_ORIENTATION_SIGMA
+    depth = view.focal * length_m * ratio / length_px - offset_m
+    if depth <= _MIN_DEPTH_M:
+        return None
     pixel_sigma = math.sqrt(2.0) * view.est.pixel_noise_px / length_px
-    sigma = math.hypot(pixel_sigma, orientation_sigma) / math.sqrt(max(score, 1e-3))
-    return view.focal * length_m * ratio / length_px, sigma
+    offset_sigma = _WORLD_DEPTH_NOISE_M / depth if offset_m else 0.0
+    sigma = math.sqrt(pixel_sigma**2 + orientation_sigma**2 + offset_sigma**2) / math.sqrt(
+        max(score, _MIN_SCORE_WEIGHT)
+    )
+    return depth, sigma
 
 
 def _cue_depth(view: _View, cue: _Cue, priors: BodyPriors) -> tuple[float, float] | None:
@@ -220,7 +255,9 @@ def estimate_person_distance(
     """Distance of one person from the camera, with its uncertainty.
 
     Landmarks scoring below ``estimator.min_landmark_score`` are ignored; when that leaves no
-    cue at all, the weaker landmarks are used with their low scores widening the uncertainty.
+    cue at all, every landmark is used, MediaPipe's guesses outside the frame included, with low
+    scores widening the uncertainty (a detected person should not go unranged: a wide sigma
+    makes the core treat them as nearer).
 
     Args:
         pose: the person's landmarks (world landmarks strongly recommended).
@@ -237,10 +274,11 @@ def estimate_person_distance(
     world = pose.world_array()
     focal = camera.focal_for(pose.image_width)
     factor = _horizontal_factor(pose, px, camera)
+    centre = None if world is None else world[list(_TORSO_POINTS)].mean(axis=0)
 
     named: list[tuple[str, tuple[float, float]]] = []
-    for min_score in (est.min_landmark_score, 0.05):
-        view = _View(pose, px, world, focal, est, min_score)
+    for min_score in (est.min_landmark_score, _FALLBACK_MIN_SCORE):
+        view = _View(pose, px, world, centre, camera, focal, est, min_score)
         for cue in _CUES:
             got = _cue_depth(view, cue, priors)
             if got is not None:

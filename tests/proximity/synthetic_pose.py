@@ -40,13 +40,17 @@ def body_points(priors: BodyPriors, scale: float = 1.0, arm_bend_deg: float = 20
         p[L[f"{side}_KNEE"]], p[L[f"{side}_ANKLE"]] = knee, ankle
         p[L[f"{side}_HEEL"]] = ankle + np.array([0, 0.06, 0.05])
         p[L[f"{side}_FOOT_INDEX"]] = ankle + np.array([0, 0.07, -0.15])
-        eye = np.array([sign * priors.eye_distance_m / 2, -tl - 0.28, -0.08])
+        # ears above the shoulder joints so that ear-to-shoulder has its prior length
+        ear_x = priors.ear_distance_m / 2
+        ear_up = np.sqrt(priors.ear_to_shoulder_m**2 - (sw / 2 - ear_x) ** 2)
+        eye = np.array([sign * priors.eye_distance_m / 2, -tl - ear_up - 0.02, -0.08])
         p[L[f"{side}_EYE"]] = eye
         p[L[f"{side}_EYE_INNER"]] = eye - np.array([sign * 0.012, 0, 0])
         p[L[f"{side}_EYE_OUTER"]] = eye + np.array([sign * 0.012, 0, 0])
-        p[L[f"{side}_EAR"]] = (sign * priors.ear_distance_m / 2, -tl - 0.26, 0.0)
-    p[L.NOSE] = (0, -tl - 0.24, -0.11)
-    p[L.MOUTH_LEFT], p[L.MOUTH_RIGHT] = (0.025, -tl - 0.19, -0.09), (-0.025, -tl - 0.19, -0.09)
+        p[L[f"{side}_EAR"]] = (sign * ear_x, -tl - ear_up, 0.0)
+    p[L.NOSE] = (0, -tl - ear_up + 0.02, -0.11)
+    mouth_y = -tl - ear_up + 0.07
+    p[L.MOUTH_LEFT], p[L.MOUTH_RIGHT] = (0.025, mouth_y, -0.09), (-0.025, mouth_y, -0.09)
     return p * scale
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from synthetic_pose import project_person
 
 from supervisor.config.proximity import CameraConfig, ProximityConfig
@@ -115,3 +117,34 @@ def test_degenerate_pose_gives_no_estimate() -> None:
         np.full((33, 3), 0.5), np.ones(33), world=np.zeros((33, 3)), image_width=640, image_height=480
     )
     assert estimate_person_distance(pose, CAMERA, CFG.body, CFG.estimator) is None
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    distance=st.floats(1.0, 6.0),
+    yaw=st.floats(-180.0, 180.0),
+    bearing=st.floats(-25.0, 25.0),
+    height=st.floats(-0.4, 0.4),
+)
+def test_any_noise_free_geometry_within_10_percent(
+    distance: float, yaw: float, bearing: float, height: float
+) -> None:
+    # Any orientation, off-axis position and camera height (cropping head-and-shoulders views).
+    pose = project_person(
+        CAMERA, CFG.body, distance, yaw_deg=yaw, bearing_deg=bearing, torso_height_m=height
+    )
+    assert abs(_relative_error(pose, distance)) <= 0.10
+
+
+def test_noisy_random_geometry_p99_within_10_percent() -> None:
+    rng = np.random.default_rng(11)
+    errors = []
+    for _ in range(400):
+        distance = rng.uniform(1.0, 6.0)
+        pose = project_person(
+            CAMERA, CFG.body, distance, yaw_deg=rng.uniform(-180, 180), bearing_deg=rng.uniform(-25, 25),
+            torso_height_m=rng.uniform(-0.4, 0.4), pixel_noise_px=1.5, world_noise_m=0.02, rng=rng,
+        )
+        errors.append(abs(_relative_error(pose, distance)))
+    assert np.percentile(errors, 99) <= 0.10
+    assert np.median(errors) <= 0.02
