@@ -1,22 +1,27 @@
 """Metric distance of one person from pose landmarks and a pinhole camera (pure).
 
-Each *cue* is a body segment of known typical length (shoulder width, torso, thigh, ...). Seen
-at depth ``Z`` by a camera of focal length ``f`` (pixels), a segment of length ``L`` whose
-direction makes it appear shortened to a fraction ``r`` of its length spans
+Each *cue* is a body segment of known typical length (shoulder width, torso, thigh, ear to
+shoulder, ...). Seen at depth ``Z`` by a camera of focal length ``f`` (pixels), a segment of
+length ``L`` whose direction makes it appear shortened to a fraction ``r`` of its length spans
 ``l = f * L * r / Z`` pixels, so ``Z = f * L * r / l``. The foreshortening ``r`` comes from
-MediaPipe's world landmarks, which are metric and 3D: ``r = |w_xy| / |w|`` for the segment's
-world vector ``w``. That keeps a person turned sideways (shoulders seen edge-on) from looking
-far away, which is the dangerous direction of the error.
+MediaPipe's world landmarks, which are metric, 3D and (we assume) oriented like the camera:
+``r = |w_xy - ray * w_z| / |w|`` for the segment's world vector ``w`` and the normalised image
+ray ``(x/z, y/z)`` through its midpoint (first-order perspective: off the axis, depth extent
+shows in the image too). That keeps a person turned sideways (shoulders seen edge-on) from
+looking far away, which is the dangerous direction of the error; segments shortened below
+``estimator.min_foreshortening`` are not used. The world landmarks also say how far in front of
+the torso a segment lies (the eyes are nearer than the hips), which is corrected for.
 
-Cues are combined by inverse-variance weighting of ``log Z`` over the visible ones, so the
-estimate works with only the upper body in view. Each cue's relative uncertainty has three
-parts: its own prior spread, pixel noise relative to its length in pixels, and the depth noise of
-the world landmarks amplified by foreshortening. Body size varies between people as a whole
-(a tall person is tall in every segment), so ``body.scale_sigma`` is added once to the
-combined uncertainty instead of averaging out. With a known mounting height the feet's contact
-with the floor adds a cue independent of body size.
+Cues are combined by inverse-variance weighting of ``log Z`` over the visible ones (after
+rejecting cues more than three sigmas from the rest), so the estimate works with only the upper
+body in view. Each cue's relative uncertainty has these parts: its own prior spread, pixel noise
+relative to its length in pixels, and world-landmark noise amplified by foreshortening. Body
+size varies between people as a whole (a tall person is tall in every segment), so
+``body.scale_sigma`` is added once to the combined uncertainty instead of averaging out. With a
+known mounting height the feet's contact with the floor adds a cue independent of body size.
 
 ``distance_m`` is the horizontal distance from the camera to the person's torso centre.
+Known weakness: the priors are adults'; a child reads farther than they are.
 """
 
 from __future__ import annotations
