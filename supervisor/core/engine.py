@@ -157,7 +157,7 @@ class SupervisorCore:
         else:
             nearest, inside = None, self._zone.inside
         warning, scale = zone_flags(nearest, inside, self.zones)
-        return Observation(now, fresh, inputs.faults, held, nearest, inside, warning, scale)
+        return Observation(now, t, fresh, inputs.faults, held, nearest, inside, warning, scale)
 
     # --- 2. rules and latches -------------------------------------------------------------
 
@@ -231,10 +231,12 @@ class SupervisorCore:
                 self._model.candidate_action = held.action
                 self._confirm_since = now
                 self._fire(Trigger.GESTURE_SEEN)
+        # timers that need the gesture to be *seen* run on capture time: a frozen frame confirms nothing
+        seen_at = now if obs.evidence_t is None else min(now, obs.evidence_t)
         if self.state is State.CONFIRMING:
-            self._confirming_tick(held, now)
+            self._confirming_tick(held, now, seen_at)
         if self.state is State.EXECUTING:
-            self._executing_tick(held, now)
+            self._executing_tick(held, now, seen_at)
         elif self.state is State.HOME:
             self._home_tick(held, now, odometry)
 
@@ -247,12 +249,12 @@ class SupervisorCore:
         binding = held.binding
         return binding.twist_for(held.direction) if isinstance(binding, PointingBinding) else None
 
-    def _confirming_tick(self, held: Held | None, now: float) -> None:
+    def _confirming_tick(self, held: Held | None, now: float, seen_at: float) -> None:
         if held is None or (held.gesture is self._candidate and not self._navigable(held)):
             self._fire(Trigger.GESTURE_LOST)
         elif held.gesture is not self._candidate:
             self._fire(Trigger.GESTURE_CHANGED)
-        elif elapsed(self._confirm_since, now, held.binding.hold_s):
+        elif elapsed(self._confirm_since, seen_at, held.binding.hold_s):
             self._motion_since = self._last_seen = now
             self._twist, self._direction = (0.0, 0.0), None
             self._fire(Trigger.HOLD_ELAPSED)
@@ -260,7 +262,7 @@ class SupervisorCore:
     def _stop_gesture(self, held: Held | None, now: float) -> bool:
         return held is not None and held.action is Action.STOP and held.hold_elapsed(now)
 
-    def _executing_tick(self, held: Held | None, now: float) -> None:
+    def _executing_tick(self, held: Held | None, now: float, seen_at: float) -> None:
         ctl = self.config.control
         if self._stop_gesture(held, now):
             self._fire(Trigger.STOP_GESTURE)
@@ -269,7 +271,7 @@ class SupervisorCore:
         elif held is not None and held.gesture is self._candidate:
             twist = self._pointing_twist(held)
             if twist is not None:
-                self._last_seen = now
+                self._last_seen = seen_at
                 self._twist, self._direction = (twist.linear, twist.angular), held.direction
             else:  # pointing a disabled way: no motion that way, and the hold-to-run timer runs
                 self._twist, self._direction = (0.0, 0.0), held.direction

@@ -108,6 +108,7 @@ class Observation:
     """One tick's inputs, interpreted. Rules are conditions over this value only."""
 
     now: float
+    evidence_t: float | None  # capture time of the evidence the hand and persons come from
     evidence_fresh: bool
     faults: frozenset[Fault]
     held: Held | None  # the held mapped gesture (fresh evidence only)
