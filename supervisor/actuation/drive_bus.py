@@ -29,7 +29,7 @@ import can
 
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import Controlword
-from supervisor.actuation.drive_control import DriveController, DriveSnapshot
+from supervisor.actuation.drive_control import DriveController, DriveSnapshot, due
 from supervisor.actuation.kinematics import BaseGeometry, Odometry
 from supervisor.actuation.reset_panel import ResetRequestFilter, ResetVerdict
 from supervisor.actuation.supervisor_frames import (
@@ -270,7 +270,7 @@ class DriveBus:
         cause = Cause.from_text(result.causes[0]) if result.causes else Cause.NONE
         entering_estop = latched and self._last_state != State.ESTOP
         self._last_state = state
-        if latched and (entering_estop or now - self._last_estop_t >= self._cfg.estop_repeat_period_s):
+        if latched and (entering_estop or due(now, self._last_estop_t, self._cfg.estop_repeat_period_s)):
             self._send_estop(cause, now)
         want_motion = state in _MOTION_STATES and command.action in _MOTION_ACTIONS
         left_v, right_v = (
@@ -281,7 +281,7 @@ class DriveBus:
             if plan.nmt_start:
                 self._send(co.encode_nmt(co.NmtCommand.START, drive.node_id))
             self._send(co.encode_rpdo1(drive.node_id, co.Rpdo1(int(plan.controlword), plan.target_velocity)))
-        if now - self._last_heartbeat_t >= self._cfg.supervisor_heartbeat_period_s - 1e-9:
+        if due(now, self._last_heartbeat_t, self._cfg.supervisor_heartbeat_period_s):
             self._last_heartbeat_t = now
             self._send(
                 self._codec.encode_heartbeat(

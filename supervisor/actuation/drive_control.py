@@ -32,6 +32,12 @@ from supervisor.config.can import CanConfig
 from supervisor.core.types import Fault
 
 _NEVER = float("-inf")
+_TICK_EPS = 1e-6  # periods are multiples of the tick; sums of float ticks fall a hair short
+
+
+def due(now: float, last: float, period: float) -> bool:
+    """True when ``period`` has elapsed since ``last`` (tolerant of float tick arithmetic)."""
+    return now - last >= period - _TICK_EPS
 
 
 @dataclass(frozen=True, slots=True)
@@ -160,8 +166,8 @@ class DriveController:
     # --- commands -------------------------------------------------------------------------
     def plan(self, *, want_motion: bool, target_velocity: int, latched: bool, now: float) -> DrivePlan:
         """The controlword and velocity for this tick (tick path: no I/O)."""
-        nmt_start = (
-            self._nmt_state != NmtState.OPERATIONAL and now - self._nmt_start_t >= self._cfg.nmt_start_retry_s
+        nmt_start = self._nmt_state != NmtState.OPERATIONAL and due(
+            now, self._nmt_start_t, self._cfg.nmt_start_retry_s
         )
         if nmt_start:
             self._nmt_start_t = now
@@ -213,7 +219,7 @@ class DriveController:
             latched
             and wants_fault_reset
             and self._last_controlword != Controlword.FAULT_RESET
-            and now - self._fault_reset_t >= cfg.fault_reset_retry_s
+            and due(now, self._fault_reset_t, cfg.fault_reset_retry_s)
             and now - self._heartbeat_t <= cfg.drive_heartbeat_timeout_s
         ):
             self._fault_reset_t = now

@@ -39,6 +39,7 @@ class Cause(IntEnum):
     DRIVE_FAULT = 9
     SHUTDOWN = 10
     INTERNAL_ERROR = 11
+    PERSON_IN_WARNING_ZONE = 12
     OTHER = 255
 
     @classmethod
