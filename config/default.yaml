@@ -86,7 +86,8 @@ proximity:
                                    # until seen outside it, or (if set) nobody seen this long
   separation:                      # ISO/TS 15066: Sp = Sh + Sr + Ss + C + Zd + Zr
     human_speed_mps: 1.6           # approaching person (ISO 13855 walking speed)
-    pipeline_latency_s: 0.12       # capture -> evidence latency, p99 from the perception benchmark
+    pipeline_latency_s: 0.35       # capture -> evidence latency p99 (measured: hands + pose, 1280x720,
+                                   # 2 shared cores); measure it on the robot computer
     control_period_s: 0.02         # one control tick (1 / control.rate_hz)
     bus_latency_s: 0.005           # decision -> drives acting on the stop frame
     robot_max_speed_mps: 0.5       # fastest approach of the robot (largest navigate speed)

@@ -35,9 +35,9 @@ class SeparationConfig(StrictModel):
         description="Speed of an approaching person (ISO 13855 walking speed: 1.6 m/s).",
     )
     pipeline_latency_s: float = Field(
-        default=0.12, ge=0.0, le=2.0,
-        description="Measured capture-to-evidence latency of the perception pipeline (p99, "
-        "from the perception benchmark).",
+        default=0.35, ge=0.0, le=2.0,
+        description="Measured capture-to-evidence latency of the perception pipeline (p99; "
+        "hands + pose on 1280x720 measured 0.35 s on 2 shared cores): measure on the target.",
     )
     control_period_s: float = Field(
         default=0.02, gt=0.0, le=1.0,
