@@ -24,13 +24,14 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.core.types import Direction, Gesture, HandEvidence, PersonEvidence
 from supervisor.gestures.classifier import GestureResult, classify_hand
+from supervisor.gestures.direction import DirectionTracker
 from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
@@ -48,13 +49,6 @@ from supervisor.smoothing.tracking import CentroidTracker, OperatorSelector
 
 Box = tuple[float, float, float, float]
 
-try:  # the classifier's hysteresis tracker (gestures work); until it lands: the raw sector
-    from supervisor.gestures.direction import DirectionTracker
-except ImportError:  # pragma: no cover - temporary
-
-    class DirectionTracker:  # type: ignore[no-redef]
-        def update(self, angle_deg: float) -> Direction:
-            return Direction.from_angle(angle_deg)
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,6 +60,7 @@ class HandObservation:
     track_id: int | None = None
     filtered: FilteredGesture | None = None  # None in observe(): no history
     direction_smoothed: Direction | None = None  # Direction after hysteresis (process only)
+    angle_smoothed: float | None = None  # newest pointing angle of this track (process only)
     is_operator: bool = False
 
     @property
@@ -118,6 +113,7 @@ class _HandTrack:
     smoother: LandmarkSmoother
     evidence: EvidenceFilter
     direction: DirectionTracker
+    angle_deg: float | None = None
 
 
 @contextmanager
@@ -261,11 +257,15 @@ class PerceptionPipeline:
                 result = classify_hand(landmarks)
                 track = self._tracks[track_id]
                 filtered = track.evidence.update(result.gesture, result.confidence, t)
-                direction = None
                 if result.angle_deg is not None:
-                    direction = track.direction.update(result.angle_deg)
+                    track.direction.update(result.angle_deg)
+                    track.angle_deg = result.angle_deg
+                elif filtered.gesture is not Gesture.POINTING:
+                    track.direction.reset()  # a new pointing starts from its own sector
+                    track.angle_deg = None
+                # else: one frame without an angle inside a pointing: keep the last direction
                 observations[track_id] = HandObservation(
-                    landmarks, result, track_id, filtered, direction
+                    landmarks, result, track_id, filtered, track.direction.current, track.angle_deg
                 )
             for track_id, track in self._tracks.items():
                 if track_id not in observations:  # live track, hand not seen this frame
@@ -305,7 +305,7 @@ class PerceptionPipeline:
             gesture=gesture,
             confidence=hand.filtered.confidence,
             direction=direction,
-            angle_deg=hand.result.angle_deg if pointing else None,
+            angle_deg=hand.angle_smoothed if pointing else None,
             handedness=hand.landmarks.handedness,
         )
 
@@ -320,9 +320,7 @@ class PerceptionPipeline:
 
 
 def _with_operator(obs: HandObservation) -> HandObservation:
-    return HandObservation(
-        obs.landmarks, obs.result, obs.track_id, obs.filtered, obs.direction_smoothed, is_operator=True
-    )
+    return replace(obs, is_operator=True)
 
 
 def _centroid(hand: HandLandmarks) -> tuple[float, float]:

@@ -111,7 +111,9 @@ def test_pipeline_turns_a_held_gesture_into_evidence_and_a_lost_hand_into_none(
 def test_camera_source_reports_the_video_end_as_camera_stall(
     hand_model_path: Path, pose_model_path: Path, data_dir: Path, make_video: Callable[..., Path]
 ) -> None:
-    video = make_video([(first_image(data_dir, "fist"), 8)], fps=30.0)
+    # 1.5 s of video, paced in real time: long enough for a loaded machine to process some frames
+    # before the end.
+    video = make_video([(first_image(data_dir, "fist"), 45)], fps=30.0)
     pipeline = _pipeline(hand_model_path, pose_model_path)
     source = CameraEvidenceSource(open_source(f"video:{video}"), pipeline, camera_timeout_s=0.5).start()
     try:
@@ -127,5 +129,6 @@ def test_camera_source_reports_the_video_end_as_camera_stall(
         source.close()
     assert seen[-1].finished and Fault.CAMERA_STALL in seen[-1].faults
     assert any(s.evidence_t is not None and not s.faults for s in seen)
-    assert stats.processed >= 1 and stats.frames == 8
+    assert stats.processed >= 1 and stats.frames == 45
+    assert stats.processed + stats.dropped <= 45
     assert {"hand", "pose", "smoothing", "classification"} <= set(stats.last_timings_s)
