@@ -87,6 +87,7 @@ class Outcome:
     result: GestureResult | None
     hands: int
     rotation_deg: int = 0
+    hand: HandLandmarks | None = None  # the operator hand that was classified
 
     @property
     def correct(self) -> bool:
@@ -347,16 +348,20 @@ def detect_samples(
     samples: Iterable[Sample],
     data_dir: Path,
     detector_factory: Callable[[], Detector],
-    cache: LandmarkCache,
+    cache: LandmarkCache | None = None,
     rotations: Sequence[int] = (0,),
 ) -> list[tuple[Sample, int, list[HandLandmarks]]]:
-    """Every detection of every sample at every rotation (from the cache when present)."""
+    """Every detection of every sample at every rotation (from the cache when given and filled).
+
+    Raises:
+        InputError: when an image cannot be read or the landmarker fails on it.
+    """
     detector: Detector | None = None
     found = []
     for sample in samples:
         path = data_dir / sample.file
         for rotation in rotations:
-            hands = cache.get(path, rotation)
+            hands = cache.get(path, rotation) if cache is not None else None
             if hands is None:
                 if detector is None:
                     detector = detector_factory()
@@ -365,7 +370,8 @@ def detect_samples(
                     hands = detector(image)
                 except ModelError as error:
                     raise InputError(f"{path}: hand landmarker failed: {error}") from None
-                cache.put(path, rotation, hands, (image.shape[1], image.shape[0]))
+                if cache is not None:
+                    cache.put(path, rotation, hands, (image.shape[1], image.shape[0]))
             found.append((sample, rotation, hands))
     return found
 
@@ -379,7 +385,7 @@ def classify_detections(
         hand = operator_hand(hands)
         result = classify_hand(hand) if hand is not None else None
         predicted = result.gesture.value if result is not None else NO_HAND
-        outcomes.append(Outcome(sample, predicted, result, len(hands), rotation))
+        outcomes.append(Outcome(sample, predicted, result, len(hands), rotation, hand))
     return outcomes
 
 
