@@ -193,7 +193,7 @@ class SupervisorFrameCodec:
             HeartbeatFields(
                 state=states[state_code],
                 cause=_cause(sig["Cause"]),
-                speed_scale=_float(sig["SpeedScale"]),
+                speed_scale=round(_float(sig["SpeedScale"]) * 200) / 200,  # exactly the 0.005 grid
                 faults=frozenset(f for f, bit in FAULT_BITS.items() if mask & bit),
                 latched=bool(sig["Latched"]),
                 motion_allowed=bool(sig["MotionAllowed"]),

@@ -1,0 +1,71 @@
+"""The ResetRequest filter: id, length, CRC, advancing counter, rising edge (time is an argument)."""
+
+from __future__ import annotations
+
+from hypothesis import given
+from hypothesis import strategies as st
+
+from supervisor.actuation.reset_panel import ResetRequestFilter, ResetVerdict
+from supervisor.actuation.supervisor_frames import ResetFields, load_codec
+from supervisor.config.can import CanConfig
+
+CODEC = load_codec(CanConfig())
+V = ResetVerdict
+
+
+def _offer(f: ResetRequestFilter, counter: int, t: float, pressed: bool = True, **kw: object) -> ResetVerdict:
+    frame = CODEC.encode_reset(ResetFields(pressed, counter), **kw)  # type: ignore[arg-type]
+    return f.offer(frame.arbitration_id, frame.data, t)
+
+
+def _filter() -> ResetRequestFilter:
+    return ResetRequestFilter(CODEC, release_timeout_s=0.5)
+
+
+def test_first_press_is_an_edge_and_holding_it_is_not() -> None:
+    f = _filter()
+    assert _offer(f, 7, 0.0) is V.ACCEPTED
+    assert _offer(f, 8, 0.1) is V.HELD
+    assert _offer(f, 9, 0.2) is V.HELD
+    assert _offer(f, 10, 0.3, pressed=False) is V.RELEASED
+    assert _offer(f, 11, 0.4) is V.ACCEPTED
+
+
+def test_a_panel_that_sends_only_while_pressed_is_released_by_timeout() -> None:
+    f = _filter()
+    assert _offer(f, 1, 0.0) is V.ACCEPTED
+    assert _offer(f, 2, 0.4) is V.HELD  # within the release timeout: still the same press
+    assert _offer(f, 3, 1.0) is V.ACCEPTED  # 0.6 s without a pressed frame: a new press
+
+
+def test_wrong_id_bad_crc_and_malformed_frames_are_refused_and_change_nothing() -> None:
+    f = _filter()
+    assert _offer(f, 1, 0.0, frame_id=0x121) is V.WRONG_ID
+    assert _offer(f, 1, 0.0, corrupt_crc=True) is V.BAD_CRC
+    assert f.offer(CODEC.reset_id, b"\x01\x01\x00", 0.0) is V.MALFORMED
+    assert _offer(f, 1, 0.0) is V.ACCEPTED  # none of them consumed the counter or the edge
+    assert f.refused == {V.WRONG_ID: 1, V.BAD_CRC: 1, V.MALFORMED: 1}
+
+
+def test_repeated_or_backward_counters_are_refused() -> None:
+    f = _filter()
+    assert _offer(f, 200, 0.0) is V.ACCEPTED
+    assert _offer(f, 200, 0.1, pressed=False) is V.STALE_COUNTER  # repeated
+    assert _offer(f, 150, 0.2, pressed=False) is V.STALE_COUNTER  # backwards
+    assert _offer(f, 201, 0.3, pressed=False) is V.RELEASED
+    assert _offer(f, 201, 0.4) is V.STALE_COUNTER  # a replay of a counter with the button pressed
+    assert _offer(f, 2, 0.5) is V.ACCEPTED  # 201 -> 2 wraps around: forward by 57
+
+
+@given(st.lists(st.tuples(st.integers(0, 255), st.booleans(), st.floats(0.0, 0.3)), max_size=60))
+def test_never_two_accepts_without_a_release_between(frames: list[tuple[int, bool, float]]) -> None:
+    f = ResetRequestFilter(CODEC, release_timeout_s=10.0)  # no release by time within this test
+    t, pressed_since_accept = 0.0, False
+    for counter, pressed, dt in frames:
+        t += dt
+        verdict = _offer(f, counter, t, pressed=pressed)
+        if verdict is V.ACCEPTED:
+            assert not pressed_since_accept
+            pressed_since_accept = True
+        elif verdict is V.RELEASED:
+            pressed_since_accept = False
