@@ -209,6 +209,7 @@ class ControlSocketServer:
     def _serve_one(self, conn: socket.socket) -> None:
         conn.settimeout(_CLIENT_TIMEOUT_S)
         peer = peer_credentials(conn)
+        request = _read_request(conn)  # read first: a client refused mid-send would see EPIPE
         if not peer_allowed(peer, self._group_gid):
             self.refused += 1
             now = time.monotonic()
@@ -217,7 +218,6 @@ class ControlSocketServer:
                 log.warning("control socket: refused uid %d (%s), pid %d", peer.uid, peer.user, peer.pid)
             _send(conn, {"ok": False, "error": f"permission denied for user {peer.user}"})
             return
-        request = _read_request(conn)
         if request is None:
             _send(conn, {"ok": False, "error": "expected one JSON object line"})
             return

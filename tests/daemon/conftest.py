@@ -1,0 +1,8 @@
+"""Makes ``harness`` importable for the daemon tests (they import it by its plain name)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
