@@ -124,6 +124,7 @@ class DriveBus:
         self._bus_error: str | None = None
         self._reset_pending = False
         self._positions_changed = False
+        self._refusal_logged: dict[ResetVerdict, float] = {}
         self._heartbeat_counter = 0
         self._estop_counter = 0
         self._last_heartbeat_t = float("-inf")
@@ -214,8 +215,15 @@ class DriveBus:
             if verdict == ResetVerdict.ACCEPTED:
                 logger.info("reset request accepted from panel id 0x%03X", cob_id)
                 self._reset_pending = True
-            elif verdict not in (ResetVerdict.RELEASED, ResetVerdict.HELD):
-                logger.warning("reset request refused: %s", verdict.value)
+            elif verdict not in (ResetVerdict.RELEASED, ResetVerdict.HELD) and due(
+                now, self._refusal_logged.get(verdict, float("-inf")), 1.0
+            ):  # a forger or a broken panel must not flood the log: once a second per reason
+                self._refusal_logged[verdict] = now
+                logger.warning(
+                    "reset request refused: %s (%d so far)",
+                    verdict.value,
+                    self._reset_filter.refused[verdict],
+                )
             return
         if cob_id in (self._codec.heartbeat_id, self._codec.estop_id):
             self.counters["foreign_own_id"] += 1

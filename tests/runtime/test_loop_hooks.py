@@ -1,0 +1,102 @@
+"""The loop's hooks for the daemon services: observers, injected reset, config swap at a safe point."""
+
+from __future__ import annotations
+
+import threading
+
+from supervisor.core.types import Direction, Gesture, HandEvidence, State
+from supervisor.runtime.control_loop import TickRecord
+
+from .harness import StaticSource, build_harness
+
+POINT_N = HandEvidence(Gesture.POINTING, 0.95, Direction.N)
+
+
+def test_startup_holds_the_evidence_source_until_the_drives_are_healthy() -> None:
+    source = StaticSource()
+    h = build_harness(source)
+    try:
+        h.step_sims = False  # drives not up yet
+        h.run_ticks(10)
+        assert all(r.sample.evidence_t is None for r in h.records)
+        source.reset_next = True  # a reset now would be lost: the source is not even polled
+        h.step_sims = True
+        h.run_until(lambda r: r.sample.evidence_t is not None, max_ticks=5)
+        assert h.records[-1].result.state is State.IDLE  # the pending reset arrived once healthy
+    finally:
+        h.close()
+
+
+def test_injected_reset_from_another_thread_resets_once() -> None:
+    h = build_harness(StaticSource())
+    try:
+        h.run_until(lambda r: not r.inputs.faults, max_ticks=20)
+        h.run_ticks(2)
+        assert h.records[-1].result.state is State.ESTOP
+        thread = threading.Thread(target=h.loop.request_reset)
+        thread.start()
+        thread.join()
+        h.run_ticks(3)
+        assert [r.inputs.reset_requested for r in h.records[-3:]] == [True, False, False]
+        assert h.records[-1].result.state is State.IDLE
+    finally:
+        h.close()
+
+
+def test_config_swap_waits_for_a_safe_point_and_relatches() -> None:
+    source = StaticSource()
+    h = build_harness(source)
+    try:
+        h.run_until(lambda r: not r.inputs.faults, max_ticks=20)
+        source.reset_next = True
+        h.run_ticks(1)
+        source.hand = POINT_N
+        h.run_until(lambda r: r.result.state is State.EXECUTING)
+        applied: list[int] = []
+        old_core = h.loop.core
+        new_cfg = h.cfg.model_copy(update={"control": h.cfg.control.model_copy(update={"rate_hz": 25.0})})
+        h.loop.request_config(new_cfg, on_applied=lambda: applied.append(h.loop.ticks))
+        h.run_ticks(20)
+        assert not applied and h.loop.core is old_core  # never while executing
+        source.hand = None
+        h.run_until(lambda r: r.result.state is State.IDLE)
+        h.run_ticks(1)
+        assert applied and h.loop.core is not old_core and h.loop.period_s == 1 / 25.0
+        assert h.records[-1].result.state is State.ESTOP  # the new core boots latched
+    finally:
+        h.close()
+
+
+def test_a_failing_observer_is_removed_and_the_loop_keeps_running() -> None:
+    h = build_harness(StaticSource())
+    calls: list[int] = []
+
+    class Broken:
+        def on_tick(self, record: TickRecord) -> None:
+            calls.append(record.index)
+            raise RuntimeError("observer bug")
+
+    try:
+        broken = Broken()
+        h.loop.observers.insert(0, broken)
+        h.run_ticks(5)
+        assert calls == [0] and broken not in h.loop.observers
+        assert len(h.records) == 5  # the harness observer still runs every tick
+    finally:
+        h.close()
+
+
+def test_request_stop_ends_run_with_exit_0() -> None:
+    h = build_harness(StaticSource())
+
+    class StopAfter:
+        def on_tick(self, record: TickRecord) -> None:
+            if record.index == 9:
+                h.loop.request_stop("test")
+
+    try:
+        h.loop.observers.append(StopAfter())
+        assert h.loop.run(install_signal_handlers=False) == 0
+        assert h.loop.ticks == 10 and h.loop.exit_reason == "test"
+    finally:
+        h.close()
