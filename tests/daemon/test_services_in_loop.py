@@ -1,0 +1,219 @@
+"""Daemon services on the real loop with live drives: READY, operator reset, reload at a safe point.
+
+One process, all real parts: :class:`ControlLoop` on the monotonic clock, :class:`DriveBus` on
+python-can's ``virtual`` bus, two ``hil.drive_sim`` drives stepped by their own thread (their
+firmware), :class:`DaemonServices` with its socket, journal and sd_notify. The only stand-in is
+the evidence source: the test plays the operator's hand directly (perception is not under test).
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import can
+import pytest
+from harness import wait_for, write_yaml
+
+from hil.drive_sim import DriveSim, DriveSimOptions
+from supervisor.actuation.drive_bus import DriveBus
+from supervisor.config.loader import load_config
+from supervisor.core.types import Direction, Gesture, HandEvidence, State
+from supervisor.runtime.control_loop import ControlLoop, TickRecord
+from supervisor.runtime.control_socket import request
+from supervisor.runtime.daemon_services import DaemonServices
+from supervisor.runtime.evidence import EvidenceSample
+from supervisor.runtime.journal import read_journal
+
+POINT = HandEvidence(Gesture.POINTING, 0.95, direction=Direction.N)
+PALM = HandEvidence(Gesture.OPEN_PALM, 0.95)
+
+
+class LiveOperator:
+    """Evidence source whose hand the test sets; every poll is a fresh frame."""
+
+    def __init__(self) -> None:
+        self.hand: HandEvidence | None = None
+
+    def poll(self, now: float) -> EvidenceSample:
+        return EvidenceSample(evidence_t=now, hand=self.hand)
+
+    def close(self) -> None:
+        pass
+
+
+class Recorder:
+    """Loop observer keeping every tick's state and command (to check what the drives were told)."""
+
+    def __init__(self) -> None:
+        self.ticks: list[tuple[State, bool]] = []
+
+    def on_tick(self, record: TickRecord) -> None:
+        self.ticks.append((record.result.state, record.result.command.is_motion))
+
+
+class Rig:
+    def __init__(self, work: Path) -> None:
+        channel = f"inloop-{os.getpid()}-{id(self)}"
+        self.config_path = write_yaml(work / "config.yaml", {
+            "can": {"interface": "virtual", "channel": channel},
+            "daemon": {
+                "socket": {"path": str(work / "control.sock")},
+                "metrics": {"enabled": False},
+                "journal": {"dir": str(work / "journal"), "flush_interval_s": 0.05},
+            },
+        })  # fmt: skip
+        self.config = load_config(self.config_path)
+        self.operator = LiveOperator()
+        self.recorder = Recorder()
+        self.services = DaemonServices(self.config, self.config_path, source="test operator")
+        self.services.start()
+        self.loop = ControlLoop(self.config, self.operator, DriveBus.open(self.config.can),
+                                observers=[self.recorder])  # fmt: skip
+        self.services.attach(self.loop)
+        self._buses = [can.Bus(interface="virtual", channel=channel) for _ in range(2)]
+        cfg = self.config.can
+        self._sims = [
+            DriveSim(
+                bus,
+                DriveSimOptions(node_id=node, supervisor_heartbeat_id=cfg.heartbeat_frame_id, timeout=0.5),
+            )
+            for bus, node in zip(self._buses, (cfg.left_node_id, cfg.right_node_id), strict=True)
+        ]
+        self._stop = threading.Event()
+        self._drives = threading.Thread(target=self._step_drives, daemon=True)
+        self._runner = threading.Thread(
+            target=lambda: self.loop.run(install_signal_handlers=False), daemon=True
+        )
+
+    def _step_drives(self) -> None:
+        while not self._stop.wait(0.01):
+            for sim in self._sims:
+                sim.step(time.monotonic())
+
+    def start(self) -> Rig:
+        self._drives.start()
+        self._runner.start()
+        return self
+
+    def close(self) -> None:
+        self.loop.request_stop("test over")
+        self._runner.join(10)
+        self.services.stop(self.loop, 0)
+        self.loop.close()
+        self._stop.set()
+        self._drives.join(5)
+        for bus in self._buses:
+            bus.shutdown()
+
+    def ask(self, cmd: str) -> dict[str, Any]:
+        return request(self.services.socket.path, {"cmd": cmd})
+
+    def state(self) -> str:
+        return str(self.services.status()["state"])
+
+    def wait_state(self, state: str, timeout: float = 10.0) -> None:
+        wait_for(lambda: self.state() == state, timeout, f"state {state}")
+
+    def journal(self, kind: str) -> list[dict[str, object]]:
+        time.sleep(0.2)  # > flush interval
+        return [r for r in read_journal(self.services.journal.dir) if r["kind"] == kind]  # type: ignore[union-attr]
+
+
+@pytest.fixture
+def rig(tmp_path: Path) -> Iterator[Rig]:
+    rig = Rig(tmp_path)
+    try:
+        yield rig.start()
+    finally:
+        rig.close()
+
+
+def test_operator_reset_clears_the_latch_but_never_restarts_motion(rig: Rig) -> None:
+    wait_for(lambda: rig.services.notifier.is_ready, 10, "drives up (READY)")
+    assert rig.ask("reset")["result"] == "accepted"
+    rig.operator.hand = POINT
+    rig.wait_state("executing")  # held for its hold time: navigate
+    rig.operator.hand = PALM
+    rig.wait_state("estop")
+    rig.operator.hand = POINT  # the operator keeps pointing while someone resets
+
+    reply = rig.ask("reset")
+    ticks_at_reset = len(rig.recorder.ticks)
+    time.sleep(0.3)  # < hold time (1 s)
+
+    assert reply["result"] == "accepted" and reply["before"] == "estop" and reply["state"] == "idle"
+    after = rig.recorder.ticks[ticks_at_reset - 2 :]
+    assert all(not moving for _, moving in after), after  # no motion frame after the reset
+    assert State.EXECUTING not in {s for s, _ in after}
+    transitions = rig.journal("transition")
+    i = max(n for n, r in enumerate(transitions) if r["cause"] == "reset")
+    assert transitions[i]["to"] == "idle"
+    assert all(r["to"] != "executing" for r in transitions[i + 1 :] if r["cause"] != "hold_elapsed")
+
+
+def test_reset_refused_while_a_fault_is_active_keeps_the_latch(rig: Rig) -> None:
+    wait_for(lambda: rig.services.notifier.is_ready, 10, "drives up (READY)")
+    rig._sims[0].inject.silent = True  # the left drive goes quiet: its heartbeat is lost
+
+    wait_for(lambda: "drive_heartbeat_lost" in rig.services.status()["faults"], 10, "heartbeat lost")
+    reply = rig.ask("reset")
+
+    assert reply["result"] == "refused" and "drive_heartbeat_lost" in str(reply["reason"])
+    assert rig.state() == "estop"
+
+
+def test_a_good_reload_waits_while_executing_and_is_applied_when_idle(rig: Rig) -> None:
+    wait_for(lambda: rig.services.notifier.is_ready, 10, "drives up (READY)")
+    rig.ask("reset")
+    rig.operator.hand = POINT
+    rig.wait_state("executing")
+    data = {
+        **rig.config.model_dump(mode="json", include={"can", "daemon"}),
+        "proximity": {"warning_distance_m": 3.0},
+    }
+    write_yaml(rig.config_path, data)
+
+    reply = rig.ask("reload")
+    pending_status = rig.services.status()
+    executing_config = rig.loop.config.proximity.warning_distance_m
+    rig.operator.hand = None  # hand lost: back to idle, a safe point
+    wait_for(lambda: rig.loop.config.proximity.warning_distance_m == 3.0, 10, "config swapped")
+
+    assert reply["outcome"] == "pending" and reply["changed"] == ["proximity.warning_distance_m"]
+    assert pending_status["reload_pending"] is True and executing_config == 2.5
+    outcomes = [r["outcome"] for r in rig.journal("reload")]
+    assert outcomes == ["pending", "applied"]
+    rig.wait_state("estop")  # the new core boots latched: motion needs a reset again
+
+
+def test_ready_and_watchdog_reach_systemd_once_the_drives_answer(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    notify = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
+    notify.bind(str(tmp_path / "notify"))
+    notify.settimeout(10)
+    monkeypatch.setenv("NOTIFY_SOCKET", str(tmp_path / "notify"))
+    monkeypatch.setenv("WATCHDOG_USEC", "200000")
+    rig = Rig(tmp_path).start()
+    messages: list[str] = []
+    try:
+
+        def enough() -> bool:
+            messages.append(notify.recv(4096).decode())
+            return any("READY=1" in m for m in messages) and sum("WATCHDOG=1" in m for m in messages) >= 3
+
+        wait_for(enough, 15, "READY and 3 watchdog pings")
+    finally:
+        rig.close()
+        notify.close()
+
+    ready = next(m for m in messages if "READY=1" in m)
+    assert messages[0] == "STATUS=starting"
+    assert "STATUS=estop" in ready  # latched until reset, but up
+    assert messages.index(ready) > 0
