@@ -82,7 +82,7 @@ class CameraEvidenceSource:
     def open(cls, spec: str | None, cfg: SupervisorConfig) -> CameraEvidenceSource:
         """Resolve the models, open the source (``spec`` or ``perception.source``) and start.
 
-        Setup-path: returns once both threads run; the first frame may still be on its way.
+        Setup-path. A live source is started at once; a file source at the first :meth:`poll`.
 
         Raises:
             SourceError: the device or file cannot be opened (the message names it).
@@ -95,7 +95,10 @@ class CameraEvidenceSource:
         except BaseException:
             pipeline.close()
             raise
-        return cls(source, pipeline, pcfg.camera_timeout_s).start()
+        evidence = cls(source, pipeline, pcfg.camera_timeout_s)
+        # A live camera starts now (its first frames take a while); a file starts at the first
+        # poll, so the loop sees the video from its beginning even if it polls late.
+        return evidence.start() if source.live else evidence
 
     def start(self) -> CameraEvidenceSource:
         """Start the grabber and perception threads (setup-path)."""
@@ -142,6 +145,8 @@ class CameraEvidenceSource:
 
     def poll(self, now: float) -> EvidenceSample:
         """Newest sample with the current faults (tick-path: never blocks on I/O)."""
+        if not self._started:
+            self.start()
         health: GrabberHealth = self._grabber.health(now)
         with self._lock:
             sample, error = self._sample, self._error
