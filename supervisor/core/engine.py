@@ -92,7 +92,7 @@ class SupervisorCore:
     @property
     def state(self) -> State:
         """The controller state."""
-        return State(self._model.state)
+        return _STATES[self._model.state]
 
     @property
     def latched_causes(self) -> tuple[str, ...]:
@@ -328,6 +328,9 @@ class SupervisorCore:
 
     def _emit(self, kind: str, **data: object) -> None:
         self._events.append(Event(self._now, kind, data))
+
+
+_STATES = {s.value: s for s in State}
 
 
 def _clamp(value: float, limit: float) -> float:
