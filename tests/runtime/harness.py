@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import os
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,6 +68,7 @@ class Harness:
     tx: list[Recorded] = field(default_factory=list)  # what the daemon itself sent (its bus tap)
     records: list[TickRecord] = field(default_factory=list)
     step_sims: bool = True
+    settle_s: float = 0.0
     before_sims: list[Callable[[TickRecord], None]] = field(default_factory=list)
     _buses: list[can.BusABC] = field(default_factory=list)
 
@@ -76,6 +78,8 @@ class Harness:
         return self.loop.clock
 
     def on_tick(self, record: TickRecord) -> None:
+        if self.settle_s:
+            time.sleep(self.settle_s)  # a kernel bus delivers through a softirq, not inside send()
         self.records.append(record)
         for hook in self.before_sims:
             hook(record)
@@ -190,6 +194,7 @@ def build_harness(
     drives = DriveBus(cfg.can, wrap_bus(daemon_bus) if wrap_bus else daemon_bus, codec)
     loop = ControlLoop(cfg, source, drives, clock=FakeClock(100.0))
     harness = Harness(cfg, loop, sims, recorder, codec, panel, _buses=buses)
+    harness.settle_s = 0.0 if interface == "virtual" else 0.002
     loop.observers.append(harness)
     drives.taps.append(harness)
     return harness

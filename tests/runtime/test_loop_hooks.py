@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 
-from supervisor.core.types import Direction, Gesture, HandEvidence, State
+from supervisor.core.types import Direction, Fault, Gesture, HandEvidence, State
 from supervisor.runtime.control_loop import TickRecord
 
 from .harness import StaticSource, build_harness
@@ -98,5 +98,22 @@ def test_request_stop_ends_run_with_exit_0() -> None:
         h.loop.observers.append(StopAfter())
         assert h.loop.run(install_signal_handlers=False) == 0
         assert h.loop.ticks == 10 and h.loop.exit_reason == "test"
+    finally:
+        h.close()
+
+
+def test_restart_with_faulted_drives_recovers_them_while_latched_then_accepts_the_reset() -> None:
+    # as after a SIGKILL: the drives' watchdogs faulted them before this daemon started
+    source = StaticSource()
+    source.reset_next = True
+    h = build_harness(source, sim_options={"fail_after": 0.0})
+    try:
+        h.run_ticks(1)
+        assert all(s.state.value == "fault" for s in h.sims)
+        rec = h.run_until(lambda r: r.sample.evidence_t is not None, max_ticks=100)
+        assert all(s.state.value == "switch_on_disabled" for s in h.sims)  # fault reset while latched
+        assert any(Fault.DRIVE_FAULT in r.inputs.faults for r in h.records)
+        assert all(r.result.state is State.ESTOP for r in h.records[:-1])  # held latched meanwhile
+        assert rec.result.state is State.IDLE  # the operator's reset, once the drives were healthy
     finally:
         h.close()
