@@ -106,6 +106,8 @@ class TickRecord:
     feedback: DriveFeedback
     inputs: TickInputs
     result: StepResult
+    # seconds spent in each stage of this tick (perf_counter), for the latency metrics
+    stage_s: tuple[tuple[str, float], ...] = ()
 
 
 class LoopObserver(Protocol):
@@ -203,8 +205,11 @@ class ControlLoop:
         if self._first_tick_t is None:
             self._first_tick_t = now
         self._run_safe_point_calls()
+        t0 = time.perf_counter()
         feedback = self.drives.read(now)
+        t1 = time.perf_counter()
         sample = self._poll_source(feedback, now)
+        t2 = time.perf_counter()
         with self._lock:
             injected, self._reset_injected = self._reset_injected, False
         inputs = TickInputs(
@@ -215,10 +220,14 @@ class ControlLoop:
             reset_requested=feedback.reset_requested or sample.reset_requested or injected,
             odometry=feedback.odometry,
         )
+        t3 = time.perf_counter()
         result = self.core.step(inputs, now)
+        t4 = time.perf_counter()
         self.drives.write(result, now)
+        stages = (("bus_read", t1 - t0), ("source_poll", t2 - t1), ("core", t4 - t3),
+                  ("bus_write", time.perf_counter() - t4))  # fmt: skip
         self._hint_operator_hold(result.state)
-        record = TickRecord(self.ticks, now, sample, feedback, inputs, result)
+        record = TickRecord(self.ticks, now, sample, feedback, inputs, result, stages)
         self.ticks += 1
         self.last_record = record
         self._log_events(result)

@@ -250,6 +250,8 @@ class DaemonServices:
         m.loop_rate.set(self._loop_rate.rate)
         wall_now = time.monotonic()
         m.latency.labels(stage="tick_to_bus").observe(max(0.0, wall_now - record.now))
+        for stage, seconds in record.stage_s:
+            m.latency.labels(stage=stage).observe(seconds)
         evidence_t = inputs.evidence_t
         new_frame = evidence_t is not None and evidence_t != self._last_evidence_t
         self._last_evidence_t = evidence_t

@@ -24,8 +24,11 @@ PREFIX = "gesture_supervisor"
 # capture → perception → core → frame on the bus: a few ms to a few hundred ms
 LATENCY_BUCKETS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.035, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0)
 
-# stage names of the latency histogram, in pipeline order
-STAGES = ("capture_to_perception", "perception", "core", "bus_write", "capture_to_bus")
+# stage names of the latency histogram: capture -> perception (camera source) -> the tick's own
+# stages (bus_read, source_poll, core, bus_write) -> tick_to_bus (tick start to frames written)
+# -> capture_to_bus (capture time of a new frame to the frames it caused)
+STAGES = ("capture_to_perception", "perception", "bus_read", "source_poll", "core", "bus_write",
+          "tick_to_bus", "capture_to_bus")  # fmt: skip
 
 
 class DaemonMetrics:

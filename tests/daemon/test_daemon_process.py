@@ -58,6 +58,8 @@ def test_status_shows_latched_state_cause_drives_rates_and_metrics(
     assert text.returncode == 0 and "state:    estop (drive_heartbeat_lost)" in text.stdout
     assert 'gesture_supervisor_state{gesture_supervisor_state="estop"} 1.0' in metrics
     assert 'gesture_supervisor_fault_active{fault="drive_heartbeat_lost"} 1.0' in metrics
+    for stage in ("bus_read", "source_poll", "core", "bus_write", "tick_to_bus"):
+        assert f'gesture_supervisor_stage_latency_seconds_count{{stage="{stage}"}}' in metrics, stage
     assert stat.S_IMODE(daemon.socket.stat().st_mode) == 0o660
 
 
