@@ -21,6 +21,7 @@ evidence source turns that into the ``perception_error`` fault.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -33,6 +34,7 @@ from supervisor.core.types import Direction, Gesture, HandEvidence, PersonEviden
 from supervisor.gestures.classifier import GestureResult, classify_hand
 from supervisor.gestures.direction import DirectionTracker
 from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.perception.errors import ModelError
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
 from supervisor.perception.models import ModelKind, resolve_model
@@ -48,6 +50,7 @@ from supervisor.smoothing.landmark_filter import LandmarkSmoother
 from supervisor.smoothing.tracking import CentroidTracker, OperatorSelector
 
 Box = tuple[float, float, float, float]
+_log = logging.getLogger(__name__)
 
 
 
@@ -114,6 +117,17 @@ class _HandTrack:
     evidence: EvidenceFilter
     direction: DirectionTracker
     angle_deg: float | None = None
+
+
+@contextmanager
+def _failures_as_model_error(frame: Frame) -> Iterator[None]:
+    try:
+        yield
+    except ModelError:
+        raise
+    except Exception as exc:  # a bug in a pure stage must stop the robot, not crash the edge
+        _log.exception("perception failed on frame %d", frame.index)
+        raise ModelError(f"perception failed on frame {frame.index}: {exc!r}") from exc
 
 
 @contextmanager
@@ -210,8 +224,12 @@ class PerceptionPipeline:
         """Raw per-frame view: every hand classified on its own, every person ranged on their own.
 
         Raises:
-            ModelError: MediaPipe failed on this frame.
+            ModelError: MediaPipe or a later stage failed on this frame (see :meth:`process`).
         """
+        with _failures_as_model_error(frame):
+            return self._observe(frame)
+
+    def _observe(self, frame: Frame) -> PerceptionResult:
         timings: dict[str, float] = {}
         with _timed(timings, "hand"):
             hands = self._hands.detect(frame)
@@ -232,8 +250,14 @@ class PerceptionPipeline:
             hold: the loop is executing a command; keep the current operator.
 
         Raises:
-            ModelError: MediaPipe failed on this frame.
+            ModelError: MediaPipe, or any later stage, failed on this frame. A failure of a pure
+                stage is reported the same way (it becomes ``perception_error``, a stop) and
+                logged with its traceback.
         """
+        with _failures_as_model_error(frame):
+            return self._process(frame, hold)
+
+    def _process(self, frame: Frame, hold: bool) -> PerceptionResult:
         timings: dict[str, float] = {}
         t = frame.t_capture
         with _timed(timings, "hand"):

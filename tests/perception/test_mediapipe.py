@@ -14,7 +14,7 @@ from perception.helpers import first_image, no_hand_image
 from supervisor.config.perception import HandsConfig, PerceptionConfig, PoseConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.core.types import Fault, Gesture
-from supervisor.perception.errors import ModelLoadError
+from supervisor.perception.errors import ModelError, ModelLoadError
 from supervisor.perception.frames import Frame, open_source, read_image
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
 from supervisor.perception.pipeline import PerceptionPipeline
@@ -132,3 +132,16 @@ def test_camera_source_reports_the_video_end_as_camera_stall(
     assert stats.processed >= 1 and stats.frames == 45
     assert stats.processed + stats.dropped <= 45
     assert {"hand", "pose", "smoothing", "classification"} <= set(stats.last_timings_s)
+
+
+def test_a_failing_stage_becomes_a_model_error_not_a_crash(
+    hand_model_path: Path, data_dir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Injected fault (the only fake here): a bug in a pure stage after real MediaPipe ran.
+    def broken(_: object) -> None:
+        raise ValueError("injected classifier bug")
+
+    monkeypatch.setattr("supervisor.perception.pipeline.classify_hand", broken)
+    frame = _frame(first_image(data_dir, "fist"))
+    with _pipeline(hand_model_path, None) as pipe, pytest.raises(ModelError, match="injected classifier bug"):
+        pipe.process(frame)
