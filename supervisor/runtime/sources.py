@@ -239,6 +239,10 @@ class ScenarioSource:
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self._start: float | None = None
+        # each reset is delivered once, on the first poll that sees the evidence frame at or after
+        # its time, so a tick that comes late (overrun) cannot miss the pulse
+        rate = scenario.rate_hz
+        self._resets = sorted(math.ceil(r * rate - 1e-9) / rate for r in scenario.resets)
 
     @classmethod
     def from_file(cls, path: Path) -> ScenarioSource:
@@ -257,12 +261,16 @@ class ScenarioSource:
             self._start = now
         elapsed = now - self._start
         inputs = self.scenario.inputs_at(elapsed)
+        reset = False
+        while self._resets and self._resets[0] <= elapsed + 1e-9:
+            self._resets.pop(0)
+            reset = True
         return EvidenceSample(
             evidence_t=None if inputs.evidence_t is None else self._start + inputs.evidence_t,
             hand=inputs.hand,
             persons=inputs.persons,
             faults=inputs.faults,
-            reset_requested=inputs.reset_requested,
+            reset_requested=reset,
             finished=elapsed >= self.scenario.duration - 1e-9,
         )
 

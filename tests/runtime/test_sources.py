@@ -93,15 +93,28 @@ def test_scenario_source_gives_the_scenario_inputs_shifted_to_the_loop_clock() -
     scenario = load_scenario(DEMO)
     src = ScenarioSource(scenario)
     start = 50.0
+    resets, expected_edges, previous = [], [], False
     for k in range(0, int(scenario.duration * 50)):
         t = k / 50
         sample = src.poll(start + t)
         expected = scenario.inputs_at(t)
         assert sample.hand == expected.hand and sample.faults == expected.faults
-        assert sample.reset_requested == expected.reset_requested
-        assert expected.evidence_t is not None and sample.evidence_t == pytest.approx(
-            start + expected.evidence_t
-        )
+        assert expected.evidence_t is not None
+        assert sample.evidence_t == pytest.approx(start + expected.evidence_t)
+        if sample.reset_requested:
+            resets.append(k)
+        if expected.reset_requested and not previous:
+            expected_edges.append(k)
+        previous = expected.reset_requested
+    assert resets == expected_edges and len(resets) == len(scenario.resets)  # one pulse per reset
+
+
+def test_scenario_reset_is_not_missed_by_a_late_tick() -> None:
+    scenario = load_scenario(DEMO)
+    src = ScenarioSource(scenario)
+    src.poll(0.0)
+    late = [src.poll(t).reset_requested for t in (4.0, 5.3, 5.4)]  # the frame at 5.0 never polled
+    assert late == [False, True, False]
 
 
 def test_recorded_evidence_replays_the_same_evidence(tmp_path: Path) -> None:
