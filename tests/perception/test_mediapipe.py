@@ -145,3 +145,37 @@ def test_a_failing_stage_becomes_a_model_error_not_a_crash(
     frame = _frame(first_image(data_dir, "fist"))
     with _pipeline(hand_model_path, None) as pipe, pytest.raises(ModelError, match="injected classifier bug"):
         pipe.process(frame)
+
+
+def test_camera_source_turns_a_failing_pipeline_into_perception_error(
+    hand_model_path: Path, data_dir: Path, make_video: Callable[..., Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def broken(_: object) -> None:
+        raise ValueError("injected classifier bug")
+
+    monkeypatch.setattr("supervisor.perception.pipeline.classify_hand", broken)
+    video = make_video([(first_image(data_dir, "fist"), 30)], fps=30.0)
+    source = CameraEvidenceSource(open_source(f"video:{video}"), _pipeline(hand_model_path, None), 0.5)
+    try:  # not started: the first poll starts a file source
+        faults: set[Fault] = set()
+        for _ in range(300):
+            faults |= source.poll(time.monotonic()).faults
+            if Fault.PERCEPTION_ERROR in faults:
+                break
+            time.sleep(0.02)
+        assert source.stats().errors >= 1
+    finally:
+        source.close()
+    assert Fault.PERCEPTION_ERROR in faults
+
+
+def test_observe_puts_the_largest_hand_first(hand_model_path: Path, data_dir: Path) -> None:
+    two_hands = data_dir / "people/openpose__coco__COCO_val2014_000000000241.jpg"
+    pipe = PerceptionPipeline(
+        PerceptionConfig(), ProximityConfig(), hand_model=hand_model_path, pose_model=None, mode=RunMode.IMAGE
+    )
+    with pipe:
+        result = pipe.observe(_frame(two_hands))
+    areas = [h.landmarks.area_px() for h in result.hands]
+    assert len(areas) == 2 and areas == sorted(areas, reverse=True)
+    assert [h.is_operator for h in result.hands] == [True, False]
