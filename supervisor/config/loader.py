@@ -364,6 +364,17 @@ def deep_merge(base: Any, overrides: Mapping[Any, Any]) -> Any:
     return merged
 
 
+def _override_paths(overrides: Mapping[Any, Any], prefix: Loc = ()) -> Origins:
+    """Every path of an override without a file: errors there say ``<overrides>``, not a line."""
+    out: Origins = {}
+    for key, value in overrides.items():
+        path = (*prefix, key)
+        out[path] = ("<overrides>", 0)
+        if isinstance(value, Mapping):
+            out.update(_override_paths(value, path))
+    return out
+
+
 def validate_model(model: type[BaseModel], data: Any, origins: Origins, source: str) -> Any:
     """``model.model_validate(data)``, with errors turned into located messages.
 
@@ -400,7 +411,7 @@ def load_config(
     origins = doc.origins()
     if overrides:
         data = deep_merge(data, overrides)
-        origins.update(overrides_origins or {})
+        origins.update(_override_paths(overrides) if overrides_origins is None else overrides_origins)
     cfg: SupervisorConfig = validate_model(SupervisorConfig, data, origins, doc.source)
     directions = {
         d.value: (b.linear, b.angular) if isinstance(b, Twist) else None

@@ -18,6 +18,8 @@ No clock, no I/O, no threads: the same inputs and times give the same outputs. T
 
 from __future__ import annotations
 
+import math
+
 from supervisor.config.gestures import PointingBinding, Twist
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.fsm import FsmModel, Trigger, allowed_triggers, build_machine
@@ -85,7 +87,7 @@ class SupervisorCore:
         self._stop_cause = STARTUP.name
         self._reported: MotionCommand | None = None  # last command given a "command" event
         self._events: list[Event] = []
-        self._now = 0.0
+        self._now = float("-inf")
 
     # --- public ---------------------------------------------------------------------------
 
@@ -114,11 +116,17 @@ class SupervisorCore:
         Returns:
             The state after the tick, the command for the drives, and what happened.
         """
+        clock_ok = math.isfinite(now)
+        # time never runs backwards inside the core, so no timer can be wound back
+        if not clock_ok:
+            now = self._now if math.isfinite(self._now) else 0.0
+        now = max(now, self._now)
         self._now = now
         self._events = []
-        if self._start_pose is None and inputs.odometry is not None:
-            self._start_pose = inputs.odometry
-        obs = self._observe(inputs, now)
+        odometry = inputs.odometry if _finite_pose(inputs.odometry) else None
+        if self._start_pose is None and odometry is not None:
+            self._start_pose = odometry
+        obs = self._observe(inputs, now, clock_ok)
         active = evaluate(obs)
         self._report_rules(active)
         self._update_latches(active, now)
@@ -132,7 +140,7 @@ class SupervisorCore:
         else:
             if reset is not None:
                 self._emit("reset", source=reset, accepted=False, reason="not latched")
-            self._gesture_tick(obs, inputs.odometry)
+            self._gesture_tick(obs, odometry)
 
         command = self._make_command(obs)
         if _reportable_change(self._reported, command):
@@ -145,11 +153,11 @@ class SupervisorCore:
 
     # --- 1. inputs ------------------------------------------------------------------------
 
-    def _observe(self, inputs: TickInputs, now: float) -> Observation:
+    def _observe(self, inputs: TickInputs, now: float, clock_ok: bool) -> Observation:
         ctl = self.config.control
         t = inputs.evidence_t
-        # evidence from the future means two clocks disagree: as untrustworthy as stale
-        fresh = t is not None and -ctl.period_s <= now - t <= ctl.evidence_stale_timeout_s
+        # evidence from the future means two clocks disagree: as untrustworthy as stale (NaN too)
+        fresh = clock_ok and t is not None and -ctl.period_s <= now - t <= ctl.evidence_stale_timeout_s
         held = self._holds.update(inputs.hand if fresh else None, now)
         if fresh:
             nearest = nearest_distance(inputs.persons)
@@ -331,6 +339,10 @@ class SupervisorCore:
 
 
 _STATES = {s.value: s for s in State}
+
+
+def _finite_pose(pose: Pose2D | None) -> bool:
+    return pose is not None and math.isfinite(pose.x + pose.y + pose.theta)
 
 
 def _clamp(value: float, limit: float) -> float:

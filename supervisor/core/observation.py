@@ -11,6 +11,7 @@ Tick-path: no allocation beyond a few small values, no I/O.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from supervisor.config.gestures import GestureBinding, GesturesConfig
@@ -62,7 +63,8 @@ class HoldTracker:
     def update(self, hand: HandEvidence | None, now: float) -> Held | None:
         """Advance with this tick's (fresh) hand, or None when no hand counts."""
         binding = None if hand is None else self._gestures.binding(hand.gesture)
-        if hand is None or binding is None or hand.confidence < binding.min_confidence:
+        # written so that a NaN confidence counts as no gesture
+        if hand is None or binding is None or not hand.confidence >= binding.min_confidence:
             self._gesture = None
             return None
         if hand.gesture is not self._gesture:
@@ -124,10 +126,18 @@ class Observation:
 
 
 def nearest_distance(persons: tuple[PersonEvidence, ...]) -> float | None:
-    """Distance of the nearest person, taken one standard deviation closer (conservative)."""
+    """Distance of the nearest person, taken one standard deviation closer (conservative).
+
+    A distance that is not a finite number counts as 0 m: a person we cannot place is close.
+    """
     if not persons:
         return None
-    return max(0.0, min(p.distance_m - p.uncertainty_m for p in persons))
+    return min(_effective(p) for p in persons)
+
+
+def _effective(person: PersonEvidence) -> float:
+    d = person.distance_m - abs(person.uncertainty_m)
+    return max(0.0, d) if math.isfinite(d) else 0.0
 
 
 def zone_flags(nearest_m: float | None, inside: bool, zones: ZoneDistances) -> tuple[bool, float]:

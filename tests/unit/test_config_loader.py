@@ -166,6 +166,12 @@ def test_overrides_merge_and_name_their_own_file(tmp_path: Path) -> None:
     assert info.value.errors == ["scenario.yaml:7: control.rate_hz: -1 is out of range (must be >= 5.0)"]
 
 
+def test_overrides_without_origins_are_named_as_such() -> None:
+    with pytest.raises(ConfigError) as info:
+        load_config(overrides={"control": {"rate_hz": -1}})
+    assert info.value.errors == ["<overrides>:0: control.rate_hz: -1 is out of range (must be >= 5.0)"]
+
+
 def test_none_means_the_reference_file() -> None:
     assert load_config() == load_config(default_config_path())
 
