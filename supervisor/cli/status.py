@@ -29,7 +29,7 @@ def _fmt_drives(drives: dict[str, Any]) -> str:
     parts = []
     for name, info in drives.items():
         if isinstance(info, dict):
-            fields = " ".join(f"{k}={v}" for k, v in info.items())
+            fields = " ".join(f"{k}={'-' if v is None else v}" for k, v in info.items())
             parts.append(f"{name}: {fields}")
         else:
             parts.append(f"{name}: {info}")
