@@ -68,17 +68,19 @@ class ClassifierParams:
     satisfies extended + folded <= 1, so at most one template can score above 0.5.
 
     The defaults were set by hand from the geometry (a straight finger curls about 20-60°, a
-    curled one 150-250°, a thumb lying on the fingers reaches below 0.4 palm lengths, an
-    extended one 0.7-1.8) and checked against the development photographs, where no extended
-    finger curls more than 63° and no curled one less than 122° (apart from detector failures).
+    curled one 150-250°; a thumb lying on the fingers or the palm reaches below about 0.6 palm
+    lengths, an extended one 0.75-1.8) and checked against the development photographs: there no
+    extended finger curls more than 63° and no curled one less than 122°, and the thumb reach
+    of the five gestures leaves a gap between 0.64 (folded) and 0.74 (extended), apart from
+    detector failures. The borders sit in those gaps.
     """
 
     finger_extended_below_deg: float = 90.0  # curl below this: extended
     finger_folded_above_deg: float = 120.0  # curl above this: folded
     curl_width_deg: float = 7.0
-    thumb_reach_extended: float = 0.62  # thumb_out + thumb_gap, palm lengths
-    thumb_reach_folded: float = 0.5
-    thumb_reach_width: float = 0.03
+    thumb_reach_extended: float = 0.70  # thumb_out + thumb_gap, palm lengths
+    thumb_reach_folded: float = 0.65
+    thumb_reach_width: float = 0.02
     thumb_up_tolerance_deg: float = 50.0  # from image vertical
     thumb_up_width_deg: float = 6.0
     index_in_plane_ratio: float = 0.4  # pointing: index image length / palm image length

@@ -193,3 +193,23 @@ def test_thumbs_up_survives_small_tilts_scale_and_mirror(
 def test_property_pool_covers_every_gesture(classified: Any) -> None:
     seen = {r.gesture for _, r in classified}
     assert {g for g in Gesture if g is not Gesture.UNKNOWN} <= seen
+
+
+@SETTINGS
+@given(index=st.integers(0, 10_000), pad_x=st.integers(0, 2000), pad_y=st.integers(0, 2000))
+def test_same_pixels_on_a_canvas_of_another_aspect_ratio_change_nothing(
+    classified: Any, index: int, pad_x: int, pad_y: int
+) -> None:
+    # Normalised coordinates depend on the image size; the classifier must work in pixels, so
+    # the same hand on a wider or taller canvas (padding on the left and top) reads the same.
+    hand, before = _pick(classified, index)
+    width, height = hand.image_width + 2 * pad_x, hand.image_height + 2 * pad_y
+    px3 = hand.image_px3 + np.array([pad_x, pad_y, 0.0])
+    padded = HandLandmarks(px3 / np.array([width, height, width], dtype=np.float64), hand.world,
+                           hand.handedness, hand.handedness_score, width, height)
+    after = classify_hand(padded)
+    assert after.gesture is before.gesture
+    assert after.confidence == pytest.approx(before.confidence, abs=1e-6)
+    if before.angle_deg is not None:
+        assert after.angle_deg is not None
+        assert angular_distance_deg(after.angle_deg, before.angle_deg) < 1e-6
