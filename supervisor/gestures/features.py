@@ -6,9 +6,10 @@ mirrored (a left hand is a mirrored right hand). They are measured in 3D, in Med
 landmarks scaled to pixels (x by the width, y by the height, z by the width, as MediaPipe scales
 z like x; this also corrects the image aspect ratio). The same measurement in the world
 landmarks (metres) is kept for diagnostics only: on the development photographs the world
-landmarks often bend an extended finger (an up-pointing index read as curled in 40 % of the
-rotated copies of some photos), while the image landmarks separate straight and curled fingers
-with a wide margin (see ``scripts/evaluate_gestures.py``).
+landmarks often bend an extended finger (an up-pointing index read as curled in most rotated
+copies of some photos); deciding on world-landmark curls gave 92.7 % accuracy and 90.8 % right
+pointing sectors under rotation, against 95.0 % and 96.9 % with image-landmark curls at the same
+thresholds (see ``scripts/evaluate_gestures.py``).
 
 The two *image angles* (thumb and index direction) are measured in pixels and are the only place
 where image orientation enters, on purpose: "thumbs up" and "pointing north" are defined in
