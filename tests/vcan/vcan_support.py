@@ -332,7 +332,9 @@ class Rig:
         path.write_text(json.dumps(cfg, indent=2) + "\n")  # JSON is YAML 1.2
         return path
 
-    def write_scenario(self, steps: list[dict[str, object]], duration: float, rate_hz: float = 20.0) -> Path:
+    def write_scenario(self, steps: list[dict[str, object]], duration: float, rate_hz: float = 5.0) -> Path:
+        """A scenario file; a low evidence rate because a reset pulse lasts one evidence frame, and
+        a tick that comes late in the VM must still see it."""
         import json
 
         path = self.work / "scenario.yaml"
