@@ -153,6 +153,7 @@ perception:
     world_accel_std: 2.0           # m / s^2
     world_measurement_std: 0.004   # m
     gate_mahalanobis: 5.0          # farther than this many sigmas from the prediction: outlier
+    max_outlier_fraction: 0.25     # more outliers at once: the hand moved or changed shape, restart
     max_consecutive_outliers: 2    # then the filter restarts from the measurement
   evidence_filter:                 # Kalman filter over gesture class probabilities
     process_std: 0.6               # per sqrt(s); with measurement_std sets the response time

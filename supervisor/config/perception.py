@@ -107,6 +107,11 @@ class LandmarkFilterConfig(StrictModel):
         description="A landmark farther than this many standard deviations from the prediction is "
         "an outlier and skipped.",
     )
+    max_outlier_fraction: float = Field(
+        default=0.25, ge=0.0, le=1.0,
+        description="When more than this share of a hand's landmarks are outliers at once, the hand "
+        "moved or changed shape: every filter restarts from the measurement (no added delay).",
+    )
     max_consecutive_outliers: int = Field(
         default=2, ge=0, le=30,
         description="After this many outliers in a row the filter re-starts from the measurement "

@@ -7,6 +7,10 @@ Each of the 21 landmarks has its own filter per coordinate set (image and world)
   prediction is computed; beyond ``gate_mahalanobis`` standard deviations the measurement is
   skipped (the prediction stands). After ``max_consecutive_outliers`` skips in a row the filter
   restarts from the measurement: the hand really moved, the filter was wrong.
+* **Whole-hand changes pass at once:** when more than ``max_outlier_fraction`` of the points are
+  outliers in the same frame, the hand moved fast or changed shape (fist → open palm): every
+  filter restarts from the measurement, so smoothing never delays an e-stop gesture. Only
+  isolated jumps of a few landmarks (MediaPipe glitches) are gated.
 * **Dropout reset:** a gap longer than ``dropout_s`` (or time going backwards) restarts every
   filter from the next measurement, so a hand that reappears elsewhere is not dragged.
 """
@@ -52,12 +56,14 @@ class PointFilterBank:
         gate_mahalanobis: float,
         max_consecutive_outliers: int,
         dropout_s: float,
+        max_outlier_fraction: float = 0.25,
     ) -> None:
         self._n = n
         self._accel_std = accel_std
         self._r = np.eye(3) * measurement_std**2
         self._gate = gate_mahalanobis
         self._max_outliers = max_consecutive_outliers
+        self._max_fraction = max_outlier_fraction
         self._dropout = dropout_s
         self._filters: list[KalmanFilter] = []
         self._outliers = np.zeros(n, dtype=np.int64)
@@ -106,14 +112,19 @@ class PointFilterBank:
             return z.copy()
         self._last_t = t
         f, q = _transition(dt), _process_noise(dt, self._accel_std)
-        out = np.empty_like(z)
-        rejected = np.zeros(self._n, dtype=bool)
+        distances = np.empty(self._n)
         for i, kf in enumerate(self._filters):
             kf.predict(F=f, Q=q)
             innovation = z[i] - _H @ kf.x
             s = _H @ kf.P @ _H.T + self._r
-            distance = float(np.sqrt(innovation @ np.linalg.solve(s, innovation)))
-            if distance > self._gate:
+            distances[i] = float(np.sqrt(innovation @ np.linalg.solve(s, innovation)))
+        if np.mean(distances > self._gate) > self._max_fraction:
+            self._start(z)  # the whole hand moved or changed shape: follow it at once
+            return z.copy()
+        out = np.empty_like(z)
+        rejected = np.zeros(self._n, dtype=bool)
+        for i, kf in enumerate(self._filters):
+            if distances[i] > self._gate:
                 self._outliers[i] += 1
                 if self._outliers[i] > self._max_outliers:
                     kf.x = np.concatenate([z[i], np.zeros(3)])
@@ -141,6 +152,7 @@ class LandmarkSmoother:
                 gate_mahalanobis=cfg.gate_mahalanobis,
                 max_consecutive_outliers=cfg.max_consecutive_outliers,
                 dropout_s=dropout_s,
+                max_outlier_fraction=cfg.max_outlier_fraction,
             )
 
         self._image = bank(cfg.image_accel_std, cfg.image_measurement_std)

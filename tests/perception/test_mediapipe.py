@@ -179,3 +179,23 @@ def test_observe_puts_the_largest_hand_first(hand_model_path: Path, data_dir: Pa
     areas = [h.landmarks.area_px() for h in result.hands]
     assert len(areas) == 2 and areas == sorted(areas, reverse=True)
     assert [h.is_operator for h in result.hands] == [True, False]
+
+
+def test_smoothing_does_not_delay_a_real_fist_to_open_palm_change(
+    still_hands: HandLandmarkerEdge, data_dir: Path
+) -> None:
+    from supervisor.gestures.classifier import classify_hand
+    from supervisor.gestures.landmarks import HandLandmarks
+    from supervisor.smoothing.landmark_filter import LandmarkSmoother
+
+    fist = still_hands.detect(_frame(first_image(data_dir, "fist")))[0]
+    palm = still_hands.detect(_frame(first_image(data_dir, "open_palm")))[0]
+    # Put the palm where the fist was (same wrist), as if the hand opened in place.
+    offset = fist.image[0] - palm.image[0]
+    opened = HandLandmarks(palm.image + offset, palm.world, palm.handedness, palm.handedness_score,
+                           palm.image_width, palm.image_height)
+    smoother = LandmarkSmoother(PerceptionConfig().landmark_filter, dropout_s=0.3)
+    for k in range(10):
+        smoother.update(fist, k / 30)
+    first_open = smoother.update(opened, 10 / 30)
+    assert classify_hand(first_open).gesture is Gesture.OPEN_PALM

@@ -59,15 +59,31 @@ def test_a_single_outlier_is_gated_and_the_track_continues() -> None:
     assert np.abs(out - _path(t + DT)).max() < 0.02
 
 
-def test_a_real_jump_is_accepted_after_consecutive_outliers() -> None:
+def test_a_landmark_that_really_moved_is_accepted_after_consecutive_outliers() -> None:
     bank = _bank()
     for k in range(20):
         bank.update(_path(k * DT), k * DT)
-    shift = np.array([0.3, 0.0, 0.0])  # the hand really moved
-    frames = range(20, 21 + CFG.max_consecutive_outliers)
-    results = [bank.update(_path(k * DT) + shift, k * DT) for k in frames]
-    assert bank.last_rejected.sum() == 0
+    shift = np.zeros((4, 3))
+    shift[2] = [0.3, 0.0, 0.0]  # one landmark (a quarter of them) stays far off
+    frames = list(range(20, 21 + CFG.max_consecutive_outliers))
+    results = []
+    for k in frames:
+        results.append(bank.update(_path(k * DT) + shift, k * DT))
+        rejected = bank.last_rejected.tolist()
+    assert rejected == [False, False, False, False]  # accepted on the last frame ...
+    assert np.abs(results[0][2] - _path(frames[0] * DT)[2]).max() < 0.02  # ... gated before
     assert np.abs(results[-1] - (_path(frames[-1] * DT) + shift)).max() < 1e-9
+
+
+def test_a_whole_hand_change_passes_at_once() -> None:
+    # Most landmarks jump together (fist -> open palm, or a fast move): no gating delay.
+    bank = _bank()
+    for k in range(20):
+        bank.update(_path(k * DT), k * DT)
+    jumps = np.array([[0.3, 0.0, 0.0], [0.2, -0.1, 0.0], [0.0, 0.0, 0.0], [0.25, 0.1, 0.0]])
+    changed = _path(20 * DT) + jumps
+    assert np.array_equal(bank.update(changed, 20 * DT), changed)
+    assert not bank.last_rejected.any()
 
 
 def test_a_dropout_resets_the_filter_to_the_measurement() -> None:
