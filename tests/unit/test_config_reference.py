@@ -48,9 +48,17 @@ def test_every_schema_field_appears_in_default_yaml() -> None:
     assert missing == [], f"document these keys in config/default.yaml: {', '.join(missing)}"
 
 
+def _differences(a: Any, b: Any, path: str = "") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b), key=str)
+                for d in _differences(a.get(k), b.get(k), f"{path}.{k}" if path else str(k))]
+    return [] if a == b else [f"{path}: yaml {a!r} != default {b!r}"]
+
+
 def test_default_yaml_values_are_the_schema_defaults() -> None:
     # the reference documents the defaults: loading it or using no file must be the same config
-    assert load_config(default_config_path()) == SupervisorConfig()
+    differ = _differences(load_config(default_config_path()).model_dump(), SupervisorConfig().model_dump())
+    assert differ == [], "config/default.yaml and the schema defaults disagree: " + "; ".join(differ)
 
 
 def test_every_value_field_is_described() -> None:
