@@ -235,10 +235,10 @@ class SupervisorCore:
             and self._navigable(held)
             and held.since >= self._idle_since
         ):
-                self._candidate = held.gesture
-                self._model.candidate_action = held.action
-                self._confirm_since = now
-                self._fire(Trigger.GESTURE_SEEN)
+            self._candidate = held.gesture
+            self._model.candidate_action = held.action
+            self._confirm_since = now
+            self._fire(Trigger.GESTURE_SEEN)
         # timers that need the gesture to be *seen* run on capture time: a frozen frame confirms nothing
         seen_at = now if obs.evidence_t is None else min(now, obs.evidence_t)
         if self.state is State.CONFIRMING:
