@@ -144,7 +144,8 @@ def main() -> int:
             if not frames:
                 print(f"{name} {path}: nothing decoded", file=sys.stderr)
                 return 2
-            with PerceptionPipeline.from_config(cfg.perception, cfg.proximity, RunMode.VIDEO) as pipeline:
+            pcfg = cfg.perception
+            with PerceptionPipeline.from_config(pcfg, cfg.proximity, RunMode.VIDEO, cfg.gestures) as pipeline:
                 samples = _run(pipeline, SupervisorCore(cfg), frames)
             samples = {k: v[args.warmup:] for k, v in samples.items()}
             height, width = frames[0][0].image_bgr.shape[:2]

@@ -197,7 +197,7 @@ def run(args: argparse.Namespace) -> int:
     with ExitStack() as stack:
         try:
             pipeline = stack.enter_context(
-                PerceptionPipeline.from_config(cfg.perception, cfg.proximity, RunMode.VIDEO)
+                PerceptionPipeline.from_config(cfg.perception, cfg.proximity, RunMode.VIDEO, cfg.gestures)
             )
             source = stack.enter_context(
                 open_source(SourceSpec(SourceKind.VIDEO, args.video), mirror=cfg.perception.mirror)

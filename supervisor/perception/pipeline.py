@@ -8,7 +8,9 @@
 
 ``evidence_t`` of the sample is the frame's capture time. The operator's hand is chosen by
 :class:`~supervisor.smoothing.tracking.OperatorSelector` (largest hand; kept while the loop says
-it is executing, ``hold=True``). Every person in view goes into the sample, not only the
+it is executing, ``hold=True``). One exception, for safety: a gesture mapped to ``estop`` (open
+palm by default) is passed on from any hand in view when the operator's hand shows none, so a
+bystander can stop the robot too. Every person in view goes into the sample, not only the
 operator. A person the pose model found but whose distance could not be measured at all is
 reported at distance 0 (inside the protective zone): an unranged person must not count as
 nobody.
@@ -23,14 +25,15 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+from supervisor.config.gestures import GesturesConfig
 from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
-from supervisor.core.types import Direction, Gesture, HandEvidence, PersonEvidence
+from supervisor.core.types import Action, Direction, Gesture, HandEvidence, PersonEvidence
 from supervisor.gestures.classifier import GestureResult, classify_hand
 from supervisor.gestures.direction import DirectionTracker
 from supervisor.gestures.landmarks import HandLandmarks
@@ -150,8 +153,12 @@ class PerceptionPipeline:
         hand_model: Path,
         pose_model: Path | None,
         mode: RunMode = RunMode.VIDEO,
+        stop_gestures: frozenset[Gesture] = frozenset(),
     ) -> None:
         """Load the landmarkers (setup-path).
+
+        ``stop_gestures`` (the gestures mapped to ``estop``, see :func:`stop_gestures_of`) are
+        passed on from *any* hand in view, not only the operator's: anyone may stop the robot.
 
         Raises:
             ModelError: a model cannot be loaded.
@@ -159,6 +166,7 @@ class PerceptionPipeline:
         self._cfg = perception
         self._proximity = proximity
         self.mode = mode
+        self._stop_gestures = stop_gestures
         self._hands = HandLandmarkerEdge(hand_model, perception.hands, mode)
         self._pose: PoseLandmarkerEdge | None = None
         try:
@@ -177,9 +185,13 @@ class PerceptionPipeline:
 
     @classmethod
     def from_config(
-        cls, perception: PerceptionConfig, proximity: ProximityConfig, mode: RunMode = RunMode.VIDEO
+        cls,
+        perception: PerceptionConfig,
+        proximity: ProximityConfig,
+        mode: RunMode = RunMode.VIDEO,
+        gestures: GesturesConfig | None = None,
     ) -> PerceptionPipeline:
-        """Resolve and verify the model files, then load them.
+        """Resolve and verify the model files, then load them (``gestures``: see ``stop_gestures``).
 
         Raises:
             ModelError: a model is missing (the message says how to get it), fails its SHA-256
@@ -187,7 +199,8 @@ class PerceptionPipeline:
         """
         hand = resolve_model(ModelKind.HAND, perception.models).path
         pose = resolve_model(ModelKind.POSE, perception.models).path if perception.pose.enabled else None
-        return cls(perception, proximity, hand_model=hand, pose_model=pose, mode=mode)
+        stops = stop_gestures_of(gestures) if gestures is not None else frozenset()
+        return cls(perception, proximity, hand_model=hand, pose_model=pose, mode=mode, stop_gestures=stops)
 
     @property
     def operator_track(self) -> int | None:
@@ -301,9 +314,11 @@ class PerceptionPipeline:
                 for k in self._operator.order(areas, operator)
             )
 
+        reported = observations.get(operator) if operator is not None else None
+        bystander_stop = self._bystander_stop(observations.values(), reported)
         sample = EvidenceSample(
             evidence_t=t,
-            hand=self._operator_evidence(observations.get(operator) if operator is not None else None),
+            hand=self._operator_evidence(bystander_stop or reported),
             persons=self._person_evidence(tracked, persons),
         )
         return PerceptionResult(frame.index, t, ordered, persons, tracked, sample, timings)
@@ -317,6 +332,18 @@ class PerceptionPipeline:
         )
         self._tracks[track_id] = track
         return track
+
+    def _bystander_stop(
+        self, hands: Iterable[HandObservation], operator: HandObservation | None
+    ) -> HandObservation | None:
+        """A non-operator hand showing a stop gesture, when the operator shows none."""
+        def stopping(h: HandObservation | None) -> bool:
+            return h is not None and h.filtered is not None and h.filtered.gesture in self._stop_gestures
+
+        if not self._stop_gestures or stopping(operator):
+            return None
+        candidates = [h for h in hands if h is not operator and stopping(h)]
+        return max(candidates, key=lambda h: h.filtered.confidence if h.filtered else 0.0, default=None)
 
     def _operator_evidence(self, hand: HandObservation | None) -> HandEvidence | None:
         if hand is None or hand.filtered is None or hand.filtered.gesture is None:
@@ -341,6 +368,13 @@ class PerceptionPipeline:
         # Detected but not ranged: count as inside the protective zone (see module docstring).
         evidence += [PersonEvidence(distance_m=0.0) for p in persons if p.estimate is None]
         return tuple(evidence)
+
+
+def stop_gestures_of(gestures: GesturesConfig) -> frozenset[Gesture]:
+    """The gestures bound to ``estop`` in the gesture map."""
+    return frozenset(
+        g for g in Gesture if (b := gestures.binding(g)) is not None and b.action is Action.ESTOP
+    )
 
 
 def _with_operator(obs: HandObservation) -> HandObservation:

@@ -89,7 +89,7 @@ class CameraEvidenceSource:
             ModelError: a model is missing, fails its SHA-256 check, or cannot be loaded.
         """
         pcfg = cfg.perception
-        pipeline = PerceptionPipeline.from_config(pcfg, cfg.proximity, RunMode.VIDEO)
+        pipeline = PerceptionPipeline.from_config(pcfg, cfg.proximity, RunMode.VIDEO, cfg.gestures)
         try:
             source = open_source(spec or pcfg.source, mirror=pcfg.mirror)
         except BaseException:

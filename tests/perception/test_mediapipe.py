@@ -8,17 +8,23 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
+import cv2
+import numpy as np
 import pytest
 
-from perception.helpers import first_image, no_hand_image
+from perception.helpers import first_image, no_hand_image, write_video
+from supervisor.config.gestures import GesturesConfig
 from supervisor.config.perception import HandsConfig, PerceptionConfig, PoseConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.core.types import Fault, Gesture
+from supervisor.gestures.classifier import classify_hand
+from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.perception.errors import ModelError, ModelLoadError
 from supervisor.perception.frames import Frame, open_source, read_image
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
-from supervisor.perception.pipeline import PerceptionPipeline
+from supervisor.perception.pipeline import PerceptionPipeline, stop_gestures_of
 from supervisor.runtime.camera_source import CameraEvidenceSource
+from supervisor.smoothing.landmark_filter import LandmarkSmoother
 
 pytestmark = pytest.mark.models
 
@@ -184,10 +190,6 @@ def test_observe_puts_the_largest_hand_first(hand_model_path: Path, data_dir: Pa
 def test_smoothing_does_not_delay_a_real_fist_to_open_palm_change(
     still_hands: HandLandmarkerEdge, data_dir: Path
 ) -> None:
-    from supervisor.gestures.classifier import classify_hand
-    from supervisor.gestures.landmarks import HandLandmarks
-    from supervisor.smoothing.landmark_filter import LandmarkSmoother
-
     fist = still_hands.detect(_frame(first_image(data_dir, "fist")))[0]
     palm = still_hands.detect(_frame(first_image(data_dir, "open_palm")))[0]
     # Put the palm where the fist was (same wrist), as if the hand opened in place.
@@ -199,3 +201,31 @@ def test_smoothing_does_not_delay_a_real_fist_to_open_palm_change(
         smoother.update(fist, k / 30)
     first_open = smoother.update(opened, 10 / 30)
     assert classify_hand(first_open).gesture is Gesture.OPEN_PALM
+
+
+def test_a_bystander_open_palm_stops_although_the_operator_shows_a_fist(
+    hand_model_path: Path, data_dir: Path, tmp_path: Path
+) -> None:
+    fist = read_image(first_image(data_dir, "fist"))  # the operator: the larger hand
+    palm = read_image(first_image(data_dir, "open_palm"))
+    h, w = fist.shape[:2]
+    small = cv2.resize(palm, (w // 2, h // 2))  # a bystander farther away: smaller hand
+    side = np.zeros_like(fist)
+    side[h // 4 : h // 4 + small.shape[0], : small.shape[1]] = small
+    scene = np.hstack([fist, side])
+    video = write_video(tmp_path / "two.mp4", [scene] * 8)
+    stops = stop_gestures_of(GesturesConfig())
+    assert stops == {Gesture.OPEN_PALM}
+    pipe = PerceptionPipeline(
+        PerceptionConfig(), ProximityConfig(), hand_model=hand_model_path, pose_model=None,
+        stop_gestures=stops,
+    )
+    with pipe, open_source(f"video:{video}") as source:
+        results = [pipe.process(frame) for frame in source]
+    last = results[-1]
+    assert len(last.hands) == 2
+    operator = last.operator
+    assert operator is not None and operator.filtered is not None
+    assert operator.filtered.gesture is Gesture.FIST  # the larger hand stays the operator
+    assert last.sample is not None and last.sample.hand is not None
+    assert last.sample.hand.gesture is Gesture.OPEN_PALM  # but the bystander's stop is passed on
