@@ -106,6 +106,27 @@ class SupervisorCore:
         """The pose ``home`` returns to: the first odometry seen."""
         return self._start_pose
 
+    @property
+    def at_safe_point(self) -> bool:
+        """True when nothing is moving or about to move (idle or estop): a config may change."""
+        return self.state in (State.IDLE, State.ESTOP)
+
+    def reconfigure(self, config: SupervisorConfig) -> None:
+        """Use ``config`` from the next tick on, keeping state, latches, holds and the start pose.
+
+        Setup-path (a live reload): call it only between ticks and at a safe point, so that no
+        command in progress changes its meaning.
+
+        Raises:
+            RuntimeError: not at a safe point (confirming, executing or homing).
+        """
+        if not self.at_safe_point:
+            raise RuntimeError(f"cannot change the configuration while {self.state.value}")
+        self.config = config
+        self.zones = separation_distances(config.proximity)
+        self._holds.use(config.gestures)
+        self._zone.use(config.proximity.lost_in_zone_timeout_s)
+
     def step(self, inputs: TickInputs, now: float) -> StepResult:
         """Decide one tick.
 
@@ -115,6 +136,10 @@ class SupervisorCore:
 
         Returns:
             The state after the tick, the command for the drives, and what happened.
+
+        Raises:
+            AssertionError: only for a bug in the transition table (the table tests rule it out);
+                the loop treats any exception as an e-stop.
         """
         clock_ok = math.isfinite(now)
         # time never runs backwards inside the core, so no timer can be wound back

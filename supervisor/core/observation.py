@@ -60,6 +60,10 @@ class HoldTracker:
         self._gesture: Gesture | None = None
         self._since = 0.0
 
+    def use(self, gestures: GesturesConfig) -> None:
+        """Judge from now on with another gesture map; a hold in progress keeps its start."""
+        self._gestures = gestures
+
     def update(self, hand: HandEvidence | None, now: float) -> Held | None:
         """Advance with this tick's (fresh) hand, or None when no hand counts."""
         binding = None if hand is None else self._gestures.binding(hand.gesture)
@@ -85,6 +89,10 @@ class ZoneMemory:
         self._lost_timeout_s = lost_timeout_s
         self._inside = False
         self._nobody_since: float | None = None
+
+    def use(self, lost_timeout_s: float | None) -> None:
+        """Another lost-in-zone timeout; what is remembered stays."""
+        self._lost_timeout_s = lost_timeout_s
 
     @property
     def inside(self) -> bool:

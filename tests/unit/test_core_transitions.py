@@ -315,3 +315,28 @@ def test_reset_outside_estop_is_reported_and_ignored() -> None:
     d = started()
     d.reset()
     assert (d.state, d.kinds("reset")[-1]["reason"]) == (State.IDLE, "not latched")
+
+
+# --- live reconfiguration ---------------------------------------------------------------------
+
+
+def test_reconfigure_keeps_the_latch() -> None:
+    d = Driver()
+    d.tick()
+    d.core.reconfigure(make_config({"control": {"max_duration_s": 5.0}}))
+    assert (d.tick().state, d.core.latched_causes, d.core.config.control.max_duration_s) == (
+        State.ESTOP, ("startup",), 5.0)
+
+
+def test_reconfigure_is_refused_while_moving() -> None:
+    d = executing()
+    with pytest.raises(RuntimeError, match="while executing"):
+        d.core.reconfigure(make_config())
+
+
+def test_reconfigure_in_idle_applies_the_new_map_without_restarting_a_held_gesture() -> None:
+    d = executing(config=make_config({"control": {"max_duration_s": 2.0}}))
+    d.run(2.0)
+    assert d.state is State.IDLE  # max duration; pointing still held
+    d.core.reconfigure(make_config({"gestures": {"pointing": {"hold_s": 0.1}}}))
+    assert d.run(2.0).state is State.IDLE  # the old hold still has to be released
