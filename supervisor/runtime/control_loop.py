@@ -51,6 +51,9 @@ logger = logging.getLogger(__name__)
 _Handler = Callable[[int, FrameType | None], object] | int | None
 EXIT_OK = 0
 EXIT_FAILURE = 1
+# events logged once each (transitions separately); a refused reset is raised to WARNING
+_EVENT_LEVELS = {"fault": logging.WARNING, "fault_cleared": logging.INFO, "reset": logging.INFO,
+                 "latch_cleared": logging.INFO}  # fmt: skip
 _SAFE_STATES = frozenset({State.IDLE, State.ESTOP})
 _DRIVE_FAULTS = frozenset({Fault.BUS_ERROR, Fault.DRIVE_FAULT, Fault.DRIVE_HEARTBEAT_LOST})
 
@@ -291,14 +294,13 @@ class ControlLoop:
                     data.get("cause"),
                     extra={"event": data},
                 )
-            elif event.kind in ("fault", "reset", "latch_cleared", "fault_cleared"):
-                logger.info(
-                    "%s %s",
-                    event.kind,
-                    {k: v for k, v in data.items() if k not in ("t", "kind")},
-                    extra={"event": data},
-                )
-            else:
+            elif event.kind in _EVENT_LEVELS:
+                level = _EVENT_LEVELS[event.kind]
+                if event.kind == "reset" and not data.get("accepted", True):
+                    level = logging.WARNING
+                fields = " ".join(f"{k}={v}" for k, v in data.items() if k not in ("t", "kind"))
+                logger.log(level, "%s %s", event.kind, fields, extra={"event": data})
+            else:  # command changes: the journal has them; at frame rate while homing
                 logger.debug("%s %s", event.kind, data, extra={"event": data})
 
     # --- the loop -------------------------------------------------------------------------
