@@ -189,7 +189,7 @@ class SupervisorCore:
             inside = self._zone.update(nearest, self.zones.protective_m, now)
         else:
             nearest, inside = None, self._zone.inside
-        warning, scale = zone_flags(nearest, inside, self.zones)
+        warning, scale = zone_flags(nearest, inside, self.zones, "person_in_warning_zone" in self._active)
         return Observation(now, t, fresh, inputs.faults, held, nearest, inside, warning, scale)
 
     # --- 2. rules and latches -------------------------------------------------------------

@@ -18,6 +18,10 @@ from supervisor.config.gestures import GestureBinding, GesturesConfig
 from supervisor.core.types import Action, Direction, Fault, Gesture, HandEvidence, PersonEvidence
 from supervisor.proximity.zones import ZoneDistances, speed_scale
 
+# A zone is left only this far beyond its edge, so a person standing on the edge (with measurement
+# noise) does not raise and clear the rule at frame rate.
+ZONE_HYSTERESIS_M = 0.05
+
 # Timers compare differences of float times; this absorbs rounding (1/30 s steps do not sum exactly).
 TIME_EPS = 1e-9
 
@@ -103,7 +107,7 @@ class ZoneMemory:
         """Advance with the nearest effective distance (None: nobody in view); True if inside."""
         if nearest_m is not None:
             self._nobody_since = None
-            self._inside = nearest_m <= protective_m
+            self._inside = nearest_m <= protective_m + (ZONE_HYSTERESIS_M if self._inside else 0.0)
             return self._inside
         if self._nobody_since is None:
             self._nobody_since = now
@@ -148,9 +152,15 @@ def _effective(person: PersonEvidence) -> float:
     return max(0.0, d) if math.isfinite(d) else 0.0
 
 
-def zone_flags(nearest_m: float | None, inside: bool, zones: ZoneDistances) -> tuple[bool, float]:
-    """(in warning zone, speed scale) for the nearest distance and the zone memory."""
+def zone_flags(
+    nearest_m: float | None, inside: bool, zones: ZoneDistances, was_warning: bool = False
+) -> tuple[bool, float]:
+    """(in warning zone, speed scale) for the nearest distance, the zone memory and last tick's flag.
+
+    The speed scale follows the distance exactly; only the warning flag has hysteresis.
+    """
     if inside:
         return False, 0.0
     scale = speed_scale(nearest_m, zones)
-    return nearest_m is not None and nearest_m < zones.warning_m, scale
+    edge = zones.warning_m + (ZONE_HYSTERESIS_M if was_warning else 0.0)
+    return nearest_m is not None and nearest_m < edge, scale

@@ -227,3 +227,23 @@ def test_clear_classes() -> None:
 def test_only_the_warning_zone_does_not_latch() -> None:
     assert [r.name for r in RULES if not r.action.latches] == ["person_in_warning_zone"]
     assert RULES_BY_NAME["person_in_warning_zone"].action is Severity.SLOW
+
+
+def test_standing_on_the_warning_edge_does_not_flap() -> None:
+    d = executing()
+    for i in range(20):  # noise of +-3 cm around the warning distance
+        d.person(2.5 + (0.03 if i % 2 else -0.03))
+        d.tick()
+    assert [e["cause"] for e in d.kinds("fault")] == ["person_in_warning_zone"]
+
+
+def test_protective_zone_is_left_only_beyond_the_hysteresis() -> None:
+    d = executing(config=make_config({"proximity": {"auto_clear_after_s": 0.0}}))
+    d.person(1.19)
+    d.tick()
+    d.person(1.23)  # out of 1.2 m but within its 5 cm hysteresis: still inside
+    d.run(0.5)
+    assert d.state is State.ESTOP
+    d.person(1.3)
+    d.tick()
+    assert d.state is State.IDLE
