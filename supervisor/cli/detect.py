@@ -10,7 +10,8 @@ Each image gives one JSON object (``--json``) or one line::
 Hands come in operator-rule order (largest first). A video gives one object per frame with
 ``"frame"`` and ``"t"`` (media seconds) added; a folder stands for the images in it; a live
 source spec (``camera:0``, ``stream:URL``, ``gst:PIPELINE``) gives its first ``--max-frames``. The answers
-are per image, unsmoothed (the daemon and ``replay`` smooth over time).
+are per image, unsmoothed; ``--smoothed`` runs videos through the daemon's full pipeline and adds
+``track_id`` and ``filtered`` (gesture, confidence, direction after the evidence filter).
 
 A file that cannot be read gives ``{"file": ..., "error": ...}`` (and a line on stderr), the
 other files are still processed, and the exit code is 2. Missing or wrong models: exit 2 with
@@ -39,6 +40,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument("paths", nargs="+", metavar="PATH", help="image, video file or folder of images")
     parser.add_argument("--json", action="store_true", help="one JSON object per image / frame")
     parser.add_argument("--no-pose", action="store_true", help="skip the pose model (no persons)")
+    parser.add_argument(
+        "--smoothed", action="store_true",
+        help="videos: run the full pipeline (tracking, Kalman, evidence filter) and add each hand's "
+        "track_id and filtered gesture",
+    )
     parser.add_argument(
         "--max-frames", type=int, default=30, metavar="N",
         help="frames to take from a live source (camera:N, stream:URL, gst:PIPELINE); default 30",
@@ -107,7 +113,9 @@ class _Detector:
             self._still.close()
 
 
-def _records(detector: _Detector, path: Path, max_frames: int) -> Iterator[dict[str, object]]:
+def _records(
+    detector: _Detector, path: Path, max_frames: int, smoothed: bool
+) -> Iterator[dict[str, object]]:
     from supervisor.perception.frames import (  # noqa: PLC0415
         IMAGE_SUFFIXES,
         Frame,
@@ -134,7 +142,7 @@ def _records(detector: _Detector, path: Path, max_frames: int) -> Iterator[dict[
             if limit is not None and frames >= limit:
                 break
             frames += 1
-            found = result_dict(pipe.observe(frame))
+            found = result_dict(pipe.process(frame) if smoothed else pipe.observe(frame))
             yield {"file": str(path), "frame": frame.index, "t": round(frame.t_capture, 3), **found}
     if frames == 0:
         from supervisor.perception.errors import SourceError  # noqa: PLC0415
@@ -157,7 +165,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         for path in _expand(args.paths):
             try:
-                for record in _records(detector, path, args.max_frames):
+                for record in _records(detector, path, args.max_frames, args.smoothed):
                     print(json.dumps(record) if args.json else _human(record), flush=True)
             except SourceError as exc:
                 status = 2

@@ -33,9 +33,10 @@ def hand_dict(hand: HandObservation) -> dict[str, object]:
     if hand.track_id is not None:
         out["track_id"] = hand.track_id
     if hand.filtered is not None:
-        out["filtered"] = {
-            "gesture": None if hand.filtered.gesture is None else hand.filtered.gesture.value,
-            "confidence": _r(hand.filtered.confidence),
+        stable = hand.filtered.gesture
+        out["filtered"] = {  # gesture null: not (yet) stable; the hand is new or ambiguous
+            "gesture": None if stable is None else stable.value,
+            "confidence": None if stable is None else _r(hand.filtered.confidence),
             "direction": None if hand.direction_smoothed is None else hand.direction_smoothed.value,
         }
     return out
