@@ -107,3 +107,11 @@ def test_walk_in_with_auto_clear_lands_in_idle_without_motion(tmp_path: Path) ->
     stop_t = next(float(r["t"]) for r in records if r.get("cause") == "person_in_protective_zone")
     later = [r for r in records if r["kind"] == "command" and float(r["t"]) > stop_t]
     assert (records[-1]["final_state"], [r["action"] for r in later]) == ("idle", ["stop"])
+
+
+def test_hold_to_run_bridges_dropouts_stops_on_loss_and_max_duration() -> None:
+    records = simulate(SCENARIOS / "hold_to_run.yaml")
+    stops = [(r["t"], r["cause"]) for r in records if r["kind"] == "transition" and r["to"] == "idle"]
+    # 2.5-2.7 s dropout bridged; unsure from 4.0 s (last sure frame 3.967 s) + 0.3 s; max duration
+    assert stops == [(0.0, "reset"), (4.267, "hand_lost"), (9.5, "max_duration")]
+    assert records[-1]["final_state"] == "executing"  # released and shown again at the end
