@@ -140,24 +140,28 @@ class Emcy:
         return EmcyError(self.error_code, self.error_register, self.manufacturer, 0.0).get_desc() or "unknown"
 
 
+def _pack(pdo: Pdo, node_id: int, *values: int) -> Frame:
+    return Frame(pdo_cob_id(pdo, node_id), _STRUCTS[pdo].pack(*values))
+
+
+def _unpack(pdo: Pdo, data: bytes) -> tuple[int, ...] | None:
+    layout = _STRUCTS[pdo]
+    return layout.unpack(data) if len(data) == layout.size else None
+
+
 def encode_rpdo1(node_id: int, pdo: Rpdo1) -> Frame:
     """RPDO1 of ``node_id``.
 
     Raises:
         struct.error: a value does not fit its object's type.
     """
-    return Frame(
-        pdo_cob_id(Pdo.RPDO1, node_id),
-        _STRUCTS[Pdo.RPDO1].pack(pdo.controlword, pdo.mode, pdo.target_velocity),
-    )
+    return _pack(Pdo.RPDO1, node_id, pdo.controlword, pdo.mode, pdo.target_velocity)
 
 
 def decode_rpdo1(data: bytes) -> Rpdo1 | None:
     """RPDO1 payload, or ``None`` when the length is wrong."""
-    if len(data) != _STRUCTS[Pdo.RPDO1].size:
-        return None
-    controlword, mode, velocity = _STRUCTS[Pdo.RPDO1].unpack(data)
-    return Rpdo1(controlword, velocity, mode)
+    values = _unpack(Pdo.RPDO1, data)
+    return None if values is None else Rpdo1(controlword=values[0], mode=values[1], target_velocity=values[2])
 
 
 def encode_tpdo1(node_id: int, pdo: Tpdo1) -> Frame:
@@ -166,18 +170,17 @@ def encode_tpdo1(node_id: int, pdo: Tpdo1) -> Frame:
     Raises:
         struct.error: a value does not fit its object's type.
     """
-    return Frame(
-        pdo_cob_id(Pdo.TPDO1, node_id),
-        _STRUCTS[Pdo.TPDO1].pack(pdo.statusword, pdo.mode_display, pdo.velocity_actual),
-    )
+    return _pack(Pdo.TPDO1, node_id, pdo.statusword, pdo.mode_display, pdo.velocity_actual)
 
 
 def decode_tpdo1(data: bytes) -> Tpdo1 | None:
     """TPDO1 payload, or ``None`` when the length is wrong."""
-    if len(data) != _STRUCTS[Pdo.TPDO1].size:
-        return None
-    statusword, mode, velocity = _STRUCTS[Pdo.TPDO1].unpack(data)
-    return Tpdo1(statusword, velocity, mode)
+    values = _unpack(Pdo.TPDO1, data)
+    return (
+        None
+        if values is None
+        else Tpdo1(statusword=values[0], mode_display=values[1], velocity_actual=values[2])
+    )
 
 
 def encode_tpdo2(node_id: int, pdo: Tpdo2) -> Frame:
@@ -186,15 +189,13 @@ def encode_tpdo2(node_id: int, pdo: Tpdo2) -> Frame:
     Raises:
         struct.error: the position does not fit an int32.
     """
-    return Frame(pdo_cob_id(Pdo.TPDO2, node_id), _STRUCTS[Pdo.TPDO2].pack(pdo.position_actual))
+    return _pack(Pdo.TPDO2, node_id, pdo.position_actual)
 
 
 def decode_tpdo2(data: bytes) -> Tpdo2 | None:
     """TPDO2 payload, or ``None`` when the length is wrong."""
-    if len(data) != _STRUCTS[Pdo.TPDO2].size:
-        return None
-    (position,) = _STRUCTS[Pdo.TPDO2].unpack(data)
-    return Tpdo2(position)
+    values = _unpack(Pdo.TPDO2, data)
+    return None if values is None else Tpdo2(position_actual=values[0])
 
 
 def encode_nmt(command: NmtCommand, node_id: int) -> Frame:
