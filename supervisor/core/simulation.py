@@ -12,6 +12,8 @@ A scenario is a timeline of inputs; each step changes some of them and the rest 
         hand: {gesture: pointing, direction: E, confidence: 0.95}
       - t: 3.5
         person: {distance_m: 0.6}                     # nearest person; null: nobody in view
+      - t: 4.0
+        persons: [{distance_m: 3.0}, {distance_m: 5.0, uncertainty_m: 0.3}]   # or everyone
       - t: 5.0
         fault: camera_stall                           # a fault name, a list of them, or null
       - t: 6.0
