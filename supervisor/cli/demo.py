@@ -16,6 +16,7 @@ and frame for frame what it would be in real time. ``--real-time`` runs on the w
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 import time
@@ -51,6 +52,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument(
         "--all-frames", action="store_true", help="print every frame (floods: 200+ per second)"
     )
+    parser.add_argument("--verbose", action="store_true", help="also show the daemon's log lines (stderr)")
     parser.set_defaults(func=run)
 
 
@@ -151,6 +153,11 @@ def run(args: argparse.Namespace) -> int:
         for line in exc.errors:
             print(line, file=sys.stderr)
         return 2
+    # the demo prints every event itself; the daemon's log would say the same again on stderr
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.ERROR, format="%(levelname)s %(name)s: %(message)s"
+    )
+    logging.getLogger("transitions").setLevel(logging.WARNING)
     channel = f"gesture-demo-{os.getpid()}"
     cfg = with_can_overrides(cfg, interface="virtual", channel=channel)
     codec = load_codec(cfg.can)
