@@ -3,7 +3,7 @@
 ::
 
     Frame ─▶ HandLandmarker ─▶ track ids ─▶ LandmarkSmoother ─▶ classify_hand ─▶ EvidenceFilter ─┐
-          └▶ PoseLandmarker ─▶ estimate_person_distance ─▶ DistanceTracker ─────────────────────┤
+          └▶ PoseLandmarker ─▶ observe_person (distance) ─▶ DistanceTracker ────────────────────┤
                                                                             EvidenceSample ◀──┘
 
 ``evidence_t`` of the sample is the frame's capture time. The operator's hand is chosen by
@@ -54,7 +54,6 @@ from supervisor.smoothing.tracking import CentroidTracker, OperatorSelector
 
 Box = tuple[float, float, float, float]
 _log = logging.getLogger(__name__)
-
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,6 +119,7 @@ class _HandTrack:
     evidence: EvidenceFilter
     direction: DirectionTracker
     angle_deg: float | None = None
+    last: HandObservation | None = None  # newest frame in which the hand was seen
 
 
 @contextmanager
@@ -301,12 +301,17 @@ class PerceptionPipeline:
                     track.direction.reset()  # a new pointing starts from its own sector
                     track.angle_deg = None
                 # else: one frame without an angle inside a pointing: keep the last direction
-                observations[track_id] = HandObservation(
+                track.last = observations[track_id] = HandObservation(
                     landmarks, result, track_id, filtered, track.direction.current, track.angle_deg
                 )
+            # A live track whose hand was missed this frame coasts on its evidence filter, so a
+            # single missed detection neither stops nor restarts anything.
+            coasting: dict[int, HandObservation] = {}
             for track_id, track in self._tracks.items():
-                if track_id not in observations:  # live track, hand not seen this frame
-                    track.evidence.update(None, 0.0, t)
+                if track_id not in observations:
+                    filtered = track.evidence.update(None, 0.0, t)
+                    if track.last is not None:
+                        coasting[track_id] = replace(track.last, filtered=filtered)
             areas = {k: o.landmarks.area_px() for k, o in observations.items()}
             operator = self._operator.choose(areas, self._hand_ids.live_ids, hold=hold)
             ordered = tuple(
@@ -314,8 +319,9 @@ class PerceptionPipeline:
                 for k in self._operator.order(areas, operator)
             )
 
-        reported = observations.get(operator) if operator is not None else None
-        bystander_stop = self._bystander_stop(observations.values(), reported)
+        current = operator if operator is not None else self._operator.operator
+        reported = None if current is None else observations.get(current) or coasting.get(current)
+        bystander_stop = self._bystander_stop([*observations.values(), *coasting.values()], reported)
         sample = EvidenceSample(
             evidence_t=t,
             hand=self._operator_evidence(bystander_stop or reported),

@@ -99,7 +99,7 @@ def test_pipeline_turns_a_held_gesture_into_evidence_and_a_lost_hand_into_none(
 ) -> None:
     palm = first_image(data_dir, "open_palm")
     empty = no_hand_image(data_dir)
-    video = make_video([(palm, 10), (empty, 12)])
+    video = make_video([(palm, 10), (empty, 1), (palm, 4), (empty, 12)])  # one missed frame at 10
     with _pipeline(hand_model_path, None) as pipe, open_source(f"video:{video}") as source:
         results = [pipe.process(frame) for frame in source]
     samples = [r.sample for r in results]
@@ -109,9 +109,11 @@ def test_pipeline_turns_a_held_gesture_into_evidence_and_a_lost_hand_into_none(
     assert gestures[9] is Gesture.OPEN_PALM
     first = gestures.index(Gesture.OPEN_PALM)
     assert results[first].t_capture - results[0].t_capture <= 0.150
+    assert results[10].hands == ()  # MediaPipe saw no hand in frame 10 ...
+    assert gestures[10] is Gesture.OPEN_PALM  # ... one missed frame does not drop the evidence
     assert gestures[-1] is None  # the hand left the view
     assert results[5].hands[0].is_operator and results[5].hands[0].track_id is not None
-    assert {r.hands[0].track_id for r in results[:10]} == {results[0].hands[0].track_id}
+    assert {r.hands[0].track_id for r in results[:10] + results[11:15]} == {results[0].hands[0].track_id}
 
 
 def test_camera_source_reports_the_video_end_as_camera_stall(
