@@ -127,7 +127,7 @@ def replay_events(
             while pending_resets and t >= pending_resets[0]:
                 pending_resets.pop(0)
             try:
-                result = pipeline.process(frame, hold=core.state is State.EXECUTING)
+                result = pipeline.process(frame, hold=core.state in (State.EXECUTING, State.HOME))
                 sample = result.sample
                 assert sample is not None
                 inputs = TickInputs(
