@@ -340,3 +340,31 @@ def test_peer_credentials_refuse_a_stranger_even_if_the_file_mode_is_wrong(
     assert rc == 0 and json.loads(out) == {"ok": False, "error": "permission denied for user nobody"}
     assert daemon.journal("--kind", "reset_request") == []
     assert "refused uid" in daemon.log_text()
+
+
+@pytest.mark.models
+def test_a_video_source_that_ends_is_a_camera_stall_and_the_daemon_stays_latched(
+    daemons: list[Daemon], tmp_path: Path, hand_model_path: Path, pose_model_path: Path
+) -> None:
+    import cv2
+    import numpy as np
+
+    video = tmp_path / "short.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10.0, (160, 120))
+    for _ in range(10):  # one second of an empty room
+        writer.write(np.full((120, 160, 3), 90, np.uint8))
+    writer.release()
+    env = {
+        "GESTURE_SUPERVISOR_HAND_MODEL": str(hand_model_path),
+        "GESTURE_SUPERVISOR_POSE_MODEL": str(pose_model_path),
+    }
+    daemon = Daemon(tmp_path / "d")
+    daemons.append(daemon)
+    daemon.start(source=f"camera:{video}", env=env)
+
+    status = daemon.wait_status(lambda s: "camera_stall" in s["faults"], "camera_stall", timeout=60)
+    time.sleep(1.0)
+
+    assert status["state"] == "estop" and "camera_stall" in status["causes"]
+    assert daemon.alive, daemon.log_text()
+    assert "camera_stall" in [r["cause"] for r in daemon.journal("--kind", "fault")]
