@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import shutil
 import threading
+import time
 from pathlib import Path
 
 import cv2
@@ -179,3 +180,26 @@ def test_a_fast_source_drops_old_frames_and_keeps_the_newest() -> None:
         grabber.close()
     assert newest is not None and newest.index == 19
     assert health.dropped == 19
+
+
+def test_stream_url_is_a_live_source_with_monotonic_capture_times(
+    http_files: tuple[str, Path], tmp_path: Path
+) -> None:
+    base, www = http_files
+    frames = [np.full((48, 64, 3), 20 * i, np.uint8) for i in range(6)]
+    write_video(www / "live.mp4", frames, fps=30.0)
+    before = time.monotonic()
+    with open_source(f"stream:{base}/live.mp4") as source:
+        assert source.live
+        got = list(source)
+    after = time.monotonic()
+    assert len(got) == 6
+    times = [f.t_capture for f in got]
+    assert times == sorted(times) and before <= times[0] and times[-1] <= after
+
+
+def test_gstreamer_pipeline_without_gstreamer_support_is_a_clear_error() -> None:
+    if "GStreamer:                   YES" in cv2.getBuildInformation():
+        pytest.skip("this OpenCV has GStreamer: the pipeline might open")
+    with pytest.raises(SourceError, match=r"GStreamer pipeline 'videotestsrc ! appsink': cannot be opened"):
+        open_source("gst:videotestsrc ! appsink")

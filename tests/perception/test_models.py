@@ -7,11 +7,8 @@ from an ``http.server`` on 127.0.0.1 serving real bytes.
 from __future__ import annotations
 
 import hashlib
-import http.server
 import shutil
 import socket
-import threading
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -93,29 +90,6 @@ def test_pose_variant_selects_the_cached_bundle(tmp_path: Path) -> None:
     cfg = ModelsConfig(cache_dir=str(tmp_path), pose_variant=PoseVariant.FULL)
     with pytest.raises(ModelError, match=r"pose_landmarker_full\.task"):
         resolve_model(ModelKind.POSE, cfg, environ={})
-
-
-@pytest.fixture
-def http_files(tmp_path: Path) -> Iterator[tuple[str, Path]]:
-    """A real HTTP server on 127.0.0.1 serving ``tmp_path/www``; yields (base URL, folder)."""
-    root = tmp_path / "www"
-    root.mkdir()
-
-    class Handler(http.server.SimpleHTTPRequestHandler):
-        def __init__(self, *args: object, **kwargs: object) -> None:
-            super().__init__(*args, directory=str(root), **kwargs)  # type: ignore[arg-type]
-
-        def log_message(self, *args: object) -> None:
-            pass
-
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    try:
-        yield f"http://127.0.0.1:{server.server_address[1]}", root
-    finally:
-        server.shutdown()
-        server.server_close()
 
 
 def _spec(name: str, sha: str | None) -> ModelSpec:
