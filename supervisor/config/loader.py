@@ -25,7 +25,7 @@ from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from supervisor.config.control import twist_limit_errors
 from supervisor.config.gestures import Twist
-from supervisor.config.schema import SupervisorConfig
+from supervisor.config.schema import SupervisorConfig, cross_section_errors
 
 Loc = tuple[str | int, ...]
 # YAML path -> (file shown in messages, 1-based line)
@@ -421,6 +421,7 @@ def load_config(
         (("gestures", "pointing", "directions", *loc), msg)
         for loc, msg in twist_limit_errors(directions, cfg.control)
     ]
+    cross += cross_section_errors(cfg)
     if cross:
         raise ConfigError(located_messages(cross, origins, doc.source))
     return cfg

@@ -8,9 +8,9 @@ from supervisor.config.base import StrictModel
 from supervisor.config.can import CanConfig
 from supervisor.config.control import ControlConfig
 from supervisor.config.daemon import DaemonConfig
-from supervisor.config.gestures import GesturesConfig
+from supervisor.config.gestures import GesturesConfig, Twist
 from supervisor.config.perception import PerceptionConfig
-from supervisor.config.proximity import ProximityConfig
+from supervisor.config.proximity import ProximityConfig, ZoneMode
 
 
 class SupervisorConfig(StrictModel):
@@ -22,3 +22,36 @@ class SupervisorConfig(StrictModel):
     perception: PerceptionConfig = Field(default_factory=PerceptionConfig)
     can: CanConfig = Field(default_factory=CanConfig)
     daemon: DaemonConfig = Field(default_factory=DaemonConfig)
+
+
+def cross_section_errors(cfg: SupervisorConfig) -> list[tuple[tuple[str, ...], str]]:
+    """Checks that span sections: the ISO/TS 15066 terms must describe the robot as configured.
+
+    A protective distance computed for a faster control loop or a slower robot than the one
+    configured would be too small, so both are errors, located at the separation term.
+
+    Returns:
+        (YAML path, message) per violation; empty when consistent.
+    """
+    if cfg.proximity.mode is not ZoneMode.ISO_TS_15066:
+        return []
+    sep = cfg.proximity.separation
+    where = ("proximity", "separation")
+    errors: list[tuple[tuple[str, ...], str]] = []
+    if sep.control_period_s + 1e-9 < cfg.control.period_s:
+        errors.append((
+            (*where, "control_period_s"),
+            f"{sep.control_period_s:g} s is shorter than the control period "
+            f"{cfg.control.period_s:g} s (1 / control.rate_hz {cfg.control.rate_hz:g})",
+        ))
+    fastest = max(
+        [abs(b.linear) for b in cfg.gestures.pointing.directions.values() if isinstance(b, Twist)]
+        + [cfg.control.home.max_linear_mps]
+    )
+    if sep.robot_max_speed_mps + 1e-9 < fastest:
+        errors.append((
+            (*where, "robot_max_speed_mps"),
+            f"{sep.robot_max_speed_mps:g} m/s is below the fastest configured linear speed "
+            f"{fastest:g} m/s (pointing twists, control.home.max_linear_mps)",
+        ))
+    return errors

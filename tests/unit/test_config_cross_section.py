@@ -1,0 +1,41 @@
+"""Checks that span config sections: the ISO/TS 15066 terms must match the robot as configured."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from supervisor.config.loader import ConfigError, load_config
+
+
+def _errors(tmp_path: Path, text: str) -> list[str]:
+    path = tmp_path / "cfg.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError) as caught:
+        load_config(path)
+    return caught.value.errors
+
+
+def test_separation_cannot_assume_a_faster_loop_than_configured(tmp_path: Path) -> None:
+    errors = _errors(tmp_path, "control:\n  rate_hz: 20\n")
+    assert len(errors) == 1
+    assert "proximity.separation.control_period_s" in errors[0]
+    assert "0.05 s" in errors[0]
+
+
+def test_separation_cannot_assume_a_slower_robot_than_configured(tmp_path: Path) -> None:
+    text = "proximity:\n  separation:\n    robot_max_speed_mps: 0.2\n"
+    errors = _errors(tmp_path, text)
+    assert len(errors) == 1
+    assert errors[0].startswith(f"{tmp_path / 'cfg.yaml'}:3: proximity.separation.robot_max_speed_mps")
+
+
+def test_explicit_zones_are_not_checked_against_the_iso_terms(tmp_path: Path) -> None:
+    path = tmp_path / "cfg.yaml"
+    path.write_text("control:\n  rate_hz: 20\nproximity:\n  mode: explicit\n")
+    assert load_config(path).control.rate_hz == 20
+
+
+def test_shipped_default_is_consistent() -> None:
+    load_config()
