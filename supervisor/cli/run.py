@@ -43,6 +43,14 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--bus-log", metavar="PATH", type=Path, help="record all bus traffic (.log candump, .asc)"
     )
     parser.add_argument(
+        "--startup-timeout", metavar="S", type=float, default=10.0,
+        help="start the source after S s even if the drives are not healthy (stays latched); default 10",
+    )  # fmt: skip
+    parser.add_argument(
+        "--record-evidence", metavar="PATH", type=Path,
+        help="write every evidence frame the loop sees to an evidence log (replay with evidence-log:PATH)",
+    )  # fmt: skip
+    parser.add_argument(
         "--linger", action="store_true",
         help="keep running (latched on stale evidence) after a finite source ends, until SIGTERM",
     )  # fmt: skip
@@ -147,7 +155,22 @@ def run(args: argparse.Namespace) -> int:
             source.close()
             print(f"gesture-supervisor run: {exc}", file=sys.stderr)
             return 1
-    loop = ControlLoop(cfg, source, drives, stop_when_source_finished=not args.linger)
+    loop = ControlLoop(
+        cfg, source, drives, stop_when_source_finished=not args.linger, startup_timeout_s=args.startup_timeout
+    )
+    recorder = None
+    if args.record_evidence is not None:
+        from supervisor.runtime.sources import EvidenceLogRecorder  # noqa: PLC0415
+
+        try:
+            recorder = EvidenceLogRecorder(args.record_evidence)
+        except OSError as exc:
+            loop.close()
+            if services is not None:
+                services.stop(None, 1)
+            print(f"gesture-supervisor run: cannot write {args.record_evidence}: {exc}", file=sys.stderr)
+            return 1
+        loop.observers.append(recorder)
     if services is not None:
         services.attach(loop)
     log.info(
@@ -160,5 +183,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if services is not None:
             services.stop(loop, code)
+        if recorder is not None:
+            recorder.close()
         loop.close()
     return code

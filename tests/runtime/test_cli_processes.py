@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -95,3 +96,27 @@ def test_run_quick_stops_and_exits_0_on_signal(tmp_path: Path, signum: signal.Si
     last_ids = {m.arbitration_id for m in frames[-3:]}
     assert last_ids == {0x010, 0x201, 0x202}
     assert all(m.data[:2] == b"\x02\x00" for m in frames[-3:] if m.arbitration_id in (0x201, 0x202))
+
+
+def test_run_records_evidence_that_run_replays(tmp_path: Path) -> None:
+    scenario = tmp_path / "point.yaml"
+    scenario.write_text(
+        "rate_hz: 10\nduration: 1.0\nsteps:\n  - t: 0.0\n    reset: true\n"
+        "  - t: 0.3\n    hand: {gesture: pointing, direction: E, confidence: 0.9}\n"
+    )
+    log = tmp_path / "evidence.jsonl"
+    common = ["--interface", "virtual", "--no-services", "--startup-timeout", "0"]
+    first = subprocess.run(
+        [*CLI, "run", "--source", f"scenario:{scenario}", "--record-evidence", str(log), *common],
+        check=False, cwd=REPO, capture_output=True, text=True, timeout=60, env=_env(),
+    )  # fmt: skip
+    assert first.returncode == 0, first.stderr[-2000:]
+    lines = [json.loads(line) for line in log.read_text().splitlines()]
+    assert lines[0].get("reset") is True
+    assert any(line.get("hand", {}).get("direction") == "E" for line in lines)
+    second = subprocess.run(
+        [*CLI, "run", "--source", f"evidence-log:{log}", *common],
+        check=False, cwd=REPO, capture_output=True, text=True, timeout=60, env=_env(),
+    )  # fmt: skip
+    assert second.returncode == 0, second.stderr[-2000:]
+    assert "evidence source finished" in second.stderr
