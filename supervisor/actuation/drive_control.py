@@ -191,8 +191,14 @@ class DriveController:
             self._deadline_missed = f"not enabled within {self._cfg.enable_timeout_s}s (state {state})"
         if state is None or state == DriveState.FAULT:
             return Controlword.DISABLE_VOLTAGE, 0  # a fault is reset only while latched
+        if state == DriveState.QUICK_STOP_ACTIVE and not self._at_standstill():
+            return Controlword.QUICK_STOP, 0  # finish the stop first: disabling now would let it coast
         step = controlword_towards(state, DriveState.OPERATION_ENABLED)
         return (Controlword.DISABLE_VOLTAGE if step is None else step), 0
+
+    def _at_standstill(self) -> bool:
+        velocity = self._tpdo1.velocity_actual if self._tpdo1 is not None else 0
+        return abs(velocity) <= self._cfg.standstill_counts_per_s
 
     def _plan_stop(self, *, latched: bool, now: float) -> tuple[Controlword, int]:
         cfg = self._cfg
@@ -209,8 +215,7 @@ class DriveController:
                     )
                 elif elapsed > cfg.stop_timeout_s:
                     self._deadline_missed = f"not at standstill within {cfg.stop_timeout_s}s"
-            velocity = self._tpdo1.velocity_actual if self._tpdo1 is not None else 0
-            if state == DriveState.QUICK_STOP_ACTIVE and abs(velocity) <= cfg.standstill_counts_per_s:
+            if state == DriveState.QUICK_STOP_ACTIVE and self._at_standstill():
                 return Controlword.DISABLE_VOLTAGE, 0  # transition 12: stopped, now remove power
             return Controlword.QUICK_STOP, 0
         self._stopping_since = None

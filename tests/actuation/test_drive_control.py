@@ -130,3 +130,14 @@ def test_fault_reset_only_while_latched_as_an_edge_at_its_retry_rate() -> None:
         assert d2.plan(
             want_motion=True, target_velocity=500, latched=False, now=k * 0.02
         ).controlword is not (CW.FAULT_RESET)
+
+
+def test_motion_wanted_again_during_a_quick_stop_finishes_the_stop_first() -> None:
+    d = DriveController(1, CFG)
+    _alive(d, 0.0, DriveState.QUICK_STOP_ACTIVE, velocity=15000)
+    assert d.plan(want_motion=True, target_velocity=9000, latched=False, now=0.0).controlword is CW.QUICK_STOP
+    _alive(d, 0.02, DriveState.QUICK_STOP_ACTIVE, velocity=0)
+    plan = d.plan(want_motion=True, target_velocity=9000, latched=False, now=0.02)
+    assert (plan.controlword, plan.target_velocity) == (CW.DISABLE_VOLTAGE, 0)  # then power up again
+    _alive(d, 0.04, DriveState.SWITCH_ON_DISABLED)
+    assert d.plan(want_motion=True, target_velocity=9000, latched=False, now=0.04).controlword is CW.SHUTDOWN
