@@ -23,7 +23,7 @@ import threading
 import weakref
 from enum import StrEnum
 from pathlib import Path
-from typing import Any
+from typing import Any, Generic, TypeVar
 
 import cv2
 import mediapipe as mp
@@ -38,7 +38,7 @@ from supervisor.perception.native_log import quiet_native_stderr, silence_python
 from supervisor.proximity.landmarks import PoseLandmarks
 
 _log = logging.getLogger(__name__)
-_OPEN: weakref.WeakSet[_LandmarkerEdge] = weakref.WeakSet()
+_OPEN: weakref.WeakSet[_LandmarkerEdge[Any]] = weakref.WeakSet()
 
 
 class RunMode(StrEnum):
@@ -84,12 +84,21 @@ def _register_exit_hook() -> None:
         _exit_hook_registered = True
 
 
-class _LandmarkerEdge:
+CfgT = TypeVar("CfgT", HandsConfig, PoseConfig)
+
+
+class _LandmarkerEdge(Generic[CfgT]):
     """Shared life cycle of the two edges."""
 
     what = "landmarker"
 
-    def __init__(self, model_path: Path, mode: RunMode) -> None:
+    def __init__(self, model_path: Path, cfg: CfgT, mode: RunMode = RunMode.VIDEO) -> None:
+        """Load the bundle (``cfg``: the landmarker's options section).
+
+        Raises:
+            ModelLoadError: MediaPipe cannot load ``model_path`` (corrupt, or the wrong bundle).
+        """
+        self._cfg: CfgT = cfg
         silence_python_loggers()
         self.model_path = model_path
         self.mode = mode
@@ -139,26 +148,17 @@ class _LandmarkerEdge:
         except (RuntimeError, ValueError) as exc:  # closing must never raise into a stop path
             _log.warning("closing %s failed: %s", self.what, exc)
 
-    def __enter__(self) -> _LandmarkerEdge:
+    def __enter__(self) -> _LandmarkerEdge[CfgT]:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
 
-class HandLandmarkerEdge(_LandmarkerEdge):
-    """MediaPipe HandLandmarker: up to ``cfg.num_hands`` hands per frame."""
+class HandLandmarkerEdge(_LandmarkerEdge[HandsConfig]):
+    """MediaPipe HandLandmarker: up to ``cfg.num_hands`` hands per frame (``cfg``: HandsConfig)."""
 
     what = "hand landmarker"
-
-    def __init__(self, model_path: Path, cfg: HandsConfig, mode: RunMode = RunMode.VIDEO) -> None:
-        """Load the hand bundle.
-
-        Raises:
-            ModelLoadError: MediaPipe cannot load ``model_path`` (corrupt, or not a hand bundle).
-        """
-        self._cfg = cfg
-        super().__init__(model_path, mode)
 
     def _create(self, base: BaseOptions, running: vision.RunningMode) -> Any:
         options = vision.HandLandmarkerOptions(
@@ -196,19 +196,10 @@ class HandLandmarkerEdge(_LandmarkerEdge):
         return tuple(hands)
 
 
-class PoseLandmarkerEdge(_LandmarkerEdge):
-    """MediaPipe PoseLandmarker: up to ``cfg.num_poses`` people per frame."""
+class PoseLandmarkerEdge(_LandmarkerEdge[PoseConfig]):
+    """MediaPipe PoseLandmarker: up to ``cfg.num_poses`` people per frame (``cfg``: PoseConfig)."""
 
     what = "pose landmarker"
-
-    def __init__(self, model_path: Path, cfg: PoseConfig, mode: RunMode = RunMode.VIDEO) -> None:
-        """Load the pose bundle.
-
-        Raises:
-            ModelLoadError: MediaPipe cannot load ``model_path`` (corrupt, or not a pose bundle).
-        """
-        self._cfg = cfg
-        super().__init__(model_path, mode)
 
     def _create(self, base: BaseOptions, running: vision.RunningMode) -> Any:
         options = vision.PoseLandmarkerOptions(
