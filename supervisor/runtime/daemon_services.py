@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from supervisor.config.loader import load_config
+from supervisor.config.loader import ConfigError, load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.types import Event, Fault, State
 from supervisor.runtime.control_socket import ControlSocketError, ControlSocketServer, PeerCredentials
@@ -60,6 +60,16 @@ _RATE_WINDOW_S = 1.0
 _DRIVE_FAULTS = frozenset({Fault.BUS_ERROR, Fault.DRIVE_FAULT, Fault.DRIVE_HEARTBEAT_LOST})
 _EVENT_LEVELS = {"transition": logging.INFO, "fault": logging.WARNING, "fault_cleared": logging.INFO,
                  "reset": logging.INFO, "latch_cleared": logging.INFO}  # fmt: skip
+
+
+def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorConfig:
+    # the file without command-line or scenario overrides: what a reload compares against
+    if path is None:
+        return fallback
+    try:
+        return load_config(path)
+    except ConfigError:
+        return fallback  # changed since `run` read it; the next reload judges the new file
 
 
 class DaemonStartError(Exception):
@@ -110,7 +120,9 @@ class DaemonServices:
         self.journal = EventJournal(daemon.journal) if daemon.journal.enabled else None
         self.metrics = DaemonMetrics()
         self.notifier = SystemdNotifier(daemon.watchdog)
-        self.reload = ReloadManager(config_path, config, self._apply, loader=load_config)
+        self.reload = ReloadManager(
+            config_path, config, self._apply, loader=load_config, baseline=_file_config(config_path, config)
+        )
         self.socket = ControlSocketServer(daemon.socket, daemon.socket.resolved_path(), self._handle)
         self._loop: ControlLoop | None = None
         self._metrics_bound: tuple[str, int] | None = None

@@ -93,6 +93,16 @@ def restart_only(paths: tuple[str, ...]) -> tuple[str, ...]:
 Loader = Callable[[Path], SupervisorConfig]
 
 
+def _keep_restart_only(new: SupervisorConfig, current: SupervisorConfig) -> SupervisorConfig:
+    """``new`` with every restart-only setting taken from ``current`` (unchanged in the file)."""
+    daemon = new.daemon.model_copy(update={
+        "socket": current.daemon.socket, "metrics": current.daemon.metrics,
+        "journal": current.daemon.journal, "watchdog": current.daemon.watchdog,
+        "log": new.daemon.log.model_copy(update={"format": current.daemon.log.format}),
+    })  # fmt: skip
+    return new.model_copy(update={"can": current.can, "perception": current.perception, "daemon": daemon})
+
+
 def _config_errors(exc: Exception) -> tuple[str, ...]:
     errors = getattr(exc, "errors", None)
     if isinstance(errors, list) and errors:
@@ -118,24 +128,29 @@ class ReloadManager:
         current: SupervisorConfig,
         apply: Callable[[SupervisorConfig], None],
         loader: Loader,
+        baseline: SupervisorConfig | None = None,
     ) -> None:
         """
         Args:
             path: the config file to re-read; ``None`` (built-in defaults) refuses every reload.
-            current: the config in force.
+            current: the config in force (the file plus command-line overrides such as
+                ``--channel``).
             apply: called from the tick at a safe point with the new config (the loop's hook).
             loader: file → validated config; raises (``ConfigError``) on a bad file.
+            baseline: the file as it was when ``current`` was built from it; a reload compares
+                file with file, so command-line overrides never count as a change.
         """
         self._path = path
         self.current = current
+        self._baseline = baseline if baseline is not None else current
         self._apply = apply
         self._loader = loader
         self._requested: str | None = None
         self._validation: _Validation | None = None
         self._pending: SupervisorConfig | None = None
         self._pending_changed: tuple[str, ...] = ()
+        self._pending_file = current
         self.last: ReloadReport | None = None
-        self._verdicts: list[ReloadReport] = []
         self._verdict_ready = threading.Condition()
         self._generation = 0
 
@@ -187,6 +202,7 @@ class ReloadManager:
         new, self._pending = self._pending, None
         self._apply(new)
         self.current = new
+        self._baseline = self._pending_file
         return ReloadReport(ReloadOutcome.APPLIED, source, (), self._pending_changed)
 
     def _start_validation(self, source: str) -> None:
@@ -207,18 +223,20 @@ class ReloadManager:
         validation.thread.start()
 
     def _judge(self, validation: _Validation) -> ReloadReport:
-        new = validation.result
-        if new is None:
+        new_file = validation.result
+        if new_file is None:
             return ReloadReport(ReloadOutcome.REFUSED, validation.source, validation.errors)
-        changed = changed_paths(self.current, new)
-        blocked = restart_only(changed)
+        blocked = restart_only(changed_paths(self._baseline, new_file))
         if blocked:
             errors = tuple(f"{p}: changing this needs a restart" for p in blocked)
-            return ReloadReport(ReloadOutcome.REFUSED, validation.source, errors, changed)
+            return ReloadReport(ReloadOutcome.REFUSED, validation.source, errors, blocked)
+        new = _keep_restart_only(new_file, self.current)  # the overrides in force stay
+        changed = changed_paths(self.current, new)
         if not changed:
             self._pending = None
             return ReloadReport(ReloadOutcome.UNCHANGED, validation.source)
         self._pending = new  # a newer valid file replaces an older pending one
+        self._pending_file = new_file
         self._pending_changed = changed
         return ReloadReport(ReloadOutcome.PENDING, validation.source, (), changed)
 

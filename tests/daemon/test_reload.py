@@ -66,7 +66,7 @@ def test_a_good_file_waits_while_executing_and_is_applied_when_idle() -> None:
     assert pending.outcome is ReloadOutcome.PENDING and still_pending == [] and applied == [NEW]
     assert applied_report.outcome is ReloadOutcome.APPLIED
     assert applied_report.changed == ("proximity.protective_distance_m",)
-    assert manager.current is NEW
+    assert manager.current == NEW
 
 
 def test_a_good_file_at_a_safe_point_is_applied_at_once() -> None:
@@ -117,3 +117,16 @@ def test_an_identical_file_is_reported_unchanged_and_built_in_defaults_cannot_re
 def test_changed_paths_lists_leaves() -> None:
     assert changed_paths(OLD, NEW) == ("proximity.protective_distance_m",)
     assert changed_paths(OLD, OLD) == ()
+
+
+def test_command_line_overrides_are_not_a_change_and_stay_in_force() -> None:
+    file_cfg = SupervisorConfig()
+    running = file_cfg.model_copy(update={"can": file_cfg.can.model_copy(update={"channel": "vcan7"})})
+    applied: list[SupervisorConfig] = []
+    manager = ReloadManager(Path("c.yaml"), running, applied.append, _Loader(NEW), baseline=file_cfg)
+
+    manager.request("sighup")
+    (report,) = _poll_until(manager, State.IDLE)
+
+    assert report.outcome is ReloadOutcome.APPLIED and report.changed == ("proximity.protective_distance_m",)
+    assert applied[0].can.channel == "vcan7" and applied[0].proximity.protective_distance_m == 1.5
