@@ -1,0 +1,64 @@
+"""Log lines: one line per record, JSON carrying the event's fields, level applied."""
+
+from __future__ import annotations
+
+import io
+import json
+import logging
+
+import pytest
+
+from supervisor.config.daemon import LogConfig
+from supervisor.runtime.log_setup import JsonFormatter, TextFormatter, configure_logging
+
+
+def _record(message: str, **extra: object) -> logging.LogRecord:
+    record = logging.LogRecord("supervisor.test", logging.INFO, __file__, 1, message, (), None)
+    for key, value in extra.items():
+        setattr(record, key, value)
+    return record
+
+
+def test_json_lines_carry_the_event_fields() -> None:
+    event = {"t": 1.5, "kind": "transition", "from": "idle", "to": "estop", "cause": "bus_error"}
+
+    line = JsonFormatter().format(_record("transition idle -> estop", event=event))
+
+    parsed = json.loads(line)
+    assert "\n" not in line
+    assert parsed["level"] == "info" and parsed["msg"] == "transition idle -> estop"
+    assert parsed["to"] == "estop" and parsed["cause"] == "bus_error" and parsed["ts"].endswith("Z")
+
+
+def test_text_lines_stay_on_one_line_even_with_a_traceback() -> None:
+    try:
+        raise ValueError("boom")
+    except ValueError:
+        import sys
+
+        record = logging.LogRecord("x", logging.ERROR, __file__, 1, "failed", (), sys.exc_info())
+
+    line = TextFormatter().format(record)
+
+    assert "\n" not in line and "ValueError: boom" in line and " ERROR x: failed" in line
+
+
+def test_configure_logging_replaces_its_handler_and_sets_the_level(monkeypatch: pytest.MonkeyPatch) -> None:
+    stream = io.StringIO()
+    monkeypatch.setattr("sys.stderr", stream)
+    root = logging.getLogger()
+    before = list(root.handlers)
+    try:
+        configure_logging(LogConfig.model_validate({"level": "warning", "format": "json"}))
+        configure_logging(LogConfig.model_validate({"level": "warning", "format": "json"}))
+        logging.getLogger("supervisor.test").info("hidden")
+        logging.getLogger("supervisor.test").warning("shown")
+        ours = [h for h in root.handlers if h.get_name() == "gesture-supervisor"]
+    finally:
+        for handler in list(root.handlers):
+            if handler not in before:
+                root.removeHandler(handler)
+        root.setLevel(logging.WARNING)
+
+    assert len(ours) == 1
+    assert [json.loads(x)["msg"] for x in stream.getvalue().splitlines()] == ["shown"]
