@@ -243,13 +243,16 @@ def test_link_down_latches_bus_error_and_stays_latched_after_link_up(rig: Rig) -
 
     rig.start_drives()
     daemon = rig.start_daemon(rig.write_scenario(RESET, LONG))
-    rig.wait_heartbeat(lambda h: h.state == "idle", "idle after the scripted reset")
+    idle = rig.wait_heartbeat(lambda h: h.state == "idle", "idle after the scripted reset")
+    time.sleep(2.0)  # past the scenario's second reset pulse, which would clear a latch by itself
+    assert rig.heartbeats(since=idle.t)[-1].value.state == "idle"
 
     try:
         set_link(rig.target.channel, up=False)
     except PermissionError:
         pytest.skip("setting the link down needs CAP_NET_ADMIN (root; the VM runs the suite as root)")
     try:
+        time.sleep(3.0)  # an outage longer than the drives' watchdog: they stop by themselves
         # the daemon keeps running, latched, and says why on its control socket (no bus needed)
         status = wait_until(
             lambda: _status_while(

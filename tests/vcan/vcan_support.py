@@ -243,6 +243,8 @@ RIG_CONFIG: dict[str, object] = {
         "nmt_start_retry_s": 1.0,
     },
     "daemon": {"metrics": {"enabled": False}, "watchdog": {"enabled": False}},
+    # the separation distance's reaction time includes one control period (checked at load)
+    "proximity": {"separation": {"control_period_s": 0.05}},
 }
 DRIVE_PERIOD_S = 0.02  # firmware cycle of the simulators (a TPDO pair per cycle), 10 ms by default
 PROCESS_START_TIMEOUT_S = 120.0  # a process importing can/canopen/cantools/pydantic in the VM
@@ -284,6 +286,7 @@ class Rig:
         self.nodes = (self.can_cfg.left_node_id, self.can_cfg.right_node_id)
         self.procs: list[Proc] = []
         self.reset_counter = 0
+        self.timings: dict[str, float] = {}  # start-up costs, printed by the fixture (pytest -s)
 
     # --- processes ------------------------------------------------------------------------
     def start(self, name: str, argv: Sequence[str]) -> Proc:
@@ -310,6 +313,7 @@ class Rig:
 
             wait_until(up, PROCESS_START_TIMEOUT_S, f"heartbeat of drive {node}")
             assert proc.alive, proc.tail()
+        self.timings["drives_up_s"] = time.time() - since
         return drives
 
     def write_config(self, extra: dict[str, object] | None = None) -> Path:
@@ -332,14 +336,14 @@ class Rig:
         path.write_text(json.dumps(cfg, indent=2) + "\n")  # JSON is YAML 1.2
         return path
 
-    def write_scenario(self, steps: list[dict[str, object]], duration: float, rate_hz: float = 5.0) -> Path:
+    def write_scenario(self, steps: Sequence[object], duration: float, rate_hz: float = 5.0) -> Path:
         """A scenario file; a low evidence rate because a reset pulse lasts one evidence frame, and
         a tick that comes late in the VM must still see it."""
         import json
 
         path = self.work / "scenario.yaml"
         path.write_text(
-            json.dumps({"rate_hz": rate_hz, "duration": duration, "steps": steps}, indent=2) + "\n"
+            json.dumps({"rate_hz": rate_hz, "duration": duration, "steps": list(steps)}, indent=2) + "\n"
         )
         return path
 
@@ -359,6 +363,7 @@ class Rig:
             "the daemon's first heartbeat",
         )
         assert daemon.alive, daemon.tail()
+        self.timings["daemon_first_heartbeat_s"] = time.time() - since
         return daemon
 
     def stop_all(self) -> None:
@@ -366,7 +371,8 @@ class Rig:
             proc.stop()
 
     def report(self) -> str:
-        return "\n".join(p.tail() for p in self.procs)
+        timings = " ".join(f"{k}={v:.1f}" for k, v in self.timings.items())
+        return "\n".join([f"rig timings: {timings}", *(p.tail() for p in self.procs)])
 
     # --- decoded traffic ------------------------------------------------------------------
     def decoded(
