@@ -360,7 +360,8 @@ def test_a_video_source_that_ends_is_a_camera_stall_and_the_daemon_stays_latched
     }
     daemon = Daemon(tmp_path / "d")
     daemons.append(daemon)
-    daemon.start(source=f"camera:{video}", env=env)
+    # --linger: a file ends, a camera does not; keep running as with a camera that stopped
+    daemon.start("--linger", source=f"camera:{video}", env=env)
 
     status = daemon.wait_status(lambda s: "camera_stall" in s["faults"], "camera_stall", timeout=60)
     time.sleep(1.0)

@@ -28,6 +28,15 @@ POINT_N: dict[str, object] = {"hand": {"gesture": "pointing", "direction": "N", 
 RESET = [{"t": 0.0, **NO_HAND}, {"t": 1.0, "reset": True}, {"t": 2.0, "reset": True}]
 MOVING = [*RESET, {"t": 3.0, **POINT_N}]
 LONG = 600.0
+# the rig's 20 Hz loop needs the separation distance computed for its own control period
+MATRIX_CONFIG: dict[str, object] = {"proximity": {"separation": {"control_period_s": 0.05}}}
+
+
+def _start_daemon(rig: Rig, scenario: Path, extra: dict[str, Any] | None = None) -> Proc:
+    merged: dict[str, Any] = {**MATRIX_CONFIG}
+    for key, value in (extra or {}).items():
+        merged[key] = {**merged.get(key, {}), **value}
+    return rig.start_daemon(scenario, merged)
 
 
 @pytest.fixture
@@ -72,7 +81,7 @@ def _journal(rig: Rig, *args: str) -> list[dict[str, Any]]:
 
 def _moving(rig: Rig) -> Proc:
     rig.start_drives()
-    daemon = rig.start_daemon(rig.write_scenario(MOVING, LONG))
+    daemon = _start_daemon(rig, rig.write_scenario(MOVING, LONG))
     rig.wait_heartbeat(lambda h: h.state == "executing" and h.motion_allowed, "executing")
     return daemon
 
@@ -142,7 +151,7 @@ def test_reset_over_the_socket_lands_in_idle_and_never_restarts_motion(rig: Rig)
 
     rig.start_drives()
     # no scripted reset: the operator's reset comes over the socket; the hand points throughout
-    rig.start_daemon(rig.write_scenario([{"t": 0.0, **POINT_N}], LONG))
+    _start_daemon(rig, rig.write_scenario([{"t": 0.0, **POINT_N}], LONG))
     _wait_status(rig, lambda s: s["ready"] and not s["faults"], "drives up, no fault")
     at = time.time()
 
@@ -180,7 +189,7 @@ def test_sigterm_sends_quick_stop_frames_and_exits_0(rig: Rig) -> None:
 
 def test_a_finished_source_stops_the_robot_and_exits_0(rig: Rig) -> None:
     rig.start_drives()
-    daemon = rig.start_daemon(rig.write_scenario(MOVING, 8.0))
+    daemon = _start_daemon(rig, rig.write_scenario(MOVING, 8.0))
 
     assert daemon.wait(120) == 0, daemon.tail()
     from supervisor.actuation.supervisor_frames import Cause
@@ -208,8 +217,8 @@ def test_an_unwritable_journal_is_reported_and_the_robot_keeps_its_state(rig: Ri
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     rig.start_drives()
-    daemon = rig.start_daemon(
-        rig.write_scenario(MOVING, LONG), {"daemon": {"journal": {"dir": str(blocker / "j")}}}
+    daemon = _start_daemon(
+        rig, rig.write_scenario(MOVING, LONG), {"daemon": {"journal": {"dir": str(blocker / "j")}}}
     )
 
     status = _wait_status(
@@ -224,7 +233,7 @@ def test_stop_on_journal_failure_stops_with_stop_frames(rig: Rig, tmp_path: Path
     blocker.write_text("not a directory")
     rig.start_drives()
     extra = {"daemon": {"journal": {"dir": str(blocker / "j"), "stop_on_journal_failure": True}}}
-    daemon = rig.start_daemon(rig.write_scenario(RESET, LONG), extra)
+    daemon = _start_daemon(rig, rig.write_scenario(RESET, LONG), extra)
 
     assert daemon.wait(60) == 0, daemon.tail()
     assert rig.estops(), "no EStop frame"
