@@ -228,7 +228,7 @@ def python_argv(*args: str) -> list[str]:
 # Everything inside the VM is ~15x slower than on the host: the rig's timeouts are about 10x the
 # defaults so that only a real failure (not a slow tick) trips them. The tests check frames and
 # their order, never how fast they came.
-DRIVE_TIMEOUT_S = 1.5  # drive simulators stop by themselves after this without RPDO/heartbeat
+DRIVE_TIMEOUT_S = 2.0  # drive simulators stop by themselves after this without RPDO/heartbeat
 RIG_CONFIG: dict[str, object] = {
     "control": {"rate_hz": 20.0, "evidence_stale_timeout_s": 3.0, "hand_lost_timeout_s": 0.5},
     "can": {
