@@ -25,8 +25,13 @@ def vcan() -> CanTarget:
 
 
 @pytest.fixture(autouse=True)
-def _require_vcan(vcan: CanTarget) -> None:
-    """Every test in this folder needs the interface; the skip reason says how to get it."""
+def _require_vcan(request: pytest.FixtureRequest) -> None:
+    """Every test marked ``vcan`` needs the interface; the skip reason says how to get it.
+
+    Unmarked tests here (the runner's own unit tests) run on any host with the main suite.
+    """
+    if request.node.get_closest_marker("vcan") is not None:
+        request.getfixturevalue("vcan")
 
 
 @pytest.fixture
