@@ -352,6 +352,7 @@ def test_can_fuzz_causes_no_motion_no_crash_no_reset(rig: Rig) -> None:
     rig.wait_heartbeat(lambda h: True, "a heartbeat after the fuzz", since=fuzz_end + 1.0)
     assert daemon.alive, daemon.tail()
     assert "Traceback" not in daemon.log(), daemon.tail()
+    assert "reset request refused" in daemon.log(), "the fuzz never reached the daemon's panel filter"
     beats = rig.heartbeats(since=start)
     assert all(b.value.state == "estop" and b.value.latched and not b.value.motion_allowed for b in beats)
     for node in rig.nodes:
