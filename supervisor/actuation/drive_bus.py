@@ -45,6 +45,7 @@ from supervisor.core.types import CommandAction, Fault, Pose2D, State, StepResul
 logger = logging.getLogger(__name__)
 
 MAX_FRAMES_PER_READ = 2000  # a flooded bus must not starve the tick
+MAX_QUEUED_FRAME_AGE_S = 60.0  # older receive stamps than this are a clock jump, not a queue
 _MOTION_STATES = frozenset({State.EXECUTING, State.HOME})
 _MOTION_ACTIONS = frozenset({CommandAction.NAVIGATE, CommandAction.HOME})
 
@@ -211,7 +212,7 @@ class DriveBus:
         cob_id = msg.arbitration_id
         data = bytes(msg.data)
         if cob_id == self._codec.reset_id:
-            verdict = self._reset_filter.offer(cob_id, data, now)
+            verdict = self._reset_filter.offer(cob_id, data, self._received_at(msg, now))
             if verdict == ResetVerdict.ACCEPTED:
                 logger.info("reset request accepted from panel id 0x%03X", cob_id)
                 self._reset_pending = True
@@ -316,6 +317,19 @@ class DriveBus:
         self._last_estop_t = now
         self._send(self._codec.encode_estop(EStopFields(cause, True, self._estop_counter)))
         self._estop_counter = (self._estop_counter + 1) % 256
+
+    def _received_at(self, msg: can.Message, now: float) -> float:
+        """When ``msg`` arrived, on the loop clock ``now`` runs on.
+
+        The kernel (and the virtual bus) stamp each frame on receipt with wall-clock time. Frames
+        that waited in the socket queue through a loop stall keep their own spacing this way, so a
+        button held through the stall is not mistaken for a release and a new press. A missing or
+        implausible stamp (clock jump) falls back to ``now``.
+        """
+        if msg.timestamp <= 0.0:
+            return now
+        age = self._wall_clock() - msg.timestamp
+        return now - age if 0.0 <= age <= MAX_QUEUED_FRAME_AGE_S else now
 
     def _send(self, frame: co.Frame) -> bool:
         msg = can.Message(
