@@ -88,13 +88,33 @@ def read_current(directory: Path, keep_following: bool) -> Iterator[dict[str, ob
                 rotated = path.stat().st_ino != inode
             except FileNotFoundError:
                 rotated = True
-            if rotated:  # finish the old file, then open the new one from its start
+            if rotated:  # finish the old file, the ones rotated after it, then the new one
                 yield from parse_lines(handle.read().splitlines())
                 handle.close()
                 handle = None
+                yield from _rotated_after(directory, inode)
     finally:
         if handle is not None:
             handle.close()
+
+
+def _rotated_after(directory: Path, inode: int | None) -> Iterator[dict[str, object]]:
+    # several rotations between two polls: the files between the old one and the current one
+    files = [p for p in journal_files(directory) if p.name != JOURNAL_FILE]
+    inodes: list[int | None] = []
+    for path in files:
+        try:
+            inodes.append(path.stat().st_ino)
+        except FileNotFoundError:
+            inodes.append(None)
+    if inode not in inodes:
+        return
+    for path in files[inodes.index(inode) + 1 :]:
+        try:
+            with open(path, encoding="utf-8", errors="replace") as handle:
+                yield from parse_lines(handle)
+        except FileNotFoundError:
+            continue
 
 
 def run(args: argparse.Namespace) -> int:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import json
+import queue
 import subprocess
-import time
+import threading
 from pathlib import Path
 
-from harness import CLI, REPO, cli, wait_for
+from harness import CLI, REPO, cli
 
 from supervisor.cli.journal import parse_since
 from supervisor.config.daemon import JournalConfig
@@ -59,25 +60,21 @@ def test_follow_prints_new_records_across_a_rotation(tmp_path: Path) -> None:
          "--kind", "command", "--kind", "start"],
         stdout=subprocess.PIPE, text=True, cwd=REPO,
     )  # fmt: skip
-    seen: list[dict[str, object]] = []
+    lines: queue.Queue[str] = queue.Queue()
+    reader = threading.Thread(target=lambda: [lines.put(x) for x in follower.stdout], daemon=True)  # type: ignore[union-attr]
+    reader.start()
     try:
-        time.sleep(1.0)
-        for index in range(120):  # ~8 KiB: at least one rotation
+        first = json.loads(lines.get(timeout=30))  # the follower is reading the file now
+        for index in range(120):  # ~8 KiB: at least one rotation while it follows
             journal.record("command", index=index)
         journal.close()
-        assert follower.stdout is not None
-
-        def all_seen() -> bool:
-            seen.append(json.loads(follower.stdout.readline()))  # type: ignore[union-attr]
-            return len(seen) == 121
-
-        wait_for(all_seen, 20, "every record through --follow")
+        seen = [json.loads(lines.get(timeout=20)) for _ in range(120)]
     finally:
         follower.kill()
         follower.wait(5)
 
-    assert seen[0]["kind"] == "start"
-    assert [r["index"] for r in seen[1:]] == list(range(120))
+    assert first["kind"] == "start"
+    assert [r["index"] for r in seen] == list(range(120))
     assert (tmp_path / "journal.jsonl.1").exists()
 
 
