@@ -8,10 +8,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from supervisor.config.daemon import DaemonConfig
 from supervisor.config.loader import ConfigError, load_config
+from supervisor.runtime.control_socket import ControlSocketError, request
 
 
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,3 +52,27 @@ def socket_path(args: argparse.Namespace) -> Path | None:
         return None
     candidates = cfg.socket.candidate_paths()
     return next((p for p in candidates if p.exists()), candidates[0])
+
+
+def add_socket_command(
+    sub: argparse._SubParsersAction[argparse.ArgumentParser],
+    name: str,
+    help_text: str,
+    func: Callable[[argparse.Namespace], int],
+) -> None:
+    """Register a command that talks to the daemon over its control socket."""
+    parser = sub.add_parser(name, help=help_text)
+    add_socket_arguments(parser)
+    parser.set_defaults(func=func)
+
+
+def ask(args: argparse.Namespace, cmd: str, extra_timeout_s: float = 0.0) -> dict[str, Any] | int:
+    """Send ``cmd`` to the daemon; its reply, or an exit code after printing why there is none."""
+    path = socket_path(args)
+    if path is None:
+        return 2
+    try:
+        return request(path, {"cmd": cmd}, args.timeout + extra_timeout_s)
+    except ControlSocketError as exc:
+        print(f"{cmd}: {exc}", file=sys.stderr)
+        return 1

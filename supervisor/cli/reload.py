@@ -10,33 +10,25 @@ import argparse
 import json
 import sys
 
-from supervisor.cli._control import add_socket_arguments, socket_path
-from supervisor.runtime.control_socket import ControlSocketError, request
+from supervisor.cli._control import add_socket_command, ask
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("reload", help="make the running daemon re-read and validate its config")
-    add_socket_arguments(parser)
-    parser.set_defaults(func=run)
+    add_socket_command(sub, "reload", "make the running daemon re-read and validate its config", run)
 
 
 def run(args: argparse.Namespace) -> int:
-    path = socket_path(args)
-    if path is None:
-        return 2
-    try:
-        reply = request(path, {"cmd": "reload"}, args.timeout + 5.0)
-    except ControlSocketError as exc:
-        print(f"reload: {exc}", file=sys.stderr)
-        return 1
+    reply = ask(args, "reload", 5.0)
+    if isinstance(reply, int):
+        return reply
     if args.json:
         print(json.dumps(reply, sort_keys=True))
         return 0 if reply.get("ok") else 1
     if not reply.get("ok"):
         print(f"reload {reply.get('outcome', 'failed')}: {reply.get('error', '')}".rstrip(), file=sys.stderr)
-        for line in reply.get("errors") or []:  # type: ignore[attr-defined]
+        for line in reply.get("errors") or []:
             print(f"  {line}", file=sys.stderr)
         return 1
-    changed = ", ".join(reply.get("changed") or []) or "nothing"  # type: ignore[arg-type]
+    changed = ", ".join(reply.get("changed") or []) or "nothing"
     print(f"reload {reply.get('outcome')}: {changed}")
     return 0

@@ -11,25 +11,17 @@ import argparse
 import json
 import sys
 
-from supervisor.cli._control import add_socket_arguments, socket_path
-from supervisor.runtime.control_socket import ControlSocketError, request
+from supervisor.cli._control import add_socket_command, ask
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("reset", help="ask the running daemon to clear a latched e-stop")
-    add_socket_arguments(parser)
-    parser.set_defaults(func=run)
+    add_socket_command(sub, "reset", "ask the running daemon to clear a latched e-stop", run)
 
 
 def run(args: argparse.Namespace) -> int:
-    path = socket_path(args)
-    if path is None:
-        return 2
-    try:
-        reply = request(path, {"cmd": "reset"}, args.timeout)
-    except ControlSocketError as exc:
-        print(f"reset: {exc}", file=sys.stderr)
-        return 1
+    reply = ask(args, "reset")
+    if isinstance(reply, int):
+        return reply
     if args.json:
         print(json.dumps(reply, sort_keys=True))
     if not reply.get("ok"):
@@ -37,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"reset: {reply.get('error', 'refused')}", file=sys.stderr)
         return 1
     if not args.json:
-        causes = ", ".join(reply.get("causes") or []) or "-"  # type: ignore[arg-type]
+        causes = ", ".join(reply.get("causes") or []) or "-"
         result, before, after = reply.get("result"), reply.get("before"), reply.get("state")
         print(f"reset {result}: {before} -> {after} (causes: {causes})")
     return 0 if reply.get("result") == "accepted" else 1

@@ -7,14 +7,11 @@ import json
 import sys
 from typing import Any
 
-from supervisor.cli._control import add_socket_arguments, socket_path
-from supervisor.runtime.control_socket import ControlSocketError, request
+from supervisor.cli._control import add_socket_command, ask
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("status", help="show the running daemon's state (over its control socket)")
-    add_socket_arguments(parser)
-    parser.set_defaults(func=run)
+    add_socket_command(sub, "status", "show the running daemon's state (over its control socket)", run)
 
 
 def _fmt_persons(persons: list[dict[str, Any]]) -> str:
@@ -60,14 +57,9 @@ def render(reply: dict[str, Any]) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    path = socket_path(args)
-    if path is None:
-        return 2
-    try:
-        reply = request(path, {"cmd": "status"}, args.timeout)
-    except ControlSocketError as exc:
-        print(f"status: {exc}", file=sys.stderr)
-        return 1
+    reply = ask(args, "status")
+    if isinstance(reply, int):
+        return reply
     if not reply.get("ok"):
         print(f"status: {reply.get('error', 'refused')}", file=sys.stderr)
         return 1
