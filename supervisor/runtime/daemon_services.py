@@ -142,6 +142,7 @@ class DaemonServices:
         self._journal_stop_requested = False
         self._hup_installed = False
         self._stopped = False
+        self._reload_refused = False
 
     # --- set-up path -----------------------------------------------------------------------
     def start(self) -> None:
@@ -348,10 +349,11 @@ class DaemonServices:
     def _on_reload(self, report: ReloadReport, now: float) -> None:
         self.metrics.reloads.labels(result=report.outcome.value).inc()
         self._record("reload", now, **report.as_dict())
+        self._reload_refused = report.outcome is ReloadOutcome.REFUSED
         if report.outcome is ReloadOutcome.REFUSED:
             log.error("reload refused (%s); the old config stays in force: %s",
                       report.source, "; ".join(report.errors))
-            self.notifier.status(f"{self._status_line()}; reload refused")
+            self.notifier.status(self._status_line())
         else:
             log.info("reload %s (%s): %s", report.outcome.value, report.source,
                      ", ".join(report.changed) or "no change")
@@ -370,6 +372,8 @@ class DaemonServices:
         line = self._state.value + (f" ({cause})" if cause else "")
         if self.journal is not None and not self.journal.healthy:
             line += "; journal failing"
+        if self._reload_refused:
+            line += "; last reload refused (old config in force)"
         return line
 
     def _metrics_endpoint(self) -> str | None:
@@ -429,6 +433,7 @@ class DaemonServices:
             config=str(self._config_path or "built-in defaults"),
             source=self._source,
             ready=self.notifier.is_ready,
+            status_line=self._status_line(),
             metrics=self._metrics_endpoint(),
             journal=None if journal is None else {
                 "healthy": journal.healthy, "path": journal.path, "written": journal.written,

@@ -94,6 +94,7 @@ def test_a_corrupt_config_at_reload_is_refused_and_the_old_one_stays(
         lambda s: (s["last_reload"] or {}).get("source") == "sighup", "the SIGHUP verdict"
     )
     assert refused["last_reload"]["outcome"] == "refused" and daemon.alive
+    assert refused["status_line"].endswith("; last reload refused (old config in force)")  # STATUS=
     reloads = daemon.journal("--kind", "reload")
     assert [r["outcome"] for r in reloads] == ["refused", "refused"]
     assert "refused" in daemon.log_text() and "old config stays in force" in daemon.log_text()
@@ -104,7 +105,8 @@ def test_a_corrupt_config_at_reload_is_refused_and_the_old_one_stays(
     assert applied.returncode == 0, applied.stderr
     assert json.loads(applied.stdout)["outcome"] == "applied"  # e-stop is a safe point
     assert json.loads(applied.stdout)["changed"] == ["proximity.warning_distance_m"]
-    assert daemon.status()["state"] == "estop"  # the new config lands latched
+    after = daemon.status()
+    assert after["state"] == "estop" and "reload refused" not in after["status_line"]  # lands latched
 
 
 def test_sigterm_quick_stops_and_exits_0_with_a_stop_record(daemons: list[Daemon], tmp_path: Path) -> None:
