@@ -219,7 +219,7 @@ daemon:
     rotate_count: 5                # keep journal.jsonl.1 ... .5
     flush_interval_s: 1.0          # fsync at most this often: a power cut loses at most this
     queue_size: 10000              # records buffered for the writer; overflow is counted as lost
-    stop_on_journal_failure: false # true: an unwritable journal is an e-stop; false: report, run on
+    stop_on_journal_failure: false # true: an unwritable journal stops the daemon (exit 1); false: report, run on
   watchdog:
     enabled: true                  # WATCHDOG=1 from the control tick when the unit sets WatchdogSec
     ping_fraction: 0.5             # ping every half watchdog interval

@@ -161,7 +161,8 @@ class JournalConfig(StrictModel):
     )
     stop_on_journal_failure: bool = Field(
         default=False,
-        description="An unwritable journal stops the robot (e-stop) instead of only being reported.",
+        description="An unwritable journal stops the daemon (quick stop, EStop frames, exit 1) "
+        "instead of only being reported.",
     )
 
     def resolved_dir(self) -> Path:

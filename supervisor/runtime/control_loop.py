@@ -162,11 +162,13 @@ class ControlLoop:
         self._operator_hold = False
         self._last_overrun_log = float("-inf")
         self.exit_reason: str | None = None
+        self._stop_exit_code = EXIT_OK
 
     # --- thread-safe requests -------------------------------------------------------------
-    def request_stop(self, reason: str = "requested") -> None:
-        """End the loop after the current tick (quick stop, exit 0)."""
+    def request_stop(self, reason: str = "requested", exit_code: int = EXIT_OK) -> None:
+        """End the loop after the current tick (quick stop); :meth:`run` returns ``exit_code``."""
         self.exit_reason = self.exit_reason or reason
+        self._stop_exit_code = max(self._stop_exit_code, exit_code)
         self._stop.set()
 
     def request_reset(self) -> None:
@@ -337,7 +339,7 @@ class ControlLoop:
             return EXIT_FAILURE
         logger.info("control loop stopping (%s): quick stop frames out", self.exit_reason or "max ticks")
         self._final_stop(Cause.SHUTDOWN)
-        return EXIT_OK
+        return self._stop_exit_code
 
     def _final_stop(self, cause: Cause) -> None:
         try:

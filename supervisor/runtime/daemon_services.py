@@ -10,7 +10,7 @@ reload manager and the systemd notifier. It uses only the hooks the
 * an operator's ``reset`` becomes :meth:`ControlLoop.request_reset` (one tick of
   ``reset_requested``; the core applies its usual conditions and never restarts motion);
 * an accepted reload becomes :meth:`ControlLoop.request_config` (swapped at a safe point);
-* ``stop_on_journal_failure`` becomes :meth:`ControlLoop.request_stop` (quick stop, exit).
+* ``stop_on_journal_failure`` becomes :meth:`ControlLoop.request_stop` (quick stop, exit 1).
 
 Use (the ``run`` command)::
 
@@ -314,7 +314,7 @@ class DaemonServices:
             self._journal_stop_requested = True
             log.error("journal %s cannot be written and stop_on_journal_failure is set: stopping",
                       self.journal.path)
-            self._loop.request_stop("journal_failure")
+            self._loop.request_stop("journal_failure", exit_code=1)  # a failure: systemd sees it
 
     def _finish_reset(self, record: TickRecord) -> None:
         ticket = self._reset

@@ -211,7 +211,7 @@ def test_stop_on_journal_failure_stops_the_daemon(daemons: list[Daemon], tmp_pat
 
     code = daemon.wait(30)
 
-    assert code == 0 and "stop_on_journal_failure is set: stopping" in daemon.log_text()
+    assert code == 1 and "stop_on_journal_failure is set: stopping" in daemon.log_text()
     assert "quick stop frames out" in daemon.log_text()
 
 

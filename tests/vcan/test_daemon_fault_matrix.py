@@ -235,6 +235,6 @@ def test_stop_on_journal_failure_stops_with_stop_frames(rig: Rig, tmp_path: Path
     extra = {"daemon": {"journal": {"dir": str(blocker / "j"), "stop_on_journal_failure": True}}}
     daemon = _start_daemon(rig, rig.write_scenario(RESET, LONG), extra)
 
-    assert daemon.wait(60) == 0, daemon.tail()
+    assert daemon.wait(60) == 1, daemon.tail()
     assert rig.estops(), "no EStop frame"
     assert "stop_on_journal_failure is set: stopping" in daemon.log()
