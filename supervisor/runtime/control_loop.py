@@ -63,6 +63,8 @@ class Core(Protocol):
 
     def step(self, inputs: TickInputs, now: float) -> StepResult: ...
 
+    def reconfigure(self, config: SupervisorConfig) -> None: ...
+
 
 class Clock(Protocol):
     """The loop's one clock."""
@@ -133,7 +135,6 @@ class ControlLoop:
         drives: DriveBus,
         *,
         core: Core | None = None,
-        core_factory: Callable[[SupervisorConfig], Core] | None = None,
         clock: Clock | None = None,
         observers: Iterable[LoopObserver] = (),
         startup_timeout_s: float = 10.0,
@@ -142,8 +143,7 @@ class ControlLoop:
         self.config = config
         self.source = source
         self.drives = drives
-        self._core_factory = core_factory or _default_core_factory
-        self.core: Core = core if core is not None else self._core_factory(config)
+        self.core: Core = core if core is not None else SupervisorCore(config)
         self.clock: Clock = clock or MonotonicClock()
         self.observers: list[LoopObserver] = list(observers)
         self.period_s = 1.0 / config.control.rate_hz
@@ -182,19 +182,21 @@ class ControlLoop:
             self._safe_point_calls.append(fn)
 
     def request_config(self, config: SupervisorConfig, on_applied: Callable[[], None] | None = None) -> None:
-        """Swap the config (and build a new core from it) at a safe point.
+        """Swap the config at a safe point (idle or e-stop).
 
-        The new core boots latched (cause ``startup``), so a reload never restarts motion; the
-        ``can:`` section is not re-applied to the open bus (that needs a restart).
+        The core keeps its state, latches, gesture holds and start pose
+        (:meth:`SupervisorCore.reconfigure`): a reload neither restarts motion nor clears a latch,
+        and ``home`` still returns to where the robot started. The ``can:`` section is not
+        re-applied to the open bus (that needs a restart).
         """
 
         def _swap(loop: ControlLoop) -> None:
             if config.can != loop.config.can:
                 logger.warning("config reload: the can section changed; it takes effect on restart")
             loop.config = config
-            loop.core = loop._core_factory(config)
+            loop.core.reconfigure(config)
             loop.period_s = 1.0 / config.control.rate_hz
-            logger.info("config applied at a safe point; core latched until reset")
+            logger.info("config applied at a safe point; state, latches and start pose kept")
             if on_applied is not None:
                 on_applied()
 
@@ -367,7 +369,3 @@ class ControlLoop:
         finally:
             self.drives.close()
 
-
-def _default_core_factory(config: SupervisorConfig) -> Core:
-    core: Core = SupervisorCore(config)
-    return core

@@ -363,7 +363,6 @@ class DaemonServices:
         if self._loop is not None:
             self._loop.request_config(new)
         self.config = new
-        self._last_cause = "startup"  # the new core boots latched
         apply_level(new.daemon.log)
 
     # --- status ----------------------------------------------------------------------------

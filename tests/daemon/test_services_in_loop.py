@@ -189,7 +189,8 @@ def test_a_good_reload_waits_while_executing_and_is_applied_when_idle(rig: Rig) 
     assert pending_status["reload_pending"] is True and executing_config == 2.5
     outcomes = [r["outcome"] for r in rig.journal("reload")]
     assert outcomes == ["pending", "applied"]
-    rig.wait_state("estop")  # the new core boots latched: motion needs a reset again
+    rig.wait_state("idle")  # state kept: a reload neither latches nor restarts motion
+    assert not rig.recorder.ticks or not rig.recorder.ticks[-1][1]  # nothing moving after it
 
 
 def test_ready_and_watchdog_reach_systemd_once_the_drives_answer(

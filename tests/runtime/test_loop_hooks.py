@@ -43,7 +43,7 @@ def test_injected_reset_from_another_thread_resets_once() -> None:
         h.close()
 
 
-def test_config_swap_waits_for_a_safe_point_and_relatches() -> None:
+def test_config_swap_waits_for_a_safe_point_and_keeps_state_and_start_pose() -> None:
     source = StaticSource()
     h = build_harness(source)
     try:
@@ -54,15 +54,19 @@ def test_config_swap_waits_for_a_safe_point_and_relatches() -> None:
         h.run_until(lambda r: r.result.state is State.EXECUTING)
         applied: list[int] = []
         old_core = h.loop.core
+        start_pose = old_core.start_pose
+        assert start_pose is not None  # the drives report odometry
         new_cfg = h.cfg.model_copy(update={"control": h.cfg.control.model_copy(update={"rate_hz": 25.0})})
         h.loop.request_config(new_cfg, on_applied=lambda: applied.append(h.loop.ticks))
         h.run_ticks(20)
-        assert not applied and h.loop.core is old_core  # never while executing
+        assert not applied and h.loop.config is not new_cfg  # never while executing
         source.hand = None
         h.run_until(lambda r: r.result.state is State.IDLE)
         h.run_ticks(1)
-        assert applied and h.loop.core is not old_core and h.loop.period_s == 1 / 25.0
-        assert h.records[-1].result.state is State.ESTOP  # the new core boots latched
+        assert applied and h.loop.config is new_cfg and h.loop.period_s == 1 / 25.0
+        assert h.loop.core.config is new_cfg
+        assert h.records[-1].result.state is State.IDLE  # a reload neither latches nor moves
+        assert h.loop.core.start_pose == start_pose  # home still goes back there
     finally:
         h.close()
 
