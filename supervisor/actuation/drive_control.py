@@ -18,8 +18,10 @@ Policy:
   ``drive_heartbeat_timeout_s``, a non-operational NMT state, or no statusword within
   ``drive_feedback_timeout_s``: ``drive_heartbeat_lost``. Nothing heard yet counts as lost.
 * **Fault reset only while latched.** A faulted drive gets a fault-reset edge at most every
-  ``fault_reset_retry_s``, and only while the core is latched in e-stop: that takes the drive to
-  *switch on disabled* (no power); the latch, not the drive, decides when motion may resume.
+  ``fault_reset_retry_s``, the first one only after it has been faulted that long (so the fault is
+  reported on the heartbeat, in status and journal before it is acknowledged), and only while the
+  core is latched in e-stop: that takes the drive to *switch on disabled* (no power); the latch,
+  not the drive, decides when motion may resume.
 """
 
 from __future__ import annotations
@@ -79,6 +81,7 @@ class DriveController:
         self._enabling_since: float | None = None
         self._deadline_missed: str | None = None
         self._fault_reset_t = _NEVER
+        self._faulted_since: float | None = None
         self._fault_reset_pending_check = False
         self._nmt_start_t = _NEVER
         self._last_controlword = Controlword.DISABLE_VOLTAGE
@@ -171,6 +174,11 @@ class DriveController:
         )
         if nmt_start:
             self._nmt_start_t = now
+        faulted = self._drive_state == DriveState.FAULT or self._emcy is not None
+        if not faulted:
+            self._faulted_since = None
+        elif self._faulted_since is None:
+            self._faulted_since = now
         controlword, velocity = (
             self._plan_motion(target_velocity, now)
             if want_motion
@@ -219,10 +227,10 @@ class DriveController:
                 return Controlword.DISABLE_VOLTAGE, 0  # transition 12: stopped, now remove power
             return Controlword.QUICK_STOP, 0
         self._stopping_since = None
-        wants_fault_reset = state == DriveState.FAULT or self._emcy is not None
         if (
             latched
-            and wants_fault_reset
+            and self._faulted_since is not None
+            and due(now, self._faulted_since, cfg.fault_reset_retry_s)
             and self._last_controlword != Controlword.FAULT_RESET
             and due(now, self._fault_reset_t, cfg.fault_reset_retry_s)
             and now - self._heartbeat_t <= cfg.drive_heartbeat_timeout_s

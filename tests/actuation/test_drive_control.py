@@ -117,12 +117,13 @@ def test_fault_bit_emcy_undefined_statusword_and_wrong_mode_are_drive_faults() -
 def test_fault_reset_only_while_latched_as_an_edge_at_its_retry_rate() -> None:
     d = DriveController(1, CFG)
     sent = []
-    for k in range(100):  # 2 s
+    for k in range(150):  # 3 s; the drive is faulted from t=0, the core latches at t=0.2
         t = k * 0.02
         _alive(d, t, DriveState.FAULT)
         sent.append(d.plan(want_motion=False, target_velocity=0, latched=k >= 10, now=t).controlword)
     resets = [k for k, cw in enumerate(sent) if cw is CW.FAULT_RESET]
-    assert resets == [10, 60]  # not before the latch; then every fault_reset_retry_s (1 s)
+    # first after the fault stood for fault_reset_retry_s (1 s), so it is seen; then every 1 s
+    assert resets == [50, 100]
     assert all(sent[k + 1] is CW.DISABLE_VOLTAGE for k in resets)  # bit 7 falls again: next is an edge
     d2 = DriveController(1, CFG)
     for k in range(60):  # wanting motion never resets a fault
@@ -130,6 +131,20 @@ def test_fault_reset_only_while_latched_as_an_edge_at_its_retry_rate() -> None:
         assert d2.plan(
             want_motion=True, target_velocity=500, latched=False, now=k * 0.02
         ).controlword is not (CW.FAULT_RESET)
+
+
+def test_a_fault_that_appears_while_latched_is_reported_for_a_retry_period_before_its_reset() -> None:
+    d = DriveController(1, CFG)
+    _alive(d, 0.0, DriveState.SWITCH_ON_DISABLED)
+    d.plan(want_motion=False, target_velocity=0, latched=True, now=0.0)
+    sent = []
+    for k in range(1, 60):
+        t = 2.0 + k * 0.02  # faulted from t=2.02 on, long after the last fault reset
+        _alive(d, t, DriveState.FAULT)
+        assert Fault.DRIVE_FAULT in d.faults(t)
+        sent.append((t, d.plan(want_motion=False, target_velocity=0, latched=True, now=t).controlword))
+    first_reset = next(t for t, cw in sent if cw is CW.FAULT_RESET)
+    assert first_reset - 2.02 >= CFG.fault_reset_retry_s - 1e-6
 
 
 def test_motion_wanted_again_during_a_quick_stop_finishes_the_stop_first() -> None:
