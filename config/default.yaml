@@ -184,7 +184,7 @@ can:
   quick_stop_confirm_timeout_s: 0.1  # statusword must leave "operation enabled" this fast: else drive_fault
   stop_timeout_s: 2.0              # quick-stopped drive at standstill and disabled within this: else drive_fault
   enable_timeout_s: 0.5            # power-up (shutdown, switch on, enable) within this: else drive_fault
-  fault_reset_retry_s: 1.0         # while latched, a faulted drive gets a fault reset at most this often
+  fault_reset_retry_s: 1.0         # while latched, a drive fault standing this long gets a fault reset (then at most this often)
   nmt_start_retry_s: 0.5           # NMT start to a non-operational drive at most this often
   standstill_counts_per_s: 50      # |velocity actual| at or below this is standstill (counts/s)
   wheel_radius_m: 0.08             # base geometry: differential drive

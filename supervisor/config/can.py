@@ -131,8 +131,9 @@ class CanConfig(StrictModel):
         default=1.0,
         ge=0.1,
         le=60.0,
-        description="While latched in e-stop, a faulted drive gets a fault-reset controlword at most this "
-        "often (the latch, not the drive, decides when motion may resume).",
+        description="While latched in e-stop, a faulted drive gets a fault-reset controlword once its "
+        "fault has stood this long (so it is reported first), then at most this often (the latch, "
+        "not the drive, decides when motion may resume).",
     )
     nmt_start_retry_s: float = Field(
         default=0.5,
