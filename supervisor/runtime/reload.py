@@ -26,12 +26,18 @@ log = logging.getLogger(__name__)
 
 SAFE_STATES = frozenset({State.IDLE, State.ESTOP})
 
-# settings that only take effect on a restart: the bus, the source and models, the daemon's
-# own endpoints (the loop applies control.rate_hz itself). A reload that changes them is
+# settings that only take effect on a restart: the bus, the source and models, what the running
+# perception pipeline was built with (the camera model, body priors, estimator and tracker that
+# turn poses into distances), the daemon's own endpoints. The loop applies control.rate_hz and
+# the core the gesture map and zones itself. A reload that changes a restart-only setting is
 # refused rather than applied halfway.
 RESTART_ONLY_PREFIXES = (
     "can.",
     "perception.",
+    "proximity.camera.",
+    "proximity.body.",
+    "proximity.estimator.",
+    "proximity.tracking.",
     "daemon.socket.",
     "daemon.metrics.",
     "daemon.journal.",

@@ -103,6 +103,25 @@ def test_changes_that_need_a_restart_are_refused() -> None:
     assert report.errors == ("daemon.metrics.port: changing this needs a restart",)
 
 
+def test_distance_model_changes_need_a_restart_but_zone_changes_apply_live() -> None:
+    # the running perception pipeline measured distances with the old camera model; reporting
+    # the new focal length as applied would claim distances it does not compute
+    camera = OLD.proximity.camera.model_copy(update={"horizontal_fov_deg": None, "focal_length_px": 900.0})
+    refocused = OLD.model_copy(update={"proximity": OLD.proximity.model_copy(update={"camera": camera})})
+    refused = ReloadManager(Path("c.yaml"), OLD, lambda c: None, _Loader(refocused))
+    refused.request("sighup")
+    (report,) = _poll_until(refused, State.IDLE)
+    assert report.outcome is ReloadOutcome.REFUSED
+    assert all(e.startswith("proximity.camera.") for e in report.errors) and report.errors
+    assert refused.current is OLD
+
+    applied: list[SupervisorConfig] = []
+    live = ReloadManager(Path("c.yaml"), OLD, applied.append, _Loader(NEW))  # protective distance
+    live.request("sighup")
+    (report,) = _poll_until(live, State.IDLE)
+    assert report.outcome is ReloadOutcome.APPLIED and applied == [NEW]
+
+
 def test_an_identical_file_is_reported_unchanged_and_built_in_defaults_cannot_reload() -> None:
     same = ReloadManager(Path("c.yaml"), OLD, lambda c: None, _Loader(SupervisorConfig()))
     none = ReloadManager(None, OLD, lambda c: None, _Loader())
