@@ -23,7 +23,7 @@ import math
 from supervisor.config.gestures import PointingBinding, Twist
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.fsm import FsmModel, Trigger, allowed_triggers, build_machine
-from supervisor.core.homing import home_step
+from supervisor.core.homing import clamp, home_step
 from supervisor.core.observation import (
     Held,
     HoldTracker,
@@ -338,8 +338,8 @@ class SupervisorCore:
             return MotionCommand(action, speed_scale=scale, cause=cause)
         if state in (State.EXECUTING, State.HOME):
             ctl = self.config.control
-            linear = _clamp(self._twist[0] * scale, ctl.max_linear_mps)
-            angular = _clamp(self._twist[1] * scale, ctl.max_angular_radps)
+            linear = clamp(self._twist[0] * scale, ctl.max_linear_mps)
+            angular = clamp(self._twist[1] * scale, ctl.max_angular_radps)
             action = CommandAction.NAVIGATE if state is State.EXECUTING else CommandAction.HOME
             return MotionCommand(action, linear, angular, self._direction, scale)
         return MotionCommand(CommandAction.STOP, speed_scale=scale, cause=self._stop_cause)
@@ -369,9 +369,6 @@ _STATES = {s.value: s for s in State}
 def _finite_pose(pose: Pose2D | None) -> bool:
     return pose is not None and math.isfinite(pose.x + pose.y + pose.theta)
 
-
-def _clamp(value: float, limit: float) -> float:
-    return max(-limit, min(limit, value))
 
 
 def _by_severity(latched: dict[str, float]) -> tuple[str, ...]:

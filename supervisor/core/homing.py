@@ -29,7 +29,8 @@ def wrap_angle(angle: float) -> float:
     return math.pi if wrapped == -math.pi else wrapped
 
 
-def _clamp(value: float, limit: float) -> float:
+def clamp(value: float, limit: float) -> float:
+    """``value`` limited to ``[-limit, limit]``."""
     return max(-limit, min(limit, value))
 
 
@@ -40,10 +41,10 @@ def home_step(pose: Pose2D, start: Pose2D, cfg: HomeConfig) -> HomeStep:
         heading_error = wrap_angle(start.theta - pose.theta)
         if abs(heading_error) <= cfg.heading_tolerance_rad:
             return HomeStep(0.0, 0.0, reached=True)
-        return HomeStep(0.0, _clamp(cfg.angular_gain * heading_error, cfg.max_angular_radps), False)
+        return HomeStep(0.0, clamp(cfg.angular_gain * heading_error, cfg.max_angular_radps), False)
     bearing = math.atan2(start.y - pose.y, start.x - pose.x)
     error = wrap_angle(bearing - pose.theta)
-    angular = _clamp(cfg.angular_gain * error, cfg.max_angular_radps)
+    angular = clamp(cfg.angular_gain * error, cfg.max_angular_radps)
     if abs(error) > cfg.rotate_in_place_rad:
         return HomeStep(0.0, angular, False)
     linear = min(cfg.max_linear_mps, cfg.linear_gain * distance) * math.cos(error)
