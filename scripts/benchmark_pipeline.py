@@ -29,13 +29,17 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from supervisor.config.loader import ConfigError, load_config  # noqa: E402
+from supervisor.config.loader import load_config  # noqa: E402
 from supervisor.core.engine import SupervisorCore  # noqa: E402
-from supervisor.core.types import TickInputs  # noqa: E402
-from supervisor.perception.errors import PerceptionError  # noqa: E402
+from supervisor.errors import (  # noqa: E402
+    ConfigError,
+    SourceError,
+    SupervisorError,
+)
 from supervisor.perception.frames import Frame  # noqa: E402
 from supervisor.perception.landmarkers import RunMode  # noqa: E402
 from supervisor.perception.pipeline import PerceptionPipeline  # noqa: E402
+from supervisor.vocabulary import TickInputs  # noqa: E402
 
 STAGES = ("decode", "hand", "pose", "distance", "smoothing", "classification", "core", "total")
 
@@ -78,7 +82,7 @@ def _image_frames(path: Path, repeat: int) -> list[tuple[Frame, float]]:
 def _video_frames(path: Path, limit: int) -> list[tuple[Frame, float]]:
     capture = cv2.VideoCapture(str(path))
     if not capture.isOpened():
-        raise PerceptionError(f"video file {path}: cannot be opened")
+        raise SourceError(f"video file {path}: cannot be opened")
     frames = []
     while len(frames) < limit:
         start = time.perf_counter()
@@ -150,7 +154,7 @@ def main() -> int:
             samples = {k: v[args.warmup:] for k, v in samples.items()}
             height, width = frames[0][0].image_bgr.shape[:2]
             report[name] = {"file": str(path), "size": f"{width}x{height}", "stages_ms": _table(samples)}
-    except PerceptionError as exc:
+    except SupervisorError as exc:
         print(f"benchmark: {exc}", file=sys.stderr)
         return 2
     if args.json:

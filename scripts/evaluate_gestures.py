@@ -47,12 +47,12 @@ if str(REPO) not in sys.path:  # run as a plain script from a checkout
     sys.path.insert(0, str(REPO))
 
 from supervisor.config.perception import HandsConfig  # noqa: E402
-from supervisor.core.types import Direction, Gesture  # noqa: E402
+from supervisor.errors import ModelError  # noqa: E402
 from supervisor.gestures.classifier import GestureResult, classify_hand  # noqa: E402
 from supervisor.gestures.landmarks import HandLandmarks  # noqa: E402
-from supervisor.perception.errors import ModelError  # noqa: E402
 from supervisor.perception.frames import Frame  # noqa: E402
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode  # noqa: E402
+from supervisor.vocabulary import Direction, Gesture  # noqa: E402
 
 NEGATIVE = "negative"
 NO_HAND = "no_hand"

@@ -40,12 +40,17 @@ import can  # noqa: E402
 from hil.drive_sim import DriveSim, DriveSimOptions  # noqa: E402
 from supervisor.actuation.drive_bus import DriveBus  # noqa: E402
 from supervisor.config.loader import load_config  # noqa: E402
-from supervisor.core.types import Direction, Gesture, HandEvidence, PersonEvidence  # noqa: E402
 from supervisor.runtime.control_loop import ControlLoop  # noqa: E402
 from supervisor.runtime.control_socket import request  # noqa: E402
 from supervisor.runtime.daemon_services import DaemonServices  # noqa: E402
-from supervisor.runtime.evidence import EvidenceSample  # noqa: E402
 from supervisor.runtime.sources import TimedSample, TimelineSource  # noqa: E402
+from supervisor.vocabulary import (  # noqa: E402
+    Direction,
+    EvidenceSample,
+    Gesture,
+    HandEvidence,
+    PersonEvidence,
+)
 
 CYCLE_S = 12.0
 EVIDENCE_HZ = 20.0

@@ -6,7 +6,7 @@ Tick path, called from the control loop only (no threads, no notifier):
   feeds heartbeats, TPDOs and EMCYs to one :class:`~supervisor.actuation.drive_control.DriveController`
   per wheel, passes ResetRequests through the :class:`~supervisor.actuation.reset_panel.ResetRequestFilter`,
   and returns a :class:`DriveFeedback` (odometry, faults, reset request) for the core.
-* :meth:`DriveBus.write` turns the core's :class:`~supervisor.core.types.StepResult` into
+* :meth:`DriveBus.write` turns the core's :class:`~supervisor.vocabulary.StepResult` into
   frames: the EStop frame first in the tick that enters e-stop (and repeated while latched),
   NMT start where needed, one RPDO1 per drive every tick, the SupervisorHeartbeat at its period.
 
@@ -40,7 +40,8 @@ from supervisor.actuation.supervisor_frames import (
     load_codec,
 )
 from supervisor.config.can import BusLogFormat, CanConfig
-from supervisor.core.types import CommandAction, Fault, Pose2D, State, StepResult
+from supervisor.errors import BusOpenError
+from supervisor.vocabulary import CommandAction, Fault, Pose2D, State, StepResult
 
 logger = logging.getLogger(__name__)
 
@@ -49,9 +50,6 @@ MAX_QUEUED_FRAME_AGE_S = 60.0  # older receive stamps than this are a clock jump
 _MOTION_STATES = frozenset({State.EXECUTING, State.HOME})
 _MOTION_ACTIONS = frozenset({CommandAction.NAVIGATE, CommandAction.HOME})
 
-
-class BusOpenError(Exception):
-    """The configured CAN interface/channel could not be opened."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from supervisor.actuation.canopen_frames import PROFILE_VELOCITY_MODE, Emcy, NmtState, Tpdo1, Tpdo2
 from supervisor.actuation.cia402 import Controlword, DriveState, controlword_towards, decode_statusword
 from supervisor.config.can import CanConfig
-from supervisor.core.types import Fault
+from supervisor.vocabulary import Fault
 
 _NEVER = float("-inf")
 _TICK_EPS = 1e-6  # periods are multiples of the tick; sums of float ticks fall a hair short

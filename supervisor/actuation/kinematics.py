@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from supervisor.config.can import CanConfig
-from supervisor.core.types import Pose2D
+from supervisor.vocabulary import Pose2D
 
 INT32_MIN = -(1 << 31)
 INT32_MAX = (1 << 31) - 1

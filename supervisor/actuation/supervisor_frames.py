@@ -19,7 +19,7 @@ from cantools.database.can import Database, Message
 
 from supervisor.actuation.canopen_frames import Frame
 from supervisor.config.can import CanConfig
-from supervisor.core.types import Fault, State
+from supervisor.vocabulary import Fault, State
 
 DEFAULT_DBC = Path(__file__).resolve().parents[2] / "config" / "supervisor.dbc"
 

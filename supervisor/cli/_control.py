@@ -13,8 +13,10 @@ from pathlib import Path
 from typing import Any
 
 from supervisor.config.daemon import DaemonConfig
-from supervisor.config.loader import ConfigError, load_config
-from supervisor.runtime.control_socket import ControlSocketError, request
+from supervisor.config.loader import load_config
+from supervisor.errors import ConfigError, ControlSocketError
+from supervisor.runtime.control_socket import request
+from supervisor.runtime.paths import socket_candidates
 
 
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:
@@ -50,7 +52,7 @@ def socket_path(args: argparse.Namespace) -> Path | None:
     cfg = daemon_config(args)
     if cfg is None:
         return None
-    candidates = cfg.socket.candidate_paths()
+    candidates = socket_candidates(cfg.socket)
     return next((p for p in candidates if p.exists()), candidates[0])
 
 

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from supervisor.config.loader import ConfigError, load_config
+from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
+from supervisor.errors import ConfigError
 
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:

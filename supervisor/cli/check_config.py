@@ -9,9 +9,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from supervisor.config.loader import ConfigError, display_path, load_config
+from supervisor.config.loader import display_path, load_config
 from supervisor.config.schema import SupervisorConfig
-from supervisor.core.types import Action, Gesture
+from supervisor.errors import ConfigError
+from supervisor.vocabulary import Action, Gesture
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -25,7 +26,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 def summary(cfg: SupervisorConfig) -> str:
     """One line: the gesture map, the key timeouts and the resolved zone distances."""
     # the proximity module computes the zones; imported here so the CLI starts fast
-    from supervisor.proximity.zones import separation_distances  # noqa: PLC0415
+    from supervisor.core.zones import separation_distances  # noqa: PLC0415
 
     mapped = [
         f"{g.value}={b.action.value}"

@@ -24,7 +24,8 @@ from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from supervisor.config.loader import ConfigError, load_config
+from supervisor.config.loader import load_config
+from supervisor.errors import ConfigError, SourceError
 
 if TYPE_CHECKING:
     import can
@@ -140,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     from supervisor.actuation.supervisor_frames import load_codec  # noqa: PLC0415
     from supervisor.cli.run import with_can_overrides  # noqa: PLC0415
     from supervisor.runtime.control_loop import ControlLoop, FakeClock, MonotonicClock  # noqa: PLC0415
-    from supervisor.runtime.sources import ScenarioSource, SourceError  # noqa: PLC0415
+    from supervisor.runtime.sources import ScenarioSource  # noqa: PLC0415
 
     try:
         source = ScenarioSource.from_file(args.scenario)

@@ -1,7 +1,6 @@
 """``gesture-supervisor detect PATH... [--json]``: what the perception sees, per image or frame.
 
 Each image gives one JSON object (``--json``) or one line::
-
     {"file": "a.jpg", "hands": [{"gesture": "pointing", "confidence": 0.93, "direction": "NE",
      "angle_deg": 41.0, "handedness": "Left", "score": 0.98, "bbox": [x, y, w, h]}],
      "persons": [{"distance_m": 2.4, "uncertainty_m": 0.3, "zone": "clear", "score": 0.9,
@@ -28,6 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from supervisor.cli._perception import add_config_argument, load_cli_config
+from supervisor.errors import ModelError, ModelLoadError, SourceError
 
 if TYPE_CHECKING:
     from supervisor.config.schema import SupervisorConfig
@@ -145,14 +145,10 @@ def _records(
             found = result_dict(pipe.process(frame) if smoothed else pipe.observe(frame))
             yield {"file": str(path), "frame": frame.index, "t": round(frame.t_capture, 3), **found}
     if frames == 0:
-        from supervisor.perception.errors import SourceError  # noqa: PLC0415
-
         raise SourceError(f"{spec}: no frame could be decoded (empty or corrupt?)")
 
 
 def run(args: argparse.Namespace) -> int:
-    from supervisor.perception.errors import ModelError, ModelLoadError, SourceError  # noqa: PLC0415
-
     cfg = load_cli_config(args, "detect")
     if cfg is None:
         return 2

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from supervisor.cli._control import add_config_arguments, daemon_config
 from supervisor.runtime.journal import JOURNAL_FILE, journal_files, matches, parse_lines, parse_ts
+from supervisor.runtime.paths import journal_dir
 
 _AGE = re.compile(r"^(\d+(?:\.\d+)?)([smhd])$")
 _UNIT_S = {"s": 1.0, "m": 60.0, "h": 3600.0, "d": 86400.0}
@@ -125,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
         cfg = daemon_config(args)
         if cfg is None:
             return 2
-        directory = cfg.journal.resolved_dir()
+        directory = journal_dir(cfg.journal)
     try:
         since = parse_since(args.since, time.time()) if args.since else None
     except ValueError as exc:

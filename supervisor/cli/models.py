@@ -15,6 +15,7 @@ import json
 import sys
 
 from supervisor.cli._perception import add_config_argument, load_cli_config
+from supervisor.errors import ModelError
 
 _GOOGLE = "https://storage.googleapis.com/"
 
@@ -47,7 +48,6 @@ def _emit(args: argparse.Namespace, record: dict[str, object], text: str) -> Non
 def run(args: argparse.Namespace) -> int:
     # Heavy-ish imports only when the command runs (the CLI module must import fast).
     from supervisor.perception import models as reg  # noqa: PLC0415
-    from supervisor.perception.errors import ModelError  # noqa: PLC0415
 
     cfg = load_cli_config(args, "models")
     if cfg is None:

@@ -24,6 +24,7 @@ from contextlib import ExitStack
 from typing import IO, TYPE_CHECKING
 
 from supervisor.cli._perception import add_config_argument, load_cli_config
+from supervisor.errors import ModelError, ModelLoadError, SourceError
 
 if TYPE_CHECKING:
     import cv2
@@ -104,9 +105,8 @@ def replay_events(
 
     from supervisor.core.engine import SupervisorCore  # noqa: PLC0415
     from supervisor.core.simulation import integrate  # noqa: PLC0415
-    from supervisor.core.types import CommandAction, Fault, MotionCommand, Pose2D, State, TickInputs  # noqa: PLC0415
     from supervisor.perception.annotate import annotate  # noqa: PLC0415
-    from supervisor.perception.errors import ModelError, SourceError  # noqa: PLC0415
+    from supervisor.vocabulary import CommandAction, Fault, MotionCommand, Pose2D, State, TickInputs  # noqa: PLC0415
 
     core = SupervisorCore(cfg)
     pose = Pose2D()
@@ -182,7 +182,6 @@ def _open_writer(path: str, width: int, height: int, fps: float) -> cv2.VideoWri
 
 
 def run(args: argparse.Namespace) -> int:
-    from supervisor.perception.errors import ModelError, ModelLoadError, SourceError  # noqa: PLC0415
     from supervisor.perception.frames import SourceKind, SourceSpec, open_source  # noqa: PLC0415
     from supervisor.perception.landmarkers import RunMode  # noqa: PLC0415
     from supervisor.perception.pipeline import PerceptionPipeline  # noqa: PLC0415

@@ -1,8 +1,9 @@
 """``gesture-supervisor run --config FILE --source SPEC``: the daemon.
 
 Sources: ``scenario:PATH`` (the ``simulate`` format), ``evidence-log:PATH`` (JSON lines, see
-:mod:`supervisor.runtime.sources`), ``camera`` (``perception.source`` from the config) or
-``camera:SPEC`` (a camera index, video file, stream URL or image folder).
+:mod:`supervisor.runtime.sources`), ``camera`` (``perception.source`` from the config),
+``camera:SPEC`` (a camera index, video file, stream URL or image folder), or one of the frame
+source spellings ``video:PATH``, ``images:DIR``, ``stream:URL``, ``gst:PIPELINE``.
 
 The bus comes from the ``can:`` section; ``--interface``/``--channel``/``--bus-log`` override it.
 Exit codes: 0 clean stop (SIGTERM/SIGINT or a finished source), 1 runtime failure (bus cannot
@@ -17,7 +18,8 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from supervisor.config.loader import ConfigError, load_config
+from supervisor.config.loader import load_config
+from supervisor.errors import BusOpenError, ConfigError, DaemonStartError, SupervisorError
 
 if TYPE_CHECKING:
     from supervisor.config.schema import SupervisorConfig
@@ -26,6 +28,8 @@ if TYPE_CHECKING:
 log = logging.getLogger("supervisor.cli.run")
 
 EXIT_BAD_INPUT = 2
+# --source kinds that run the camera pipeline (the rest are evidence sources: scenario, evidence-log)
+_FRAME_KINDS = frozenset({"camera", "video", "images", "stream", "gst"})
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -35,7 +39,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     parser.add_argument(
         "--source", metavar="SPEC", required=True,
-        help="scenario:PATH | evidence-log:PATH | camera | camera:SPEC",
+        help="scenario:PATH | evidence-log:PATH | camera[:SPEC] | video:PATH | images:DIR | stream:URL",
     )  # fmt: skip
     parser.add_argument("--interface", help="override can.interface (e.g. socketcan, virtual)")
     parser.add_argument("--channel", help="override can.channel (e.g. vcan0)")
@@ -87,7 +91,7 @@ def with_can_overrides(
 
 def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
     """Config and source (set-up path). Raises ConfigError / SourceError for bad input."""
-    from supervisor.runtime.sources import ScenarioSource, SourceError, open_source  # noqa: PLC0415
+    from supervisor.runtime.sources import ScenarioSource, open_source  # noqa: PLC0415
 
     spec: str = args.source
     if spec.startswith("scenario:"):
@@ -100,13 +104,14 @@ def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
     cfg = with_can_overrides(
         load_config(args.config), interface=args.interface, channel=args.channel, bus_log=args.bus_log
     )
-    if spec == "camera" or spec.startswith("camera:"):
+    kind = spec.partition(":")[0]
+    if kind in _FRAME_KINDS:
         from supervisor.runtime.camera_source import CameraEvidenceSource  # noqa: PLC0415
 
-        try:
-            return cfg, CameraEvidenceSource.open(spec.partition(":")[2] or None, cfg)
-        except Exception as exc:  # perception's SourceError / ModelError name the device or model
-            raise SourceError(str(exc)) from exc
+        # camera:SPEC passes SPEC on (camera:0, camera:clip.mp4); video:, images:, stream: and
+        # gst: are perception's own spellings and go through whole
+        frames = spec.partition(":")[2] if kind == "camera" else spec
+        return cfg, CameraEvidenceSource.open(frames or None, cfg)
     return cfg, open_source(spec)
 
 
@@ -123,9 +128,8 @@ def _configure_logging(cfg: SupervisorConfig, level: str | None) -> None:
 def run(args: argparse.Namespace) -> int:
     from pydantic import ValidationError  # noqa: PLC0415
 
-    from supervisor.actuation.drive_bus import BusOpenError, DriveBus  # noqa: PLC0415
+    from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
     from supervisor.runtime.control_loop import ControlLoop  # noqa: PLC0415
-    from supervisor.runtime.sources import SourceError  # noqa: PLC0415
 
     try:
         cfg, source = _load(args)
@@ -133,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
         for line in exc.errors:
             print(line, file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (SourceError, ValidationError) as exc:
+    except (SupervisorError, ValidationError) as exc:  # SourceError, ModelError name the device or model
         print(f"gesture-supervisor run: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     _configure_logging(cfg, args.log_level)
@@ -145,7 +149,7 @@ def run(args: argparse.Namespace) -> int:
         return 1
     services = None
     if not args.no_services:
-        from supervisor.runtime.daemon_services import DaemonServices, DaemonStartError  # noqa: PLC0415
+        from supervisor.runtime.daemon_services import DaemonServices  # noqa: PLC0415
 
         services = DaemonServices(cfg, Path(args.config) if args.config else None, source=args.source)
         try:

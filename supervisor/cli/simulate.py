@@ -11,7 +11,8 @@ import argparse
 import json
 import sys
 
-from supervisor.config.loader import ConfigError, load_config
+from supervisor.config.loader import load_config
+from supervisor.errors import ConfigError
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:

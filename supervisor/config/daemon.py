@@ -3,12 +3,14 @@
 Control socket, Prometheus metrics, the event journal, the systemd watchdog and logging. None of
 these settings changes what the robot does; they change how it is operated and observed. The
 only exception is ``journal.stop_on_journal_failure``, which makes an unwritable journal a stop.
+
+Null paths are resolved against the environment by :mod:`supervisor.runtime.paths`, not here:
+these models only describe (the core imports the config, and must not read the environment).
 """
 
 from __future__ import annotations
 
 import ipaddress
-import os
 import re
 from enum import StrEnum
 from pathlib import Path
@@ -16,33 +18,6 @@ from pathlib import Path
 from pydantic import Field, field_validator, model_validator
 
 from supervisor.config.base import StrictModel
-
-# systemd sets these for RuntimeDirectory= / StateDirectory= (see config/gesture-supervisor.service)
-_RUNTIME_DIR_ENV = "RUNTIME_DIRECTORY"
-_STATE_DIR_ENV = "STATE_DIRECTORY"
-_DEFAULT_RUNTIME_DIR = Path("/run/gesture-supervisor")
-_DEFAULT_STATE_DIR = Path("/var/lib/gesture-supervisor")
-
-
-def _systemd_dir(env: str, fallback: Path) -> Path:
-    # systemd may list several directories separated by ':'; ours is the first
-    value = os.environ.get(env, "")
-    return Path(value.split(":")[0]) if value else fallback
-
-
-def _user_runtime_dir() -> Path:
-    # a daemon started by hand as an ordinary user cannot create /run/gesture-supervisor
-    base = os.environ.get("XDG_RUNTIME_DIR")
-    return Path(base) / "gesture-supervisor" if base else Path(f"/tmp/gesture-supervisor-{os.getuid()}")
-
-
-def _user_state_dir() -> Path:
-    base = os.environ.get("XDG_STATE_HOME")
-    return (Path(base) if base else Path.home() / ".local/state") / "gesture-supervisor"
-
-
-def _is_root() -> bool:
-    return os.geteuid() == 0
 
 
 class SocketConfig(StrictModel):
@@ -80,27 +55,6 @@ class SocketConfig(StrictModel):
         if value & 0o600 != 0o600:
             raise ValueError(f"mode {value:#o} must give the owner read and write (0o600)")
         return value
-
-    def resolved_path(self) -> Path:
-        """The socket path, with the systemd runtime directory applied when ``path`` is null."""
-        return self.candidate_paths()[0]
-
-    def candidate_paths(self) -> list[Path]:
-        """Where a client looks for the socket, in order (the daemon binds the first)."""
-        if self.path is not None:
-            return [self.path]
-        paths = []
-        if os.environ.get(_RUNTIME_DIR_ENV):
-            paths.append(_systemd_dir(_RUNTIME_DIR_ENV, _DEFAULT_RUNTIME_DIR) / "control.sock")
-        paths.append(_DEFAULT_RUNTIME_DIR / "control.sock")
-        if not _is_root():
-            user = _user_runtime_dir() / "control.sock"
-            # a hand-started daemon binds the per-user path unless the system one is usable
-            if not os.environ.get(_RUNTIME_DIR_ENV) and not os.access(_DEFAULT_RUNTIME_DIR, os.W_OK):
-                paths.insert(0, user)
-            else:
-                paths.append(user)
-        return paths
 
 
 class MetricsConfig(StrictModel):
@@ -164,14 +118,6 @@ class JournalConfig(StrictModel):
         description="An unwritable journal stops the daemon (quick stop, EStop frames, exit 1) "
         "instead of only being reported.",
     )
-
-    def resolved_dir(self) -> Path:
-        """The journal directory, with the systemd state directory applied when ``dir`` is null."""
-        if self.dir is not None:
-            return self.dir
-        if os.environ.get(_STATE_DIR_ENV) or _is_root():
-            return _systemd_dir(_STATE_DIR_ENV, _DEFAULT_STATE_DIR) / "journal"
-        return _user_state_dir() / "journal"
 
 
 class WatchdogConfig(StrictModel):

@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 from pydantic import Discriminator, Field, Tag, model_validator
 
 from supervisor.config.base import StrictModel
-from supervisor.core.types import Action, Direction, Gesture
+from supervisor.vocabulary import Action, Direction, Gesture
 
 # An e-stop gesture takes effect as soon as the evidence is consistent: at most this hold time.
 MAX_ESTOP_HOLD_S = 0.15

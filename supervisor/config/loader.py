@@ -26,6 +26,7 @@ from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 from supervisor.config.control import twist_limit_errors
 from supervisor.config.gestures import Twist
 from supervisor.config.schema import SupervisorConfig, cross_section_errors
+from supervisor.errors import ConfigError
 
 Loc = tuple[str | int, ...]
 # YAML path -> (file shown in messages, 1-based line)
@@ -34,17 +35,6 @@ Origins = dict[Loc, tuple[str, int]]
 _PLAIN_COLLECTIONS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 _MAX_DEPTH = 64  # deeper than any config; stops alias loops (a: &a [*a])
 
-
-class ConfigError(Exception):
-    """A configuration or scenario file is unusable.
-
-    Attributes:
-        errors: one message per problem, each ``FILE:LINE: yaml.path: what is wrong``.
-    """
-
-    def __init__(self, errors: list[str]) -> None:
-        self.errors = list(errors)
-        super().__init__("\n".join(self.errors))
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@ zones around the robot (owner: proximity work).
 
 The zone radii are either computed with the ISO/TS 15066 speed-and-separation formula
 (``mode: iso_ts_15066``, the default) or given explicitly (``mode: explicit``); the resolved
-values come from :func:`supervisor.proximity.zones.separation_distances`.
+values come from :func:`supervisor.core.zones.separation_distances`.
 """
 
 from __future__ import annotations

@@ -42,7 +42,8 @@ from supervisor.core.rules import (
     evaluate,
     most_severe,
 )
-from supervisor.core.types import (
+from supervisor.core.zones import ZoneDistances, separation_distances
+from supervisor.vocabulary import (
     Action,
     CommandAction,
     Direction,
@@ -54,7 +55,6 @@ from supervisor.core.types import (
     StepResult,
     TickInputs,
 )
-from supervisor.proximity.zones import ZoneDistances, separation_distances
 
 
 class SupervisorCore:

@@ -16,7 +16,7 @@ from enum import StrEnum
 
 from transitions import Machine
 
-from supervisor.core.types import Action, State
+from supervisor.vocabulary import Action, State
 
 
 class Trigger(StrEnum):

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from supervisor.config.control import HomeConfig
-from supervisor.core.types import Pose2D
+from supervisor.vocabulary import Pose2D
 
 
 @dataclass(frozen=True, slots=True)

@@ -15,8 +15,8 @@ import math
 from dataclasses import dataclass
 
 from supervisor.config.gestures import GestureBinding, GesturesConfig
-from supervisor.core.types import Action, Direction, Fault, Gesture, HandEvidence, PersonEvidence
-from supervisor.proximity.zones import ZoneDistances, speed_scale
+from supervisor.core.zones import ZoneDistances, speed_scale
+from supervisor.vocabulary import Action, Direction, Fault, Gesture, HandEvidence, PersonEvidence
 
 # A zone is left only this far beyond its edge, so a person standing on the edge (with measurement
 # noise) does not raise and clear the rule at frame rate.

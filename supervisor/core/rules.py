@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from enum import IntEnum, StrEnum
 
 from supervisor.core.observation import Observation
-from supervisor.core.types import CommandAction, Fault
+from supervisor.vocabulary import CommandAction, Fault
 
 
 class Severity(IntEnum):

@@ -38,7 +38,6 @@ from pydantic import BeforeValidator, Field, model_validator
 
 from supervisor.config.base import StrictModel
 from supervisor.config.loader import (
-    ConfigError,
     Origins,
     format_loc,
     load_yaml_with_lines,
@@ -47,7 +46,8 @@ from supervisor.config.loader import (
 )
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.engine import SupervisorCore
-from supervisor.core.types import (
+from supervisor.errors import ConfigError
+from supervisor.vocabulary import (
     CommandAction,
     Direction,
     Fault,

@@ -41,10 +41,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from supervisor.core.types import Direction, Gesture
 from supervisor.gestures.direction import angular_distance_deg
 from supervisor.gestures.features import HandFeatures, compute_features
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
+from supervisor.vocabulary import Direction, Gesture
 
 _EXTENDED = True
 _FOLDED = False

@@ -1,6 +1,6 @@
 """Pointing sector with hysteresis, so a finger held near a sector border does not flicker.
 
-The 8 sectors of :class:`~supervisor.core.types.Direction` are 45° wide, centred on E = 0°,
+The 8 sectors of :class:`~supervisor.vocabulary.Direction` are 45° wide, centred on E = 0°,
 NE = 45°, N = 90°, ... (counter-clockwise from image right). Without hysteresis a finger at 22°
 that jitters by a degree alternates between E and NE every frame. :class:`DirectionTracker` keeps
 the current sector until the angle is more than ``22.5° + hysteresis_deg`` from its centre, i.e.
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 
-from supervisor.core.types import Direction
+from supervisor.vocabulary import Direction
 
 SECTOR_HALF_WIDTH_DEG = 22.5
 

@@ -14,9 +14,9 @@ import cv2
 import numpy as np
 from mediapipe.tasks.python import vision
 
-from supervisor.core.types import MotionCommand, State
 from supervisor.perception.frames import ImageBGR
 from supervisor.perception.pipeline import HandObservation, PerceptionResult, PersonReading
+from supervisor.vocabulary import MotionCommand, State
 
 _HAND_EDGES = tuple((c.start, c.end) for c in vision.HandLandmarksConnections.HAND_CONNECTIONS)
 _GREEN = (60, 200, 60)

@@ -8,7 +8,7 @@ Every :class:`Frame` carries its index and its capture time ``t_capture`` in sec
   (the daemon) shifts them itself.
 
 :meth:`FrameSource.read` blocks until the next frame and returns ``None`` when a finite source has
-no more. Opening errors raise :class:`~supervisor.perception.errors.SourceError` naming the device
+no more. Opening errors raise :class:`~supervisor.errors.SourceError` naming the device
 or file. Stall detection (no frame for ``camera_timeout_s``) lives in
 :mod:`supervisor.perception.grabber`, because a blocked ``read`` cannot time itself out.
 """
@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from supervisor.perception.errors import SourceError
+from supervisor.errors import SourceError
 from supervisor.perception.native_log import quiet_native_stderr, silence_python_loggers
 
 ImageBGR = npt.NDArray[np.uint8]

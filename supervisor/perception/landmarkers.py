@@ -8,7 +8,7 @@ millisecond timestamps, which :class:`_Timestamps` guarantees) or ``RunMode.IMAG
 image on its own).
 
 Creation is setup-path (loads the bundle, runs one warm-up inference with the native log
-silenced) and raises :class:`~supervisor.perception.errors.ModelError`. ``detect`` is tick-path;
+silenced) and raises :class:`~supervisor.errors.ModelError`. ``detect`` is tick-path;
 a MediaPipe failure there also raises ``ModelError``, which the pipeline reports as the
 ``perception_error`` fault. Edges must be closed (context manager); any still open at interpreter
 exit are closed by an ``atexit`` hook, because MediaPipe's own ``__del__`` fails once the
@@ -31,8 +31,8 @@ import numpy as np
 from mediapipe.tasks.python import BaseOptions, vision
 
 from supervisor.config.perception import HandsConfig, PoseConfig
+from supervisor.errors import ModelError, ModelLoadError
 from supervisor.gestures.landmarks import HandLandmarks
-from supervisor.perception.errors import ModelError, ModelLoadError
 from supervisor.perception.frames import Frame
 from supervisor.perception.native_log import quiet_native_stderr, silence_python_loggers
 from supervisor.proximity.landmarks import PoseLandmarks

@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Protocol
 
 from supervisor.config.perception import ModelsConfig, PoseVariant
-from supervisor.perception.errors import ModelError
+from supervisor.errors import ModelError
 
 _log = logging.getLogger(__name__)
 

@@ -17,7 +17,7 @@ nobody.
 
 :meth:`PerceptionPipeline.observe` is the unsmoothed per-frame view (``detect`` uses it);
 :meth:`PerceptionPipeline.process` adds tracking and smoothing (``replay``, the daemon).
-Both raise :class:`~supervisor.perception.errors.ModelError` when MediaPipe fails; the camera
+Both raise :class:`~supervisor.errors.ModelError` when MediaPipe fails; the camera
 evidence source turns that into the ``perception_error`` fault.
 """
 
@@ -33,11 +33,11 @@ from pathlib import Path
 from supervisor.config.gestures import GesturesConfig
 from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
-from supervisor.core.types import Action, Direction, Gesture, HandEvidence, PersonEvidence
+from supervisor.core.zones import Zone, ZoneDistances, separation_distances, zone_of
+from supervisor.errors import ModelError
 from supervisor.gestures.classifier import GestureResult, classify_hand
 from supervisor.gestures.direction import DirectionTracker
 from supervisor.gestures.landmarks import HandLandmarks
-from supervisor.perception.errors import ModelError
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
 from supervisor.perception.models import ModelKind, resolve_model
@@ -46,11 +46,10 @@ from supervisor.proximity.distance import DistanceEstimate
 from supervisor.proximity.landmarks import PoseLandmarks
 from supervisor.proximity.people import observe_person
 from supervisor.proximity.tracker import DistanceTracker, PersonObservation, TrackedPerson
-from supervisor.proximity.zones import Zone, ZoneDistances, separation_distances, zone_of
-from supervisor.runtime.evidence import EvidenceSample
 from supervisor.smoothing.evidence_filter import EvidenceFilter, FilteredGesture
 from supervisor.smoothing.landmark_filter import LandmarkSmoother
 from supervisor.smoothing.tracking import CentroidTracker, OperatorSelector
+from supervisor.vocabulary import Action, Direction, EvidenceSample, Gesture, HandEvidence, PersonEvidence
 
 Box = tuple[float, float, float, float]
 _log = logging.getLogger(__name__)

@@ -1,4 +1,4 @@
-"""Human proximity from pose (pure): metric distance per person, tracking, ISO/TS 15066 zones.
+"""Human proximity from pose (pure): metric distance per person and tracking.
 
 Modules:
 
@@ -8,6 +8,7 @@ Modules:
 * :mod:`~supervisor.proximity.distance`: ``estimate_person_distance`` → ``DistanceEstimate``;
 * :mod:`~supervisor.proximity.tracker`: ``DistanceTracker``, one Kalman filter per person;
 * :mod:`~supervisor.proximity.people`: ``observe_people``, poses of a frame → observations;
-* :mod:`~supervisor.proximity.zones`: ``separation_distances`` (ISO/TS 15066 or explicit),
-  ``speed_scale`` (the ramp the core applies) and ``zone_of``.
+
+What a distance *means* (protective and warning zones, ISO/TS 15066) is safety policy and lives
+in the core: :mod:`supervisor.core.zones`.
 """

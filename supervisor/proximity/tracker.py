@@ -22,8 +22,8 @@ from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
 from supervisor.config.proximity import TrackingConfig
-from supervisor.core.types import PersonEvidence
 from supervisor.proximity.distance import DistanceEstimate
+from supervisor.vocabulary import PersonEvidence
 
 _INITIAL_SPEED_SIGMA = 1.0  # m/s: a new person may be walking
 _FAR_OUTLIERS_TO_ACCEPT = 2

@@ -29,12 +29,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from supervisor.config.schema import SupervisorConfig
-from supervisor.core.types import Fault
 from supervisor.perception.frames import FrameSource, open_source
 from supervisor.perception.grabber import FrameGrabber, GrabberHealth
 from supervisor.perception.landmarkers import RunMode
 from supervisor.perception.pipeline import PerceptionPipeline
-from supervisor.runtime.evidence import EvidenceSample
+from supervisor.vocabulary import EvidenceSample, Fault
 
 _log = logging.getLogger(__name__)
 _WAIT_S = 0.05  # perception thread: how long to wait for a frame before checking for stop

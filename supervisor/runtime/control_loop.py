@@ -43,8 +43,8 @@ from supervisor.actuation.drive_bus import DriveBus, DriveFeedback
 from supervisor.actuation.supervisor_frames import Cause
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.engine import SupervisorCore
-from supervisor.core.types import Fault, State, StepResult, TickInputs
-from supervisor.runtime.evidence import EvidenceSample, EvidenceSource
+from supervisor.runtime.evidence import EvidenceSource
+from supervisor.vocabulary import EvidenceSample, Fault, State, StepResult, TickInputs
 
 logger = logging.getLogger(__name__)
 
@@ -59,7 +59,7 @@ _DRIVE_FAULTS = frozenset({Fault.BUS_ERROR, Fault.DRIVE_FAULT, Fault.DRIVE_HEART
 
 
 class Core(Protocol):
-    """What the loop needs of the decision core (``supervisor.core.SupervisorCore``)."""
+    """What the loop needs of the decision core (``supervisor.core.engine.SupervisorCore``)."""
 
     def step(self, inputs: TickInputs, now: float) -> StepResult: ...
 

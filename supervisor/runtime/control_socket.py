@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from supervisor.config.daemon import SocketConfig
+from supervisor.errors import ControlSocketError
 
 log = logging.getLogger(__name__)
 
@@ -35,9 +36,6 @@ MAX_REQUEST_BYTES = 4096
 _CLIENT_TIMEOUT_S = 2.0
 _REFUSAL_LOG_INTERVAL_S = 5.0
 
-
-class ControlSocketError(Exception):
-    """The control socket cannot be created (daemon side) or reached (client side)."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -38,15 +38,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from supervisor.config.loader import ConfigError, load_config
+from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
-from supervisor.core.types import Event, Fault, State
-from supervisor.runtime.control_socket import ControlSocketError, ControlSocketServer, PeerCredentials
+from supervisor.errors import ConfigError, ControlSocketError, DaemonStartError
+from supervisor.runtime.control_socket import ControlSocketServer, PeerCredentials
 from supervisor.runtime.journal import EventJournal, last_recorded_state
 from supervisor.runtime.log_setup import apply_level
 from supervisor.runtime.metrics import DaemonMetrics
+from supervisor.runtime.paths import socket_path
 from supervisor.runtime.reload import ReloadManager, ReloadOutcome, ReloadReport
 from supervisor.runtime.systemd_notify import SystemdNotifier
+from supervisor.vocabulary import Event, Fault, State
 
 if TYPE_CHECKING:
     from supervisor.runtime.control_loop import ControlLoop, TickRecord
@@ -71,9 +73,6 @@ def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorCon
     except ConfigError:
         return fallback  # changed since `run` read it; the next reload judges the new file
 
-
-class DaemonStartError(Exception):
-    """A daemon service cannot start (e.g. the control socket); the daemon must not run."""
 
 
 @dataclass(slots=True)
@@ -123,7 +122,7 @@ class DaemonServices:
         self.reload = ReloadManager(
             config_path, config, self._apply, loader=load_config, baseline=_file_config(config_path, config)
         )
-        self.socket = ControlSocketServer(daemon.socket, daemon.socket.resolved_path(), self._handle)
+        self.socket = ControlSocketServer(daemon.socket, socket_path(daemon.socket), self._handle)
         self._loop: ControlLoop | None = None
         self._metrics_bound: tuple[str, int] | None = None
         self._lock = threading.Lock()

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import IO
 
 from supervisor.config.daemon import JournalConfig
+from supervisor.runtime.paths import journal_dir
 
 log = logging.getLogger(__name__)
 
@@ -76,7 +77,7 @@ class EventJournal:
 
     def __init__(self, cfg: JournalConfig) -> None:
         self._cfg = cfg
-        self.dir = cfg.resolved_dir()
+        self.dir = journal_dir(cfg)
         self.path = self.dir / JOURNAL_FILE
         self._queue: queue.Queue[object] = queue.Queue(maxsize=cfg.queue_size)
         self._thread: threading.Thread | None = None

@@ -16,7 +16,7 @@ from prometheus_client import Enum as EnumMetric
 from prometheus_client.exposition import start_http_server
 
 from supervisor.config.daemon import MetricsConfig
-from supervisor.core.types import State
+from supervisor.vocabulary import State
 
 log = logging.getLogger(__name__)
 

@@ -20,7 +20,7 @@ from enum import StrEnum
 from pathlib import Path
 
 from supervisor.config.schema import SupervisorConfig
-from supervisor.core.types import State
+from supervisor.vocabulary import State
 
 log = logging.getLogger(__name__)
 

@@ -10,7 +10,7 @@ with ``#`` are skipped)::
      "persons": [{"distance_m": 2.4, "uncertainty_m": 0.2}], "faults": [], "reset": false}
 
 ``t`` (seconds, non-decreasing) is the capture time relative to the log's start; ``hand`` may be
-``null`` or omitted; ``persons``, ``faults`` (names of :class:`~supervisor.core.types.Fault`)
+``null`` or omitted; ``persons``, ``faults`` (names of :class:`~supervisor.vocabulary.Fault`)
 and ``reset`` (one operator reset request at this frame) are optional.
 :class:`EvidenceLogRecorder` (a loop observer) writes this format from any run.
 """
@@ -23,15 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from supervisor.config.loader import ConfigError
 from supervisor.core.simulation import Scenario, load_scenario
-from supervisor.core.types import Direction, Fault, Gesture, HandEvidence, PersonEvidence
+from supervisor.errors import ConfigError, SourceError
 from supervisor.runtime.control_loop import TickRecord
-from supervisor.runtime.evidence import EvidenceSample, EvidenceSource
-
-
-class SourceError(Exception):
-    """A source file is missing or malformed; the message names the file and line."""
+from supervisor.runtime.evidence import EvidenceSource
+from supervisor.vocabulary import Direction, EvidenceSample, Fault, Gesture, HandEvidence, PersonEvidence
 
 
 @dataclass(frozen=True, slots=True)

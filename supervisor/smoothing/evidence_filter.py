@@ -26,7 +26,7 @@ import numpy.typing as npt
 from filterpy.kalman import KalmanFilter
 
 from supervisor.config.perception import EvidenceFilterConfig
-from supervisor.core.types import Gesture
+from supervisor.vocabulary import Gesture
 
 FloatArray = npt.NDArray[np.float64]
 

@@ -24,7 +24,7 @@ from supervisor.actuation.supervisor_frames import (
 )
 from supervisor.config.can import CanConfig
 from supervisor.core.rules import RULES
-from supervisor.core.types import Fault, State
+from supervisor.vocabulary import Fault, State
 
 INT32 = st.integers(-(1 << 31), (1 << 31) - 1)
 U16 = st.integers(0, 0xFFFF)

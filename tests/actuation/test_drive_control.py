@@ -6,7 +6,7 @@ from supervisor.actuation.canopen_frames import Emcy, NmtState, Tpdo1
 from supervisor.actuation.cia402 import Controlword, DriveState, encode_statusword
 from supervisor.actuation.drive_control import DriveController
 from supervisor.config.can import CanConfig
-from supervisor.core.types import Fault
+from supervisor.vocabulary import Fault
 
 CFG = CanConfig()
 CW = Controlword

@@ -16,7 +16,7 @@ from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import Controlword, DriveState
 from supervisor.actuation.supervisor_frames import Cause, HeartbeatFields, load_codec
 from supervisor.config.can import CanConfig
-from supervisor.core.types import State
+from supervisor.vocabulary import State
 
 CODEC = load_codec(CanConfig())
 CW = Controlword

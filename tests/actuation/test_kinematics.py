@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from supervisor.actuation.kinematics import BaseGeometry, Odometry
 from supervisor.config.can import CanConfig
 from supervisor.core.simulation import integrate
-from supervisor.core.types import Pose2D
+from supervisor.vocabulary import Pose2D
 
 GEOMETRY = BaseGeometry.from_config(CanConfig())
 

@@ -8,6 +8,7 @@ import pytest
 from pydantic import ValidationError
 
 from supervisor.config.daemon import DaemonConfig, JournalConfig, MetricsConfig, SocketConfig
+from supervisor.runtime.paths import journal_dir, socket_path
 
 
 def test_defaults_are_loopback_metrics_and_owner_group_socket() -> None:
@@ -45,6 +46,6 @@ def test_systemd_directories_are_used_when_paths_are_null(monkeypatch: pytest.Mo
     monkeypatch.setenv("RUNTIME_DIRECTORY", "/run/gs")
     monkeypatch.setenv("STATE_DIRECTORY", "/var/lib/gs:/var/lib/other")
 
-    assert SocketConfig().resolved_path() == Path("/run/gs/control.sock")
-    assert JournalConfig().resolved_dir() == Path("/var/lib/gs/journal")
-    assert SocketConfig(path=Path("/x.sock")).resolved_path() == Path("/x.sock")
+    assert socket_path(SocketConfig()) == Path("/run/gs/control.sock")
+    assert journal_dir(JournalConfig()) == Path("/var/lib/gs/journal")
+    assert socket_path(SocketConfig(path=Path("/x.sock"))) == Path("/x.sock")

@@ -6,8 +6,8 @@ import time
 from pathlib import Path
 
 from supervisor.config.schema import SupervisorConfig
-from supervisor.core.types import State
 from supervisor.runtime.reload import ReloadManager, ReloadOutcome, ReloadReport, changed_paths
+from supervisor.vocabulary import State
 
 
 class _Loader:

@@ -23,12 +23,11 @@ from harness import wait_for, write_yaml
 from hil.drive_sim import DriveSim, DriveSimOptions
 from supervisor.actuation.drive_bus import DriveBus
 from supervisor.config.loader import load_config
-from supervisor.core.types import Direction, Gesture, HandEvidence, State
 from supervisor.runtime.control_loop import ControlLoop, TickRecord
 from supervisor.runtime.control_socket import request
 from supervisor.runtime.daemon_services import DaemonServices
-from supervisor.runtime.evidence import EvidenceSample
 from supervisor.runtime.journal import read_journal
+from supervisor.vocabulary import Direction, EvidenceSample, Gesture, HandEvidence, State
 
 POINT = HandEvidence(Gesture.POINTING, 0.95, direction=Direction.N)
 PALM = HandEvidence(Gesture.OPEN_PALM, 0.95)

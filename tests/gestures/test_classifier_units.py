@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from supervisor.core.types import Gesture
 from supervisor.gestures.classifier import ClassifierParams, classify_hand
 from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.vocabulary import Gesture
 
 COMMANDS = {g for g in Gesture if g is not Gesture.UNKNOWN}
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-from supervisor.core.types import Gesture
+from supervisor.vocabulary import Gesture
 
 pytestmark = [pytest.mark.models, pytest.mark.data]
 

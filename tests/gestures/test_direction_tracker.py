@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from supervisor.core.types import Direction
 from supervisor.gestures.direction import DirectionTracker, angular_distance_deg
+from supervisor.vocabulary import Direction
 
 
 def test_first_angle_gives_its_plain_sector() -> None:

@@ -25,11 +25,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from supervisor.core.types import Gesture
 from supervisor.gestures.classifier import GestureResult, classify_features, classify_hand
 from supervisor.gestures.direction import angular_distance_deg
 from supervisor.gestures.features import compute_features
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
+from supervisor.vocabulary import Gesture
 
 pytestmark = [pytest.mark.models, pytest.mark.data]
 

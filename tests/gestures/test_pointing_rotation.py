@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from supervisor.core.types import Direction, Gesture
 from supervisor.gestures.direction import angular_distance_deg
+from supervisor.vocabulary import Direction, Gesture
 
 pytestmark = [pytest.mark.models, pytest.mark.data]
 

@@ -13,8 +13,8 @@ from typing import Any
 
 import pytest
 
-from supervisor.core.types import Gesture
 from supervisor.gestures.classifier import classify_hand
+from supervisor.vocabulary import Gesture
 
 pytestmark = [pytest.mark.models, pytest.mark.data]
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from perception.helpers import write_video
-from supervisor.perception.errors import SourceError
+from supervisor.errors import SourceError
 from supervisor.perception.frames import (
     Frame,
     FrameSource,

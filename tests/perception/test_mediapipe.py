@@ -16,15 +16,15 @@ from perception.helpers import first_image, no_hand_image, write_video
 from supervisor.config.gestures import GesturesConfig
 from supervisor.config.perception import HandsConfig, PerceptionConfig, PoseConfig
 from supervisor.config.proximity import ProximityConfig
-from supervisor.core.types import Fault, Gesture
+from supervisor.errors import ModelError, ModelLoadError
 from supervisor.gestures.classifier import classify_hand
 from supervisor.gestures.landmarks import HandLandmarks
-from supervisor.perception.errors import ModelError, ModelLoadError
 from supervisor.perception.frames import Frame, open_source, read_image
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
 from supervisor.perception.pipeline import PerceptionPipeline, stop_gestures_of
 from supervisor.runtime.camera_source import CameraEvidenceSource
 from supervisor.smoothing.landmark_filter import LandmarkSmoother
+from supervisor.vocabulary import Fault, Gesture
 
 pytestmark = pytest.mark.models
 

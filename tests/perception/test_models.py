@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.perception import ModelsConfig, PoseVariant
-from supervisor.perception.errors import ModelError
+from supervisor.errors import ModelError
 from supervisor.perception.models import (
     HAND_MODEL_ENV,
     POSE_MODEL_ENV,

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from supervisor.config.perception import EvidenceFilterConfig, LandmarkFilterConfig
-from supervisor.core.types import Gesture
 from supervisor.smoothing.evidence_filter import EvidenceFilter
 from supervisor.smoothing.landmark_filter import PointFilterBank
 from supervisor.smoothing.tracking import CentroidTracker, OperatorSelector
+from supervisor.vocabulary import Gesture
 
 DT = 1.0 / 30.0
 CFG = LandmarkFilterConfig()

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.engine import SupervisorCore
-from supervisor.core.types import (
+from supervisor.vocabulary import (
     Action,
     CommandAction,
     Direction,

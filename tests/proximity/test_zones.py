@@ -6,7 +6,7 @@ import pytest
 from pydantic import ValidationError
 
 from supervisor.config.proximity import CameraConfig, ProximityConfig, ZoneMode
-from supervisor.proximity.zones import Zone, separation_distances, speed_scale, zone_of
+from supervisor.core.zones import Zone, separation_distances, speed_scale, zone_of
 
 ISO = ProximityConfig.model_validate(
     {

@@ -24,8 +24,9 @@ from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.simulation import load_scenario
 from supervisor.runtime.control_loop import ControlLoop, FakeClock, TickRecord
-from supervisor.runtime.evidence import EvidenceSample, EvidenceSource
+from supervisor.runtime.evidence import EvidenceSource
 from supervisor.runtime.sources import ScenarioSource
+from supervisor.vocabulary import EvidenceSample
 
 _channels = itertools.count()
 

@@ -7,8 +7,9 @@ from pathlib import Path
 import can
 import pytest
 
-from supervisor.actuation.drive_bus import BusOpenError, DriveBus
-from supervisor.core.types import CommandAction, MotionCommand, State, StepResult
+from supervisor.actuation.drive_bus import DriveBus
+from supervisor.errors import BusOpenError
+from supervisor.vocabulary import CommandAction, MotionCommand, State, StepResult
 
 from .harness import can_target, make_config
 

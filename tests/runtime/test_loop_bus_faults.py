@@ -10,7 +10,7 @@ import can
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import Controlword
 from supervisor.actuation.supervisor_frames import ResetFields, crc8_j1850
-from supervisor.core.types import Direction, Fault, Gesture, HandEvidence, State
+from supervisor.vocabulary import Direction, Fault, Gesture, HandEvidence, State
 
 from .harness import StaticSource, build_harness
 

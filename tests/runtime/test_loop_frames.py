@@ -15,7 +15,7 @@ from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import Controlword, DriveState
 from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.actuation.supervisor_frames import Cause
-from supervisor.core.types import Direction, Fault, Gesture, HandEvidence, State
+from supervisor.vocabulary import Direction, Fault, Gesture, HandEvidence, State
 
 from .harness import StaticSource, build_harness, runs
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import threading
 
-from supervisor.core.types import Direction, Fault, Gesture, HandEvidence, State
 from supervisor.runtime.control_loop import TickRecord
+from supervisor.vocabulary import Direction, Fault, Gesture, HandEvidence, State
 
 from .harness import StaticSource, build_harness
 

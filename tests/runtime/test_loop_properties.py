@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from supervisor.actuation.cia402 import Controlword
-from supervisor.core.types import Direction, Gesture, HandEvidence, State
+from supervisor.vocabulary import Direction, Gesture, HandEvidence, State
 
 from .harness import StaticSource, build_harness
 

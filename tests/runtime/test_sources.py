@@ -8,15 +8,15 @@ from pathlib import Path
 import pytest
 
 from supervisor.core.simulation import load_scenario
-from supervisor.core.types import Direction, Fault, Gesture
+from supervisor.errors import SourceError
 from supervisor.runtime.sources import (
     EvidenceLogRecorder,
     EvidenceLogSource,
     ScenarioSource,
-    SourceError,
     open_source,
     read_evidence_log,
 )
+from supervisor.vocabulary import Direction, Fault, Gesture
 
 from .harness import StaticSource, build_harness
 

@@ -10,7 +10,7 @@ import pytest
 
 from supervisor.config.loader import default_config_path, load_config
 from supervisor.core.simulation import load_scenario, run_scenario
-from supervisor.proximity.zones import separation_distances
+from supervisor.core.zones import separation_distances
 
 SCENARIOS = default_config_path().parent / "scenarios"
 PROTECTIVE = "person_in_protective_zone"

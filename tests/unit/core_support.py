@@ -12,7 +12,7 @@ from typing import Any
 from supervisor.config.loader import deep_merge, load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.engine import SupervisorCore
-from supervisor.core.types import (
+from supervisor.vocabulary import (
     Direction,
     Event,
     Fault,

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import ConfigError, load_config
+from supervisor.config.loader import load_config
+from supervisor.errors import ConfigError
 
 
 def _errors(tmp_path: Path, text: str) -> list[str]:

@@ -8,8 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import ConfigError, default_config_path, load_config, load_yaml_with_lines
-from supervisor.core.types import Action
+from supervisor.config.loader import default_config_path, load_config, load_yaml_with_lines
+from supervisor.errors import ConfigError
+from supervisor.vocabulary import Action
 
 
 def errors_of(tmp_path: Path, text: str, name: str = "c.yaml") -> list[str]:

@@ -6,7 +6,7 @@ import math
 
 from core_support import DT, Driver, executing, make_config, pointing, started
 
-from supervisor.core.types import (
+from supervisor.vocabulary import (
     CommandAction,
     Gesture,
     HandEvidence,

@@ -6,7 +6,7 @@ import pytest
 from transitions import MachineError
 
 from supervisor.core.fsm import REFUSED, TRANSITIONS, FsmModel, Trigger, allowed_triggers, build_machine
-from supervisor.core.types import State
+from supervisor.vocabulary import State
 
 PAIRS = [(s, t) for s in State for t in Trigger]
 

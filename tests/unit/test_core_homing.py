@@ -9,7 +9,7 @@ import pytest
 from supervisor.config.control import HomeConfig
 from supervisor.core.homing import home_step, wrap_angle
 from supervisor.core.simulation import integrate
-from supervisor.core.types import Pose2D
+from supervisor.vocabulary import Pose2D
 
 CFG = HomeConfig()
 

@@ -6,7 +6,7 @@ import pytest
 from core_support import DT, Driver, executing, hand, make_config, started
 
 from supervisor.core.rules import RULES, RULES_BY_NAME, ClearClass, Severity, most_severe
-from supervisor.core.types import CommandAction, Fault, Gesture, PersonEvidence, State
+from supervisor.vocabulary import CommandAction, Fault, Gesture, PersonEvidence, State
 
 FAULT_RULES = [(f, f.value) for f in Fault]
 

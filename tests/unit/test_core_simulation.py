@@ -10,9 +10,10 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import ConfigError, default_config_path
+from supervisor.config.loader import default_config_path
 from supervisor.core.simulation import integrate, load_scenario
-from supervisor.core.types import Direction, Fault, Gesture, Pose2D
+from supervisor.errors import ConfigError
+from supervisor.vocabulary import Direction, Fault, Gesture, Pose2D
 
 SCENARIOS = default_config_path().parent / "scenarios"
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from core_support import DT, Driver, hand, make_config, pointing
 
-from supervisor.core.types import CommandAction, Direction, Fault, Gesture, Pose2D, State
+from supervisor.vocabulary import CommandAction, Direction, Fault, Gesture, Pose2D, State
 
 
 def test_drive_estop_reset_home() -> None:

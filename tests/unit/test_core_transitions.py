@@ -7,7 +7,7 @@ import math
 import pytest
 from core_support import DT, Driver, executing, hand, make_config, pointing, started
 
-from supervisor.core.types import CommandAction, Direction, Fault, Gesture, Pose2D, State
+from supervisor.vocabulary import CommandAction, Direction, Fault, Gesture, Pose2D, State
 
 
 def last_transition(d: Driver) -> tuple[object, object, object]:

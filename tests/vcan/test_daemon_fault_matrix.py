@@ -52,7 +52,8 @@ def rig(vcan, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-unty
 
 
 def _status(rig: Rig) -> dict[str, Any] | None:
-    from supervisor.runtime.control_socket import ControlSocketError, request
+    from supervisor.errors import ControlSocketError
+    from supervisor.runtime.control_socket import request
 
     try:
         return request(rig.work / "control.sock", {"cmd": "status"}, timeout_s=10.0)

@@ -209,7 +209,7 @@ def test_a_failing_drive_latches_estop_while_moving(
     rig: Rig, signum: int, cause_name: str, fault_name: str
 ) -> None:
     from supervisor.actuation.supervisor_frames import Cause
-    from supervisor.core.types import Fault
+    from supervisor.vocabulary import Fault
 
     drives = rig.start_drives()
     daemon = rig.start_daemon(rig.write_scenario([*RESET, {"t": 3.0, **POINT_N}], LONG))
@@ -286,7 +286,8 @@ def test_link_down_latches_bus_error_and_stays_latched_after_link_up(rig: Rig) -
 
 def _status_while(rig: Rig, predicate: Callable[[dict[str, Any]], bool]) -> dict[str, Any] | None:
     """The daemon's status over its control socket if ``predicate`` holds for it, else None."""
-    from supervisor.runtime.control_socket import ControlSocketError, request
+    from supervisor.errors import ControlSocketError
+    from supervisor.runtime.control_socket import request
 
     try:
         status = request(rig.work / "control.sock", {"cmd": "status"})

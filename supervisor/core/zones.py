@@ -1,4 +1,7 @@
-"""Separation zones from configuration, and the speed scale they imply (pure).
+"""Separation zones from configuration, and the speed scale they imply (pure safety policy).
+
+It sits in the core, not in ``proximity/``: proximity measures how far people are, this module
+decides what that distance allows.
 
 The core calls exactly two things from here:
 

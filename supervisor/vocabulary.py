@@ -1,4 +1,8 @@
-"""Values that cross the boundary of the pure decision core.
+"""The shared vocabulary: the values every layer speaks (bottom layer; imports no other
+supervisor module).
+
+Gestures, pointing directions, gesture-map actions, faults, states, the evidence the edges
+produce and the decisions the core returns.
 
 Everything the core reads arrives as a :class:`TickInputs`; everything it decides leaves as a
 :class:`StepResult`. All are frozen value objects so that a tick can be logged, replayed and
@@ -133,6 +137,22 @@ class Pose2D:
 
     def distance_to(self, other: Pose2D) -> float:
         return math.hypot(self.x - other.x, self.y - other.y)
+
+
+@dataclass(frozen=True, slots=True)
+class EvidenceSample:
+    """Newest perception evidence: what was seen at capture time ``evidence_t``.
+
+    What an evidence source (scenario, evidence log, camera pipeline) hands the control loop once
+    per tick; the loop adds drive feedback and builds the :class:`TickInputs`.
+    """
+
+    evidence_t: float | None
+    hand: HandEvidence | None = None
+    persons: tuple[PersonEvidence, ...] = ()
+    faults: frozenset[Fault] = frozenset()
+    reset_requested: bool = False  # scenario sources can script an operator reset
+    finished: bool = False  # a finite source (file, scenario) has nothing more to give
 
 
 @dataclass(frozen=True, slots=True)

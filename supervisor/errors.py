@@ -1,0 +1,71 @@
+"""Every error the supervisor raises on purpose: one tree, one root.
+
+::
+
+    SupervisorError                  root: a top-level handler catches this and nothing else
+     ├── ConfigError                 a config or scenario file is unusable (.errors: FILE:LINE: path: what)
+     ├── SourceError                 a camera, stream, video, image folder, scenario or evidence
+     │                               log cannot be opened or read (the message names it)
+     ├── ModelError                  a MediaPipe model is missing, has the wrong SHA-256, or fails
+     │    └── ModelLoadError         MediaPipe rejects the file when loading it (bad input)
+     ├── BusError                    the CAN bus edge
+     │    └── BusOpenError           the configured interface/channel cannot be opened
+     ├── DaemonStartError            a daemon service (control socket, metrics) cannot start
+     └── ControlSocketError          the control socket cannot be created (daemon) or reached (client)
+
+These are setup-path errors: bad input or an unusable environment, reported as one line that
+names the file, device or model, with no traceback (exit 2 for bad input, 1 for the rest). The
+tick path never raises them: an edge that fails while running reports a
+:class:`~supervisor.vocabulary.Fault` and the core stops. Any exception that is *not* a
+``SupervisorError`` is a bug: it is logged with its traceback and ends in a stop.
+
+To add an error, subclass the edge's class here (or :class:`SupervisorError` for a new edge),
+give it a docstring that says when it is raised, and add it to the tree above and to the
+README's list. This module imports nothing, so every layer may raise these.
+"""
+
+from __future__ import annotations
+
+
+class SupervisorError(Exception):
+    """Root of every error the supervisor raises deliberately."""
+
+
+class ConfigError(SupervisorError):
+    """A configuration or scenario file is unusable.
+
+    Attributes:
+        errors: one message per problem, each ``FILE:LINE: yaml.path: what is wrong``.
+    """
+
+    def __init__(self, errors: list[str]) -> None:
+        self.errors = list(errors)
+        super().__init__("\n".join(self.errors))
+
+
+class SourceError(SupervisorError):
+    """An evidence or frame source cannot be opened or decoded (names the device or file and line)."""
+
+
+class ModelError(SupervisorError):
+    """A MediaPipe model bundle is missing, corrupt, has the wrong SHA-256, or fails to load."""
+
+
+class ModelLoadError(ModelError):
+    """MediaPipe rejects a model file when loading it (corrupt, or the wrong kind of bundle)."""
+
+
+class BusError(SupervisorError):
+    """Base of the CAN bus edge's errors."""
+
+
+class BusOpenError(BusError):
+    """The configured CAN interface/channel could not be opened."""
+
+
+class DaemonStartError(SupervisorError):
+    """A daemon service cannot start (e.g. the control socket); the daemon must not run."""
+
+
+class ControlSocketError(SupervisorError):
+    """The control socket cannot be created (daemon side) or reached (client side)."""
