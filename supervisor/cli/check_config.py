@@ -9,8 +9,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from supervisor.config.loader import display_path, load_config
+from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
+from supervisor.config.yaml_lines import display_path
 from supervisor.errors import ConfigError
 from supervisor.vocabulary import Action, Gesture
 

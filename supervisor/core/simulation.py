@@ -37,14 +37,9 @@ from typing import TYPE_CHECKING, Annotated, Any
 from pydantic import BeforeValidator, Field, model_validator
 
 from supervisor.config.base import StrictModel
-from supervisor.config.loader import (
-    Origins,
-    format_loc,
-    load_yaml_with_lines,
-    located_messages,
-    validate_model,
-)
+from supervisor.config.messages import located_messages, validate_model
 from supervisor.config.schema import SupervisorConfig
+from supervisor.config.yaml_lines import Origins, format_loc, load_yaml_with_lines
 from supervisor.core.engine import SupervisorCore
 from supervisor.errors import ConfigError
 from supervisor.vocabulary import (

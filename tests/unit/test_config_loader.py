@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import default_config_path, load_config, load_yaml_with_lines
+from supervisor.config.loader import default_config_path, load_config
+from supervisor.config.yaml_lines import load_yaml_with_lines
 from supervisor.errors import ConfigError
 from supervisor.vocabulary import Action
 

@@ -24,12 +24,12 @@ FORBIDDEN = {
     "logging.handlers", "sdnotify", "prometheus_client", "importlib", "ctypes", "sched", "datetime",
     # the edge packages of this project and the file-reading config loader
     "supervisor.perception", "supervisor.actuation", "supervisor.runtime", "supervisor.cli",
-    "supervisor.config.loader",
+    "supervisor.config.loader", "supervisor.config.yaml_lines",
 }
 # (module, import) pairs allowed on purpose, with the reason
 EXEMPT = {
-    # load_scenario(path) is the one setup-path function of the core; it reads through the loader
-    ("supervisor/core/simulation.py", "supervisor.config.loader"),
+    # load_scenario(path) is the one setup-path function of the core; it reads through yaml_lines
+    ("supervisor/core/simulation.py", "supervisor.config.yaml_lines"),
 }
 FORBIDDEN_CALLS = {"open", "__import__", "exec", "eval", "input", "print"}
 

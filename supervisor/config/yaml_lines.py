@@ -1,0 +1,164 @@
+"""Read a YAML file safely, keeping the file and line of every key and list item.
+
+The YAML is read with ruamel.yaml's *safe* composer (YAML 1.2, no object construction) and turned
+into plain Python values by our own builder, which records the line of every key (ruamel's safe
+loader keeps none) and collects every structural error (duplicate keys, tags, complex keys) at
+once. :mod:`supervisor.config.messages` turns validation errors into ``FILE:LINE: path: message``
+with these lines. Setup-path only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ruamel.yaml import YAML
+from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+
+from supervisor.errors import ConfigError
+
+Loc = tuple[str | int, ...]
+# YAML path -> (file shown in messages, 1-based line)
+Origins = dict[Loc, tuple[str, int]]
+
+_PLAIN_COLLECTIONS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
+_MAX_DEPTH = 64  # deeper than any config; stops alias loops (a: &a [*a])
+
+
+
+@dataclass(frozen=True)
+class YamlDocument:
+    """A YAML file as plain Python values plus the line of every key and list item."""
+
+    source: str  # the file as shown in messages
+    data: Any
+    lines: Mapping[Loc, int] = field(default_factory=dict)
+
+    def origins(self, under: Loc = ()) -> Origins:
+        """Lines of the keys below ``under``, re-rooted there, tagged with this file."""
+        n = len(under)
+        return {loc[n:]: (self.source, line) for loc, line in self.lines.items() if loc[:n] == under}
+
+
+def display_path(path: Path | str) -> str:
+    """``path`` relative to the working directory when it lies below it (shorter messages)."""
+    p = Path(path)
+    try:
+        return str(p.resolve().relative_to(Path.cwd()))
+    except (ValueError, OSError):
+        return str(p)
+
+
+def format_loc(loc: Loc) -> str:
+    """``('steps', 3, 'hand')`` → ``steps[3].hand``; the empty path is ``(top level)``."""
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def load_yaml_with_lines(path: Path | str) -> YamlDocument:
+    """Read one YAML file safely, keeping the line of every key.
+
+    Args:
+        path: the file to read.
+
+    Returns:
+        The document; ``data`` is made of dict, list, str, int, float, bool and None.
+
+    Raises:
+        ConfigError: the file is missing, unreadable, not UTF-8, empty, not valid YAML, has a
+            duplicate key, an unsupported tag or a non-scalar key.
+    """
+    source = display_path(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError([f"{source}: file not found"]) from None
+    except IsADirectoryError:
+        raise ConfigError([f"{source}: is a directory, expected a YAML file"]) from None
+    except UnicodeDecodeError:
+        raise ConfigError([f"{source}: not a UTF-8 text file"]) from None
+    except OSError as exc:
+        raise ConfigError([f"{source}: cannot read: {exc.strerror or exc}"]) from None
+
+    yaml = YAML(typ="safe", pure=True)
+    try:
+        root = yaml.compose(text)
+    except MarkedYAMLError as exc:
+        raise ConfigError([_syntax_message(source, exc)]) from None
+    except YAMLError as exc:
+        raise ConfigError([f"{source}: YAML syntax error: {exc}"]) from None
+    if root is None:
+        raise ConfigError([f"{source}:1: the file is empty (expected a mapping)"])
+
+    builder = _Builder(source, yaml)
+    data = builder.build(root, (), 0)
+    if builder.errors:
+        raise ConfigError(builder.errors)
+    return YamlDocument(source, data, builder.lines)
+
+
+def _syntax_message(source: str, exc: MarkedYAMLError) -> str:
+    mark = exc.problem_mark or exc.context_mark
+    line = f"{mark.line + 1}:" if mark is not None else ""
+    what = " ".join(str(p) for p in (exc.context, exc.problem) if p)
+    return f"{source}:{line} YAML syntax error: {what or exc}"
+
+
+class _Builder:
+    """Node tree → plain values, recording lines and collecting every structural error."""
+
+    def __init__(self, source: str, yaml: YAML) -> None:
+        self.source = source
+        self.constructor = yaml.constructor
+        self.lines: dict[Loc, int] = {}
+        self.errors: list[str] = []
+
+    def _error(self, node: Node, loc: Loc, message: str) -> None:
+        self.errors.append(f"{self.source}:{node.start_mark.line + 1}: {format_loc(loc)}: {message}")
+
+    def build(self, node: Node, loc: Loc, depth: int) -> Any:
+        self.lines.setdefault(loc, node.start_mark.line + 1)
+        if depth > _MAX_DEPTH:
+            self._error(node, loc, f"nested deeper than {_MAX_DEPTH} levels (alias loop?)")
+            return None
+        if isinstance(node, MappingNode | SequenceNode) and node.tag not in _PLAIN_COLLECTIONS:
+            self._error(node, loc, f"unsupported YAML tag '{node.tag}'")
+            return None
+        if isinstance(node, MappingNode):
+            return self._mapping(node, loc, depth)
+        if isinstance(node, SequenceNode):
+            return [self.build(item, (*loc, i), depth + 1) for i, item in enumerate(node.value)]
+        return self._scalar(node, loc)
+
+    def _mapping(self, node: MappingNode, loc: Loc, depth: int) -> dict[Any, Any]:
+        out: dict[Any, Any] = {}
+        first_line: dict[Any, int] = {}
+        for key_node, value_node in node.value:
+            if not isinstance(key_node, ScalarNode) or str(key_node.tag).endswith(":merge"):
+                self._error(key_node, loc, "keys must be plain scalars (no merge keys or complex keys)")
+                continue
+            key = self._scalar(key_node, loc)
+            line = key_node.start_mark.line + 1
+            if not isinstance(key, str | int) or isinstance(key, bool):
+                self._error(key_node, loc, f"unsupported key {key!r} (keys are names)")
+                continue
+            if key in first_line:
+                first = first_line[key]
+                self._error(key_node, (*loc, key), f"duplicate key '{key}' (first given at line {first})")
+                continue
+            first_line[key] = line
+            self.lines[(*loc, key)] = line
+            out[key] = self.build(value_node, (*loc, key), depth + 1)
+        return out
+
+    def _scalar(self, node: Node, loc: Loc) -> Any:
+        try:
+            return self.constructor.construct_object(node, deep=True)
+        except YAMLError:
+            self._error(node, loc, f"unsupported YAML tag '{node.tag}'")
+            return None
