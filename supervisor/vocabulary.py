@@ -77,6 +77,10 @@ class Fault(StrEnum):
     DRIVE_FAULT = "drive_fault"
 
 
+# Faults that mean the drives cannot be commanded (yet): the daemon is not ready while one is present.
+DRIVE_FAULTS = frozenset({Fault.BUS_ERROR, Fault.DRIVE_FAULT, Fault.DRIVE_HEARTBEAT_LOST})
+
+
 class State(StrEnum):
     """Controller states (the ``transitions`` machine's state names)."""
 

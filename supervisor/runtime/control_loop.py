@@ -44,7 +44,7 @@ from supervisor.actuation.supervisor_frames import Cause
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.engine import SupervisorCore
 from supervisor.runtime.evidence import EvidenceSource
-from supervisor.vocabulary import EvidenceSample, Fault, State, StepResult, TickInputs
+from supervisor.vocabulary import DRIVE_FAULTS, EvidenceSample, State, StepResult, TickInputs
 
 logger = logging.getLogger(__name__)
 
@@ -55,7 +55,6 @@ EXIT_FAILURE = 1
 _EVENT_LEVELS = {"fault": logging.WARNING, "fault_cleared": logging.INFO, "reset": logging.INFO,
                  "latch_cleared": logging.INFO}  # fmt: skip
 _SAFE_STATES = frozenset({State.IDLE, State.ESTOP})
-_DRIVE_FAULTS = frozenset({Fault.BUS_ERROR, Fault.DRIVE_FAULT, Fault.DRIVE_HEARTBEAT_LOST})
 
 
 class Core(Protocol):
@@ -271,7 +270,7 @@ class ControlLoop:
 
     def _poll_source(self, feedback: DriveFeedback, now: float) -> EvidenceSample:
         if not self._source_started:
-            healthy = not (feedback.faults & _DRIVE_FAULTS)
+            healthy = not (feedback.faults & DRIVE_FAULTS)
             waited = now - (self._first_tick_t if self._first_tick_t is not None else now)
             if not healthy and waited < self.startup_timeout_s:
                 return _no_evidence()
@@ -282,7 +281,7 @@ class ControlLoop:
                 logger.warning(
                     "drives not healthy after %.1f s (%s); evidence source started, robot stays latched",
                     waited,
-                    ", ".join(sorted(f.value for f in feedback.faults & _DRIVE_FAULTS)),
+                    ", ".join(sorted(f.value for f in feedback.faults & DRIVE_FAULTS)),
                 )
         return self.source.poll(now)
 

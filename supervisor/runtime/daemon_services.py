@@ -23,6 +23,13 @@ Use (the ``run`` command)::
 
 The socket thread never touches the core: it reads the snapshot the tick published, or posts a
 request the loop picks up at its next tick.
+
+The parts: :mod:`~supervisor.runtime.tick_metrics` (Prometheus per tick, loop and frame rates),
+:mod:`~supervisor.runtime.status_snapshot` (what ``status`` serves),
+:mod:`~supervisor.runtime.socket_reset` (an operator's reset and its verdict),
+:mod:`~supervisor.runtime.reload`, :mod:`~supervisor.runtime.journal`,
+:mod:`~supervisor.runtime.systemd_notify` and :mod:`~supervisor.runtime.control_socket`. This
+module wires them to the loop: start, stop, and :meth:`DaemonServices.on_tick`.
 """
 
 from __future__ import annotations
@@ -34,7 +41,6 @@ import signal
 import threading
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -47,21 +53,19 @@ from supervisor.runtime.log_setup import apply_level
 from supervisor.runtime.metrics import DaemonMetrics
 from supervisor.runtime.paths import socket_path
 from supervisor.runtime.reload import ReloadManager, ReloadOutcome, ReloadReport
+from supervisor.runtime.socket_reset import SocketResets
+from supervisor.runtime.status_snapshot import StatusBoard
 from supervisor.runtime.systemd_notify import SystemdNotifier
-from supervisor.vocabulary import Event, Fault, State
+from supervisor.runtime.tick_metrics import TickMetrics
+from supervisor.vocabulary import DRIVE_FAULTS, Event, State
 
 if TYPE_CHECKING:
     from supervisor.runtime.control_loop import ControlLoop, TickRecord
 
 log = logging.getLogger(__name__)
 
-_RESET_REPLY_TIMEOUT_S = 2.0
 _RELOAD_REPLY_TIMEOUT_S = 5.0
 _COMMAND_JOURNAL_MIN_GAP_S = 0.5  # same action+direction: at most two journal lines per second
-_RATE_WINDOW_S = 1.0
-_DRIVE_FAULTS = frozenset({Fault.BUS_ERROR, Fault.DRIVE_FAULT, Fault.DRIVE_HEARTBEAT_LOST})
-_EVENT_LEVELS = {"transition": logging.INFO, "fault": logging.WARNING, "fault_cleared": logging.INFO,
-                 "reset": logging.INFO, "latch_cleared": logging.INFO}  # fmt: skip
 
 
 def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorConfig:
@@ -73,33 +77,6 @@ def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorCon
     except ConfigError:
         return fallback  # changed since `run` read it; the next reload judges the new file
 
-
-
-@dataclass(slots=True)
-class _ResetTicket:
-    peer: PeerCredentials
-    before: State | None = None
-    reply: dict[str, object] | None = None
-    done: threading.Event = field(default_factory=threading.Event)
-
-
-class _RateMeter:
-    """Events per second over windows of ``_RATE_WINDOW_S`` (tick-path, O(1))."""
-
-    def __init__(self) -> None:
-        self._start: float | None = None
-        self._count = 0
-        self.rate = 0.0
-
-    def tick(self, now: float, happened: bool = True) -> None:
-        if self._start is None:
-            self._start = now
-        if happened:
-            self._count += 1
-        elapsed = now - self._start
-        if elapsed >= _RATE_WINDOW_S:
-            self.rate = self._count / elapsed
-            self._start, self._count = now, 0
 
 
 class DaemonServices:
@@ -125,16 +102,12 @@ class DaemonServices:
         self.socket = ControlSocketServer(daemon.socket, socket_path(daemon.socket), self._handle)
         self._loop: ControlLoop | None = None
         self._metrics_bound: tuple[str, int] | None = None
-        self._lock = threading.Lock()
-        self._snapshot: dict[str, object] = {"state": State.ESTOP.value, "cause": "startup"}
-        self._reset: _ResetTicket | None = None
+        self.tick_metrics = TickMetrics(self.metrics)
+        self.board = StatusBoard()
+        self.resets = SocketResets(self.metrics, self._record)
         self._started_wall = time.time()
-        self._last_snapshot_t = -math.inf
         self._state: State = State.ESTOP
         self._last_cause: str | None = "startup"
-        self._loop_rate = _RateMeter()
-        self._frame_rate = _RateMeter()
-        self._last_evidence_t: float | None = None
         self._last_command_key: tuple[object, ...] | None = None
         self._last_command_journal_t = -math.inf
         self._journal_was_healthy = True
@@ -208,15 +181,15 @@ class DaemonServices:
         now = record.now
         for event in result.events:
             self._on_event(event)
-        self._finish_reset(record)
+        self.resets.finish(record, self._state)
         self._state = result.state
-        self._observe(record)
-        if not self.notifier.is_ready and not (record.feedback.faults & _DRIVE_FAULTS):
+        self.tick_metrics.observe(record, self._loop, self.journal)
+        if not self.notifier.is_ready and not (record.feedback.faults & DRIVE_FAULTS):
             self._announce_ready(now)
         for report in self.reload.poll(result.state):
             self._on_reload(report, now)
-        if now - self._last_snapshot_t >= self.config.daemon.status_interval_s or result.events:
-            self._publish_snapshot(record)
+        if self.board.due(now, self.config.daemon.status_interval_s) or result.events:
+            self.board.publish(record, self._loop, self._last_cause, self.tick_metrics)
         self.notifier.tick(now, self._status_line())
         self._check_journal()
 
@@ -249,58 +222,6 @@ class DaemonServices:
         self._last_command_journal_t = t
         return True
 
-    def _observe(self, record: TickRecord) -> None:
-        m = self.metrics
-        result = record.result
-        inputs = record.inputs
-        m.state.state(result.state.value)
-        m.speed_scale.set(result.speed_scale)
-        m.persons.set(len(inputs.persons))
-        m.nearest_person.set(min((p.distance_m for p in inputs.persons), default=math.nan))
-        m.set_faults((f.value for f in inputs.faults), (f.value for f in Fault))
-        self._loop_rate.tick(record.now)
-        m.loop_rate.set(self._loop_rate.rate)
-        wall_now = time.monotonic()
-        m.latency.labels(stage="tick_to_bus").observe(max(0.0, wall_now - record.now))
-        for stage, seconds in record.stage_s:
-            m.latency.labels(stage=stage).observe(seconds)
-        evidence_t = inputs.evidence_t
-        new_frame = evidence_t is not None and evidence_t != self._last_evidence_t
-        self._last_evidence_t = evidence_t
-        self._frame_rate.tick(record.now, new_frame)
-        m.frame_rate.set(self._frame_rate.rate)
-        if new_frame and evidence_t is not None:
-            m.latency.labels(stage="capture_to_bus").observe(max(0.0, wall_now - evidence_t))
-            self._observe_camera(new_frame)
-        loop = self._loop
-        if loop is not None:
-            m.set_total(m.tick_overruns, loop.overruns, "overruns")
-            counters = loop.drives.counters
-            m.set_total(m.can_errors, counters.get("tx_errors", 0) + counters.get("rx_errors", 0), "can")
-        for drive in record.feedback.drives:
-            age = drive.heartbeat_age_s
-            m.heartbeat_age.labels(node=str(drive.node_id)).set(math.inf if age is None else age)
-        if self.journal is not None:
-            health = self.journal.health()
-            m.set_total(m.journal_errors, health.errors, "journal_errors")
-            m.set_total(m.journal_lost, health.lost, "journal_lost")
-            m.journal_healthy.set(1 if health.healthy else 0)
-
-    def _observe_camera(self, new_frame: bool) -> None:
-        # the camera source knows its own stages (decode, hand, pose, ...) and drops
-        stats_fn = getattr(self._loop.source, "stats", None) if self._loop is not None else None
-        if not callable(stats_fn):
-            return
-        stats = stats_fn()
-        m = self.metrics
-        m.set_total(m.frames_dropped, getattr(stats, "dropped", 0), "frames_dropped")
-        latency = getattr(stats, "last_latency_s", None)
-        if latency is not None:
-            m.latency.labels(stage="capture_to_perception").observe(latency)
-        timings = getattr(stats, "last_timings_s", None) or {}
-        if new_frame and timings:
-            m.latency.labels(stage="perception").observe(sum(timings.values()))
-
     def _check_journal(self) -> None:
         if self.journal is None:
             return
@@ -314,36 +235,6 @@ class DaemonServices:
             log.error("journal %s cannot be written and stop_on_journal_failure is set: stopping",
                       self.journal.path)
             self._loop.request_stop("journal_failure", exit_code=1)  # a failure: systemd sees it
-
-    def _finish_reset(self, record: TickRecord) -> None:
-        ticket = self._reset
-        # the first tick that carried reset_requested after the operator asked
-        if ticket is None or ticket.done.is_set() or not record.inputs.reset_requested:
-            return
-        result = record.result
-        verdict = next((e.data for e in result.events if e.kind == "reset"), None)
-        accepted = bool(verdict and verdict.get("accepted"))
-        reason = None if verdict is None or accepted else verdict.get("reason")
-        outcome = "accepted" if accepted else "refused"
-        ticket.before = self._state
-        ticket.reply = {
-            "ok": True,
-            "result": outcome,
-            "reason": reason,
-            "before": self._state.value,
-            "state": result.state.value,
-            "causes": list(result.causes),
-        }
-        self.metrics.resets.labels(source="socket", result=outcome).inc()
-        self._record(
-            "reset_request", record.now, source="socket", user=ticket.peer.user, uid=ticket.peer.uid,
-            result=outcome, reason=reason, state=result.state.value,
-        )
-        log.info("operator reset by %s (uid %d): %s%s", ticket.peer.user, ticket.peer.uid,
-                 outcome, f" ({reason})" if reason else "")
-        with self._lock:
-            self._reset = None
-        ticket.done.set()
 
     def _on_reload(self, report: ReloadReport, now: float) -> None:
         self.metrics.reloads.labels(result=report.outcome.value).inc()
@@ -379,50 +270,9 @@ class DaemonServices:
             return None
         return f"http://{self._metrics_bound[0]}:{self._metrics_bound[1]}/metrics"
 
-    def _publish_snapshot(self, record: TickRecord) -> None:
-        self._last_snapshot_t = record.now
-        result = record.result
-        command = result.command
-        inputs = record.inputs
-        loop = self._loop
-        snapshot: dict[str, object] = {
-            "state": result.state.value,
-            "cause": result.causes[0] if result.causes else (
-                self._last_cause if result.state is State.ESTOP else None),
-            "causes": list(result.causes),
-            "faults": sorted(f.value for f in inputs.faults),
-            "fault_reasons": {f.value: r for f, r in record.feedback.fault_reasons.items()},
-            "command": {
-                "action": command.action.value, "linear": command.linear, "angular": command.angular,
-                "direction": command.direction.value if command.direction else None,
-            },
-            "speed_scale": round(result.speed_scale, 3),
-            "persons": [
-                {"distance_m": round(p.distance_m, 2), "uncertainty_m": round(p.uncertainty_m, 2)}
-                for p in inputs.persons
-            ],
-            "drives": {
-                f"node{d.node_id}": {
-                    "nmt": d.nmt_state.name.lower() if d.nmt_state is not None else None,
-                    "state": str(d.drive_state) if d.drive_state is not None else None,
-                    "heartbeat_age_s": None if d.heartbeat_age_s is None else round(d.heartbeat_age_s, 3),
-                }
-                for d in record.feedback.drives
-            },
-            "rates": {
-                "loop_hz": round(self._loop_rate.rate, 1),
-                "frame_hz": round(self._frame_rate.rate, 1),
-                "overruns": loop.overruns if loop is not None else 0,
-            },
-            "bus": dict(loop.drives.counters) if loop is not None else {},
-        }
-        with self._lock:
-            self._snapshot = snapshot
-
     def status(self) -> dict[str, object]:
         """The newest status snapshot plus daemon-level facts (thread-safe)."""
-        with self._lock:
-            snapshot = dict(self._snapshot)
+        snapshot = self.board.get()
         journal = self.journal.health() if self.journal is not None else None
         snapshot.update(
             ok=True,
@@ -448,7 +298,7 @@ class DaemonServices:
         if cmd == "status":
             return self.status()
         if cmd == "reset":
-            return self._socket_reset(peer)
+            return self.resets.request(peer, self._loop)
         if cmd == "reload":
             generation = self.reload.request(f"socket:{peer.user}")
             report = self.reload.wait_verdict(generation, _RELOAD_REPLY_TIMEOUT_S)
@@ -456,23 +306,6 @@ class DaemonServices:
                 return {"ok": False, "error": "no verdict within 5 s (is the control loop running?)"}
             return {"ok": report.outcome is not ReloadOutcome.REFUSED, **report.as_dict()}
         return {"ok": False, "error": f"unknown command {cmd!r} (expected status, reset or reload)"}
-
-    def _socket_reset(self, peer: PeerCredentials) -> dict[str, object]:
-        loop = self._loop
-        if loop is None or loop.stopping:
-            return {"ok": False, "error": "the control loop is not running"}
-        ticket = _ResetTicket(peer)
-        with self._lock:
-            if self._reset is not None:
-                return {"ok": False, "error": "another reset request is being processed"}
-            self._reset = ticket
-        loop.request_reset()
-        if not ticket.done.wait(_RESET_REPLY_TIMEOUT_S):
-            with self._lock:
-                if self._reset is ticket:
-                    self._reset = None
-            return {"ok": False, "error": "the control loop did not take the reset (is it running?)"}
-        return ticket.reply or {"ok": False, "error": "no verdict"}
 
     # --- journal helper --------------------------------------------------------------------
     def _record(self, kind: str, t: float | None, **data: object) -> None:
