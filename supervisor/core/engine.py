@@ -5,13 +5,15 @@ One tick, in this order:
 1. interpret the inputs (:mod:`supervisor.core.observation`): fresh evidence, held gesture,
    nearest person, zone memory, speed scale;
 2. evaluate every failsafe rule (:mod:`supervisor.core.rules`); latch the stopping ones;
-   auto-clear proximity latches whose zone stayed empty long enough;
-3. a latch moves any state to ``estop`` in one step; in ``estop`` a reset request is accepted
-   only when no stopping rule is active, and lands in ``idle``;
+   auto-clear proximity latches whose zone stayed empty long enough
+   (:mod:`supervisor.core.latches`);
+3. a latch moves any state to ``estop`` in one step; in ``estop`` a reset request
+   (:mod:`supervisor.core.reset_request`) is accepted only when no stopping rule is active,
+   and lands in ``idle``;
 4. otherwise the gesture part of the state machine (:mod:`supervisor.core.fsm`) runs:
    confirmation, hold-to-run executing, homing;
-5. the command follows from the state; an event is emitted for every transition, command change,
-   rule raised or cleared and reset request.
+5. the command follows from the state; an event is emitted for every transition, command change
+   (:mod:`supervisor.core.command_events`), rule raised or cleared and reset request.
 
 No clock, no I/O, no threads: the same inputs and times give the same outputs. Tick-path.
 """
@@ -19,11 +21,14 @@ No clock, no I/O, no threads: the same inputs and times give the same outputs. T
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 from supervisor.config.gestures import PointingBinding, Twist
 from supervisor.config.schema import SupervisorConfig
+from supervisor.core.command_events import CommandReporter
 from supervisor.core.fsm import FsmModel, Trigger, allowed_triggers, build_machine
 from supervisor.core.homing import clamp, home_step
+from supervisor.core.latches import Latches
 from supervisor.core.observation import (
     Held,
     HoldTracker,
@@ -33,15 +38,8 @@ from supervisor.core.observation import (
     nearest_distance,
     zone_flags,
 )
-from supervisor.core.rules import (
-    PROXIMITY_STOP,
-    RULES_BY_NAME,
-    STARTUP,
-    ClearClass,
-    Rule,
-    evaluate,
-    most_severe,
-)
+from supervisor.core.reset_request import ResetRequests
+from supervisor.core.rules import PROXIMITY_STOP, STARTUP, Rule, evaluate
 from supervisor.core.zones import ZoneDistances, separation_distances
 from supervisor.vocabulary import (
     Action,
@@ -71,21 +69,11 @@ class SupervisorCore:
         self._machine = build_machine(self._model)
         self._holds = HoldTracker(config.gestures)
         self._zone = ZoneMemory(config.proximity.lost_in_zone_timeout_s)
-        self._latched: dict[str, float] = {STARTUP.name: float("-inf")}  # cause -> latched at
-        self._inactive_since: dict[str, float] = {}  # auto-clear latches: cause -> empty since
-        self._active: frozenset[str] = frozenset()
-        self._reset_input = False  # last tick's reset_requested, for the rising edge
-        self._reset_gesture_since: float | None = None  # hold already used for a reset request
+        self._latches = Latches()
+        self._resets = ResetRequests()
+        self._motion = _Motion()
+        self._commands = CommandReporter()
         self._start_pose: Pose2D | None = None
-        self._idle_since = float("-inf")
-        self._confirm_since = 0.0
-        self._candidate: Gesture | None = None
-        self._motion_since = 0.0
-        self._last_seen = 0.0
-        self._twist = (0.0, 0.0)
-        self._direction: Direction | None = None
-        self._stop_cause = STARTUP.name
-        self._reported: MotionCommand | None = None  # last command given a "command" event
         self._events: list[Event] = []
         self._now = float("-inf")
 
@@ -99,7 +87,7 @@ class SupervisorCore:
     @property
     def latched_causes(self) -> tuple[str, ...]:
         """Causes holding the e-stop latch, most severe first."""
-        return _by_severity(self._latched)
+        return self._latches.causes
 
     @property
     def start_pose(self) -> Pose2D | None:
@@ -153,13 +141,13 @@ class SupervisorCore:
             self._start_pose = odometry
         obs = self._observe(inputs, now, clock_ok)
         active = evaluate(obs)
-        self._report_rules(active)
-        self._update_latches(active, now)
+        self._latches.report(active, self._emit)
+        self._latches.update(active, now, self.config.proximity.auto_clear_after_s, self._emit)
 
-        if self._latched and self.state is not State.ESTOP:
-            worst = most_severe([RULES_BY_NAME[c] for c in self._latched])
+        if self._latches.latched and self.state is not State.ESTOP:
+            worst = self._latches.worst()
             self._fire(Trigger.FAILSAFE, worst.name if worst is not None else None)
-        reset = self._reset_request(inputs, obs)
+        reset = self._resets.poll(inputs.reset_requested, obs.held, obs.now)
         if self.state is State.ESTOP:
             self._estop_tick(active, reset)
         else:
@@ -168,11 +156,11 @@ class SupervisorCore:
             self._gesture_tick(obs, odometry)
 
         command = self._make_command(obs)
-        if _reportable_change(self._reported, command):
-            self._reported = command
-            self._emit("command", **_command_data(command))
+        command_data = self._commands.report(command)
+        if command_data is not None:
+            self._emit("command", **command_data)
         causes = self.latched_causes + tuple(
-            r.name for r in active if not r.action.latches and r.name not in self._latched
+            r.name for r in active if not r.action.latches and r.name not in self._latches.latched
         )
         return StepResult(self.state, command, tuple(self._events), obs.speed_scale, causes)
 
@@ -189,52 +177,11 @@ class SupervisorCore:
             inside = self._zone.update(nearest, self.zones.protective_m, now)
         else:
             nearest, inside = None, self._zone.inside
-        warning, scale = zone_flags(nearest, inside, self.zones, "person_in_warning_zone" in self._active)
+        was_warning = "person_in_warning_zone" in self._latches.active
+        warning, scale = zone_flags(nearest, inside, self.zones, was_warning)
         return Observation(now, t, fresh, inputs.faults, held, nearest, inside, warning, scale)
 
-    # --- 2. rules and latches -------------------------------------------------------------
-
-    def _report_rules(self, active: tuple[Rule, ...]) -> None:
-        names = frozenset(r.name for r in active)
-        for rule in active:
-            if rule.name not in self._active:
-                self._emit("fault", cause=rule.name, severity=rule.action.name.lower())
-        for name in sorted(self._active - names, key=list(RULES_BY_NAME).index):
-            self._emit("fault_cleared", cause=name)
-        self._active = names
-
-    def _update_latches(self, active: tuple[Rule, ...], now: float) -> None:
-        names = {r.name for r in active}
-        for rule in active:
-            if rule.action.latches:
-                self._latched.setdefault(rule.name, now)
-                self._inactive_since.pop(rule.name, None)
-        auto_after = self.config.proximity.auto_clear_after_s
-        for name in list(self._latched):
-            rule = RULES_BY_NAME[name]
-            if rule.clear is not ClearClass.AUTO_AFTER_CLEAR_TIME or auto_after is None or name in names:
-                continue
-            since = self._inactive_since.setdefault(name, now)
-            if elapsed(since, now, auto_after):
-                del self._latched[name]
-                del self._inactive_since[name]
-                self._emit("latch_cleared", cause=name, by=Trigger.AUTO_CLEAR.value)
-
     # --- 3. e-stop and reset --------------------------------------------------------------
-
-    def _reset_request(self, inputs: TickInputs, obs: Observation) -> str | None:
-        """'request' or 'gesture' on the rising edge of a reset request, else None."""
-        edge = inputs.reset_requested and not self._reset_input
-        self._reset_input = inputs.reset_requested
-        if edge:
-            return "request"
-        held = obs.held
-        if held is None or held.action is not Action.RESET or not held.hold_elapsed(obs.now):
-            return None
-        if self._reset_gesture_since == held.since:  # one request per hold
-            return None
-        self._reset_gesture_since = held.since
-        return "gesture"
 
     def _estop_tick(self, active: tuple[Rule, ...], reset: str | None) -> None:
         if reset is not None:
@@ -243,10 +190,9 @@ class SupervisorCore:
                 self._emit("reset", source=reset, accepted=False, reason="active: " + ", ".join(blockers))
                 return
             self._emit("reset", source=reset, accepted=True, cleared=list(self.latched_causes))
-            self._latched.clear()
-            self._inactive_since.clear()
+            self._latches.clear()
             self._fire(Trigger.RESET, Trigger.RESET.value)
-        elif not self._latched:
+        elif not self._latches.latched:
             self._fire(Trigger.AUTO_CLEAR)
 
     # --- 4. gestures ----------------------------------------------------------------------
@@ -258,11 +204,11 @@ class SupervisorCore:
             self.state is State.IDLE
             and held is not None
             and self._navigable(held)
-            and held.since >= self._idle_since
+            and held.since >= self._motion.idle_since
         ):
-            self._candidate = held.gesture
+            self._motion.candidate = held.gesture
             self._model.candidate_action = held.action
-            self._confirm_since = now
+            self._motion.confirm_since = now
             self._fire(Trigger.GESTURE_SEEN)
         # timers that need the gesture to be *seen* run on capture time: a frozen frame confirms nothing
         seen_at = now if obs.evidence_t is None else min(now, obs.evidence_t)
@@ -283,13 +229,13 @@ class SupervisorCore:
         return binding.twist_for(held.direction) if isinstance(binding, PointingBinding) else None
 
     def _confirming_tick(self, held: Held | None, now: float, seen_at: float) -> None:
-        if held is None or (held.gesture is self._candidate and not self._navigable(held)):
+        if held is None or (held.gesture is self._motion.candidate and not self._navigable(held)):
             self._fire(Trigger.GESTURE_LOST)
-        elif held.gesture is not self._candidate:
+        elif held.gesture is not self._motion.candidate:
             self._fire(Trigger.GESTURE_CHANGED)
-        elif elapsed(self._confirm_since, seen_at, held.binding.hold_s):
-            self._motion_since = self._last_seen = now
-            self._twist, self._direction = (0.0, 0.0), None
+        elif elapsed(self._motion.confirm_since, seen_at, held.binding.hold_s):
+            self._motion.motion_since = self._motion.last_seen = now
+            self._motion.twist, self._motion.direction = (0.0, 0.0), None
             self._fire(Trigger.HOLD_ELAPSED)
 
     def _stop_gesture(self, held: Held | None, now: float) -> bool:
@@ -299,16 +245,16 @@ class SupervisorCore:
         ctl = self.config.control
         if self._stop_gesture(held, now):
             self._fire(Trigger.STOP_GESTURE)
-        elif elapsed(self._motion_since, now, ctl.max_duration_s):
+        elif elapsed(self._motion.motion_since, now, ctl.max_duration_s):
             self._fire(Trigger.MAX_DURATION)
-        elif held is not None and held.gesture is self._candidate:
+        elif held is not None and held.gesture is self._motion.candidate:
             twist = self._pointing_twist(held)
             if twist is not None:
-                self._last_seen = seen_at
-                self._twist, self._direction = (twist.linear, twist.angular), held.direction
+                self._motion.last_seen = seen_at
+                self._motion.twist, self._motion.direction = (twist.linear, twist.angular), held.direction
             else:  # pointing a disabled way: no motion that way, and the hold-to-run timer runs
-                self._twist, self._direction = (0.0, 0.0), held.direction
-        if self.state is State.EXECUTING and elapsed(self._last_seen, now, ctl.hand_lost_timeout_s):
+                self._motion.twist, self._motion.direction = (0.0, 0.0), held.direction
+        if self.state is State.EXECUTING and elapsed(self._motion.last_seen, now, ctl.hand_lost_timeout_s):
             self._fire(Trigger.HAND_LOST)
 
     def _home_tick(self, held: Held | None, now: float, odometry: Pose2D | None) -> None:
@@ -317,14 +263,14 @@ class SupervisorCore:
             self._fire(Trigger.STOP_GESTURE)
         elif odometry is None or self._start_pose is None:
             self._fire(Trigger.ODOMETRY_MISSING)
-        elif elapsed(self._motion_since, now, home.timeout_s):
+        elif elapsed(self._motion.motion_since, now, home.timeout_s):
             self._fire(Trigger.HOME_TIMEOUT)
         else:
             result = home_step(odometry, self._start_pose, home)
             if result.reached:
                 self._fire(Trigger.HOME_REACHED)
             else:
-                self._twist, self._direction = (result.linear, result.angular), None
+                self._motion.twist, self._motion.direction = (result.linear, result.angular), None
 
     # --- 5. command and events ------------------------------------------------------------
 
@@ -332,17 +278,17 @@ class SupervisorCore:
         state = self.state
         scale = obs.speed_scale
         if state is State.ESTOP:
-            worst = most_severe([RULES_BY_NAME[c] for c in self._latched])
+            worst = self._latches.worst()
             cause = worst.name if worst is not None else PROXIMITY_STOP.name
             action = worst.action.command if worst is not None else CommandAction.STOP
             return MotionCommand(action, speed_scale=scale, cause=cause)
         if state in (State.EXECUTING, State.HOME):
             ctl = self.config.control
-            linear = clamp(self._twist[0] * scale, ctl.max_linear_mps)
-            angular = clamp(self._twist[1] * scale, ctl.max_angular_radps)
+            linear = clamp(self._motion.twist[0] * scale, ctl.max_linear_mps)
+            angular = clamp(self._motion.twist[1] * scale, ctl.max_angular_radps)
             action = CommandAction.NAVIGATE if state is State.EXECUTING else CommandAction.HOME
-            return MotionCommand(action, linear, angular, self._direction, scale)
-        return MotionCommand(CommandAction.STOP, speed_scale=scale, cause=self._stop_cause)
+            return MotionCommand(action, linear, angular, self._motion.direction, scale)
+        return MotionCommand(CommandAction.STOP, speed_scale=scale, cause=self._motion.stop_cause)
 
     def _fire(self, trigger: Trigger, cause: str | None = None) -> None:
         source = self.state
@@ -353,9 +299,9 @@ class SupervisorCore:
         dest = self.state
         cause = cause or trigger.value
         if dest is State.IDLE:
-            self._idle_since = self._now
-            self._stop_cause = cause
-            self._candidate = None
+            self._motion.idle_since = self._now
+            self._motion.stop_cause = cause
+            self._motion.candidate = None
             self._model.candidate_action = None
         self._emit("transition", **{"from": source.value, "to": dest.value, "cause": cause})
 
@@ -366,42 +312,19 @@ class SupervisorCore:
 _STATES = {s.value: s for s in State}
 
 
+@dataclass(slots=True)
+class _Motion:
+    """What the gesture part of the machine remembers between ticks."""
+
+    idle_since: float = float("-inf")  # a gesture held since before idle began must be released first
+    confirm_since: float = 0.0  # confirming began
+    candidate: Gesture | None = None  # the gesture being confirmed or executed
+    motion_since: float = 0.0  # executing or homing began (max duration, home timeout)
+    last_seen: float = 0.0  # capture time the candidate was last seen pointing (hand lost)
+    twist: tuple[float, float] = (0.0, 0.0)  # (linear, angular) before the speed scale
+    direction: Direction | None = None
+    stop_cause: str = STARTUP.name  # why the machine last came to idle
+
+
 def _finite_pose(pose: Pose2D | None) -> bool:
     return pose is not None and math.isfinite(pose.x + pose.y + pose.theta)
-
-
-
-def _by_severity(latched: dict[str, float]) -> tuple[str, ...]:
-    order = list(RULES_BY_NAME)
-    return tuple(
-        sorted(latched, key=lambda name: (-RULES_BY_NAME[name].action, order.index(name)))
-    )
-
-
-# Smaller changes of a twist or speed scale are not worth an event (homing changes every tick).
-COMMAND_EVENT_RESOLUTION = 0.05
-
-
-def _reportable_change(old: MotionCommand | None, new: MotionCommand) -> bool:
-    if old is None or (old.action, old.direction, old.cause) != (new.action, new.direction, new.cause):
-        return True
-    if new.action not in (CommandAction.NAVIGATE, CommandAction.HOME):
-        return False
-    return any(
-        abs(a - b) > COMMAND_EVENT_RESOLUTION
-        for a, b in ((old.linear, new.linear), (old.angular, new.angular), (old.speed_scale, new.speed_scale))
-    )
-
-
-def _command_data(command: MotionCommand, digits: int = 4) -> dict[str, object]:
-    if command.action in (CommandAction.NAVIGATE, CommandAction.HOME):
-        data: dict[str, object] = {"action": command.action.value}
-        if command.direction is not None:
-            data["direction"] = command.direction.value
-        data.update(
-            linear=round(command.linear, digits) + 0.0,  # + 0.0: no -0.0 in the output
-            angular=round(command.angular, digits) + 0.0,
-            speed_scale=round(command.speed_scale, digits),
-        )
-        return data
-    return {"action": command.action.value, "cause": command.cause}
