@@ -47,6 +47,9 @@ logger = logging.getLogger(__name__)
 
 MAX_FRAMES_PER_READ = 2000  # a flooded bus must not starve the tick
 MAX_QUEUED_FRAME_AGE_S = 60.0  # older receive stamps than this are a clock jump, not a queue
+# wall minus monotonic may move this much between two reads before it counts as a step: NTP slews
+# far less; a preemption between the two clock reads can take a few ms
+MAX_WALL_CLOCK_DRIFT_S = 0.05
 _MOTION_STATES = frozenset({State.EXECUTING, State.HOME})
 _MOTION_ACTIONS = frozenset({CommandAction.NAVIGATE, CommandAction.HOME})
 
@@ -108,6 +111,7 @@ class DriveBus:
         *,
         taps: list[FrameTap] | None = None,
         wall_clock: Callable[[], float] = time.time,
+        monotonic_clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self._cfg = cfg
         self._bus = bus
@@ -120,6 +124,9 @@ class DriveBus:
         self._reset_filter = ResetRequestFilter(self._codec, cfg.reset_release_timeout_s)
         self.taps: list[FrameTap] = list(taps or [])
         self._wall_clock = wall_clock
+        self._monotonic_clock = monotonic_clock
+        self._wall_offset: float | None = None  # wall minus monotonic clock at the last read
+        self._stamps_suspect = False  # frames stamped before a wall-clock step may be queued
         self._bus_error: str | None = None
         self._reset_pending = False
         self._positions_changed = False
@@ -137,6 +144,7 @@ class DriveBus:
             "tx_errors": 0,
             "rx_errors": 0,
             "foreign_own_id": 0,
+            "wall_clock_steps": 0,
         }
 
     @classmethod
@@ -169,6 +177,7 @@ class DriveBus:
     # --- read -----------------------------------------------------------------------------
     def read(self, now: float) -> DriveFeedback:
         """Drain the receive queue and conclude (tick path: never blocks, never raises)."""
+        self._watch_wall_clock()
         for _ in range(MAX_FRAMES_PER_READ):
             try:
                 msg = self._bus.recv(timeout=0.0)
@@ -176,6 +185,7 @@ class DriveBus:
                 self._note_bus_error("rx_errors", f"receive failed: {exc}")
                 break
             if msg is None:
+                self._stamps_suspect = False  # drained: whatever was stamped before a step is read
                 break
             self.counters["rx"] += 1
             self._tap(msg)
@@ -210,7 +220,10 @@ class DriveBus:
         cob_id = msg.arbitration_id
         data = bytes(msg.data)
         if cob_id == self._codec.reset_id:
-            verdict = self._reset_filter.offer(cob_id, data, self._received_at(msg, now))
+            received_at = self._received_at(msg, now)
+            known = received_at is not None
+            at = received_at if received_at is not None else now
+            verdict = self._reset_filter.offer(cob_id, data, at, timing_known=known)
             if verdict == ResetVerdict.ACCEPTED:
                 logger.info("reset request accepted from panel id 0x%03X", cob_id)
                 self._reset_pending = True
@@ -316,18 +329,34 @@ class DriveBus:
         self._send(self._codec.encode_estop(EStopFields(cause, True, self._estop_counter)))
         self._estop_counter = (self._estop_counter + 1) % 256
 
-    def _received_at(self, msg: can.Message, now: float) -> float:
-        """When ``msg`` arrived, on the loop clock ``now`` runs on.
+    def _received_at(self, msg: can.Message, now: float) -> float | None:
+        """When ``msg`` arrived, on the loop clock ``now`` runs on; ``None`` when that is unknown.
 
         The kernel (and the virtual bus) stamp each frame on receipt with wall-clock time. Frames
         that waited in the socket queue through a loop stall keep their own spacing this way, so a
-        button held through the stall is not mistaken for a release and a new press. A missing or
-        implausible stamp (clock jump) falls back to ``now``.
+        button held through the stall is not mistaken for a release and a new press. A frame
+        without a stamp is taken to arrive ``now``. After a wall-clock step (an NTP correction)
+        the frames still queued carry stamps from before it: their age, measured on the stepped
+        clock, is wrong by the step, so they (and any implausible stamp) have no known arrival.
         """
         if msg.timestamp <= 0.0:
             return now
+        if self._stamps_suspect:
+            return None
         age = self._wall_clock() - msg.timestamp
-        return now - age if 0.0 <= age <= MAX_QUEUED_FRAME_AGE_S else now
+        return now - age if 0.0 <= age <= MAX_QUEUED_FRAME_AGE_S else None
+
+    def _watch_wall_clock(self) -> None:
+        """Notice a step of the wall clock (which stamps the frames) against the monotonic one."""
+        offset = self._wall_clock() - self._monotonic_clock()
+        previous, self._wall_offset = self._wall_offset, offset
+        if previous is not None and abs(offset - previous) > MAX_WALL_CLOCK_DRIFT_S:
+            self.counters["wall_clock_steps"] += 1
+            self._stamps_suspect = True
+            logger.warning(
+                "wall clock stepped by %+.3f s: queued frames are judged without their receive stamps",
+                offset - previous,
+            )
 
     def _send(self, frame: co.Frame) -> bool:
         msg = can.Message(

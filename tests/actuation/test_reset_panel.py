@@ -38,6 +38,17 @@ def test_a_panel_that_sends_only_while_pressed_is_released_by_timeout() -> None:
     assert _offer(f, 3, 1.0) is V.ACCEPTED  # 0.6 s without a pressed frame: a new press
 
 
+def test_only_a_measured_gap_releases_a_held_button() -> None:
+    f = _filter()
+    assert _offer(f, 1, 10.0) is V.ACCEPTED
+    # arrival unknown (stamped before a wall-clock step): the gap is not evidence of a release
+    frame = CODEC.encode_reset(ResetFields(True, 2))
+    assert f.offer(frame.arbitration_id, frame.data, 40.0, timing_known=False) is V.HELD
+    assert _offer(f, 3, 40.02) is V.HELD  # measured from the unknown frame's tick, not from 10.0
+    assert _offer(f, 4, 10.5) is V.HELD  # a stamp from the past does not run the filter's time back
+    assert _offer(f, 5, 40.6) is V.ACCEPTED  # a real 0.58 s gap (no frame after 40.02) still releases
+
+
 def test_wrong_id_bad_crc_and_malformed_frames_are_refused_and_change_nothing() -> None:
     f = _filter()
     assert _offer(f, 1, 0.0, frame_id=0x121) is V.WRONG_ID
