@@ -9,7 +9,9 @@ One :class:`ControlLoop` owns one core, one evidence source and one :class:`Driv
 4. ``drives.write(result, now)``: RPDOs, EStop and SupervisorHeartbeat of this tick;
 5. every observer's ``on_tick(record)``; each transition is logged once.
 
-Time comes from one :class:`Clock` at the edge (``MonotonicClock`` in the daemon, ``FakeClock``
+Each tick runs on its deadline at ``control.rate_hz``; after an overrun or a stall it runs on the
+real time and the missed ticks are counted in ``overruns``, never made up in a burst. Time comes
+from one :class:`Clock` at the edge (``MonotonicClock`` in the daemon, ``FakeClock``
 in tests and the demo), so the loop can be stepped tick by tick with :meth:`ControlLoop.tick`.
 
 Start-up: the evidence source is not polled until the drives report healthy (or
@@ -321,17 +323,9 @@ class ControlLoop:
         deadline = clock.now()
         try:
             while not self._stop.is_set() and (max_ticks is None or self.ticks < max_ticks):
+                deadline = self._catch_up(deadline, clock.now())
                 self.tick(deadline)
                 deadline += self.period_s
-                late = clock.now() - deadline
-                if late > self.period_s:  # overrun: skip the missed ticks instead of bursting
-                    skipped = int(late // self.period_s)
-                    self.overruns += skipped
-                    deadline += skipped * self.period_s
-                    now = clock.now()
-                    if now - self._last_overrun_log > 10.0:
-                        self._last_overrun_log = now
-                        logger.warning("control loop overrun: %d ticks skipped so far", self.overruns)
                 clock.sleep_until(deadline, self._stop)
         except Exception:
             logger.exception("unhandled error in the control loop: quick stop and e-stop frames out")
@@ -341,6 +335,27 @@ class ControlLoop:
         logger.info("control loop stopping (%s): quick stop frames out", self.exit_reason or "max ticks")
         self._final_stop(Cause.SHUTDOWN)
         return self._stop_exit_code
+
+    def _catch_up(self, deadline: float, now: float) -> float:
+        """The time the next tick runs on: its deadline, or the real time after an overrun.
+
+        A tick that overran, or a stall in between (SIGSTOP, the machine swapping), leaves the
+        deadline in the past. Ticking on it would judge what was queued meanwhile at a time long
+        gone: a heartbeat read in that tick is seconds old by the next one, and a fault first seen
+        in it has stood for seconds by the next, so its fault reset would follow at once. The
+        missed ticks are skipped and counted instead (never run in a burst), and the next tick
+        runs on the real time.
+        """
+        late = now - deadline
+        if late <= self.period_s:
+            return deadline
+        self.overruns += int(late // self.period_s)
+        if now - self._last_overrun_log > 10.0 or late > 1.0:
+            self._last_overrun_log = now
+            logger.warning(
+                "control loop overrun: %.3f s late, %d ticks skipped so far", late, self.overruns
+            )
+        return now
 
     def _final_stop(self, cause: Cause) -> None:
         try:
