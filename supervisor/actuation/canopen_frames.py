@@ -81,6 +81,10 @@ PDO_LAYOUTS: dict[Pdo, tuple[tuple[int, int, str], ...]] = {
     Pdo.TPDO2: ((0x6064, 0, "i"),),
 }
 
+#: COB-ID bases of RPDO1..4 in the predefined connection set: commands to a drive, which only the
+#: supervisor sends (it maps RPDO1; a frame on any of them from elsewhere is a foreign command)
+RPDO_COB_BASES = (0x200, 0x300, 0x400, 0x500)
+
 NMT_COB_ID = 0x000
 EMCY_COB_BASE = 0x080
 HEARTBEAT_COB_BASE = 0x700

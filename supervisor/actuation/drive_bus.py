@@ -13,7 +13,10 @@ Tick path, called from the control loop only (no threads, no notifier):
 Nothing here raises into the loop: a failed send or receive (``can.CanError``, ``OSError``
 such as ENETDOWN/ENOBUFS) is counted and reported as ``bus_error`` in the next
 :meth:`read`. A frame received on one of the supervisor's own transmit ids means another node
-uses our id: also ``bus_error``.
+uses our id: also ``bus_error``. That includes the drives' command ids (RPDO1..4 of both nodes):
+our own frames never come back to us (no ``receive_own_messages``), so any RPDO received for our
+drives is a command some other node sent them. CAN carries no sender identity: this detects
+such a node, it cannot stop the drives from obeying its frames.
 """
 
 from __future__ import annotations
@@ -245,7 +248,10 @@ class DriveBus:
         drive = self._by_node.get(node_id)
         if drive is None:
             return
-        if function == co.HEARTBEAT_COB_BASE:
+        if function in co.RPDO_COB_BASES:
+            self.counters["foreign_own_id"] += 1
+            self._note_bus_error(None, f"another node sends commands to node {node_id} on 0x{cob_id:03X}")
+        elif function == co.HEARTBEAT_COB_BASE:
             state = co.decode_heartbeat(data)
             if state is not None:
                 drive.on_heartbeat(state, now)

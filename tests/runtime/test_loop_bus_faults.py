@@ -6,6 +6,7 @@ import errno
 import random
 
 import can
+import pytest
 
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import Controlword
@@ -161,5 +162,43 @@ def test_can_fuzz_causes_no_motion_no_crash_no_reset() -> None:
             )
         assert all(sim.velocity == 0.0 for sim in h.sims)
         assert h.loop.ticks == 210
+    finally:
+        h.close()
+
+
+@pytest.mark.parametrize("rpdo_base", [0x200, 0x300, 0x400, 0x500])  # RPDO1..4 (CiA 301)
+def test_a_foreign_command_to_our_drives_is_a_bus_error_in_the_tick_that_reads_it(rpdo_base: int) -> None:
+    # our own RPDOs never come back to our socket: whatever arrives on them, another node sent
+    h = build_harness(StaticSource())
+    try:
+        h.run_until(lambda r: not r.inputs.faults, max_ticks=50)  # booted latched, drives healthy
+        forged = co.encode_rpdo1(1, co.Rpdo1(int(Controlword.ENABLE_OPERATION), 2000)).data
+        for node in (h.cfg.can.left_node_id, h.cfg.can.right_node_id):
+            h.send_panel(co.Frame(rpdo_base + node, forged))
+            (rec,) = h.run_ticks(1)
+            assert Fault.BUS_ERROR in rec.inputs.faults, f"0x{rpdo_base + node:03X} not flagged"
+            assert f"0x{rpdo_base + node:03X}" in rec.feedback.fault_reasons[Fault.BUS_ERROR]
+        h.send_panel(co.Frame(rpdo_base + 5, forged))  # a node that is not one of our drives
+        (rec,) = h.run_ticks(1)
+        assert Fault.BUS_ERROR not in rec.inputs.faults
+        assert h.loop.drives.counters["foreign_own_id"] == 2
+    finally:
+        h.close()
+
+
+def test_a_foreign_command_while_moving_stops_the_robot_in_that_tick() -> None:
+    source = StaticSource()
+    h = build_harness(source)
+    try:
+        _healthy_and_reset(h, source)
+        source.hand = POINT_N
+        h.run_until(lambda r: r.result.state is State.EXECUTING)
+        h.run_ticks(10)
+        node = h.cfg.can.right_node_id
+        h.send_panel(co.encode_rpdo1(node, co.Rpdo1(int(Controlword.ENABLE_OPERATION), 2000)))
+        (rec,) = h.run_ticks(1)
+        assert rec.result.state is State.ESTOP and "bus_error" in rec.result.causes
+        sent = [p for t, p in h.rpdos(node, own=True) if t == rec.index]
+        assert sent == [co.Rpdo1(int(Controlword.QUICK_STOP), 0)]  # quick stop in the same tick
     finally:
         h.close()

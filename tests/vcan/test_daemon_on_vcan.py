@@ -434,3 +434,45 @@ def test_forged_reset_requests_are_refused(rig: Rig) -> None:
     rig.wait_heartbeat(
         lambda h: h.state == "idle", "idle after releasing and pressing again", since=pressed_at
     )
+
+
+def _forge_drive_commands(rig: Rig, node: int, seconds: float) -> float:
+    """Another node's power-up sequence plus a velocity on ``node``'s RPDO1; returns its start."""
+    from supervisor.actuation import canopen_frames as co
+    from supervisor.actuation.cia402 import Controlword
+
+    start = time.time()
+    words = (Controlword.SHUTDOWN, Controlword.SWITCH_ON, Controlword.ENABLE_OPERATION)
+    while time.time() < start + seconds:
+        for word in words:
+            frame = co.encode_rpdo1(node, co.Rpdo1(int(word), 2000))
+            rig.recorder.send(frame.arbitration_id, frame.data)
+        time.sleep(0.01)
+    return start
+
+
+def test_foreign_commands_on_a_drive_rpdo_are_a_bus_error_latched_or_not(rig: Rig) -> None:
+    from supervisor.actuation.supervisor_frames import Cause
+    from supervisor.core.types import Fault
+
+    rig.start_drives()
+    daemon = rig.start_daemon(rig.write_scenario([{"t": 0.0, **NO_HAND}], LONG))
+    rig.wait_heartbeat(lambda h: h.state == "estop" and not h.faults, "latched at boot, drives healthy")
+    node = rig.nodes[0]
+    # latched: already stopped, but the forger is reported at once, on the bus and in the log
+    forged_at = _forge_drive_commands(rig, node, 1.0)
+    beat = rig.wait_heartbeat(lambda h: Fault.BUS_ERROR in h.faults, "bus_error while latched", forged_at)
+    assert beat.value.state == "estop" and beat.value.latched
+    named = f"another node sends commands to node {node} on 0x{0x200 + node:03X}"
+    assert named in daemon.log(), daemon.tail()
+    for n in rig.nodes:  # the daemon itself never powered a drive meanwhile
+        assert all(r.value.target_velocity == 0 for r in rig.rpdos(n, since=forged_at)), f"node {n}"
+    # idle: the forger latches an e-stop that only a reset clears
+    rig.wait_heartbeat(lambda h: not h.faults, "no faults once the forger is quiet", since=time.time())
+    rig.press_reset()
+    idle = rig.wait_heartbeat(lambda h: h.state == "idle", "idle after a valid press")
+    forged_at = _forge_drive_commands(rig, rig.nodes[1], 0.5)
+    beat = rig.wait_heartbeat(lambda h: h.state == "estop", "e-stop after the foreign commands", forged_at)
+    assert beat.value.cause == Cause.BUS_ERROR, beat.value
+    assert all(b.value.state == "idle" for b in rig.heartbeats(since=idle.t) if b.t < forged_at)
+    _still_latched(rig, 2.0, "after the forger stopped")
