@@ -12,9 +12,20 @@ Policy:
 * **Otherwise quick stop, then disable.** A drive in *operation enabled* gets the quick-stop
   controlword; the statusword must leave *operation enabled* within
   ``quick_stop_confirm_timeout_s``; at standstill it gets *disable voltage*; it must be disabled
-  within ``stop_timeout_s``. Any miss is a ``drive_fault``.
+  within ``stop_timeout_s``. Any miss is a ``drive_fault``. The deadlines are judged over the
+  stop window, on every statusword received, not on the one a tick happens to see: the window
+  closes only once the drive has reported no powered state (*operation enabled*, *quick stop
+  active*) for ``drive_feedback_timeout_s``, so a drive that flickers back to *operation enabled*
+  misses its deadline instead of restarting it.
+* **A drive that leaves operation enabled by itself** while it is commanded to stay there (it
+  confirmed *operation enabled* and still gets *enable operation*) is a ``drive_fault``, even for
+  one statusword between two ticks.
 * **Faults.** Statusword fault / fault reaction, an EMCY, an undefined statusword, the wrong
-  mode of operation while enabled, or a missed deadline: ``drive_fault``. No heartbeat within
+  mode of operation while enabled, or a missed deadline: ``drive_fault``. A missed deadline holds
+  until the stop window has closed with the drive in *switch on disabled*. An EMCY holds until
+  the statusword shows the fault is gone (it left *fault* for *switch on disabled*, or it is not
+  in *fault* after our fault reset): an EMCY "error reset" (0x0000) is no evidence, since any
+  node can send one. No heartbeat within
   ``drive_heartbeat_timeout_s``, a non-operational NMT state, or no statusword within
   ``drive_feedback_timeout_s``: ``drive_heartbeat_lost``. Nothing heard yet counts as lost.
 * **Fault reset only while latched.** A faulted drive gets a fault-reset edge at most every
@@ -34,6 +45,7 @@ from supervisor.config.can import CanConfig
 from supervisor.vocabulary import Fault
 
 _NEVER = float("-inf")
+_POWERED = frozenset({DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE})
 _TICK_EPS = 1e-6  # periods are multiples of the tick; sums of float ticks fall a hair short
 
 
@@ -77,7 +89,10 @@ class DriveController:
         self._tpdo2: Tpdo2 | None = None
         self._drive_state: DriveState | None = None
         self._emcy: Emcy | None = None
-        self._stopping_since: float | None = None
+        self._stopping_since: float | None = None  # the stop window (see the module docstring)
+        self._enabled_t = _NEVER  # the last statusword that said operation enabled
+        self._powered_t = _NEVER  # ... that said operation enabled or quick stop active
+        self._holding_enabled = False  # confirmed operation enabled and commanded to stay there
         self._enabling_since: float | None = None
         self._deadline_missed: str | None = None
         self._fault_reset_t = _NEVER
@@ -95,21 +110,26 @@ class DriveController:
         self._tpdo1_t = now
         self._tpdo1 = pdo
         previous = self._drive_state
-        self._drive_state = decode_statusword(pdo.statusword)
-        if self._fault_reset_pending_check and self._drive_state not in (DriveState.FAULT, None):
+        state = self._drive_state = decode_statusword(pdo.statusword)
+        if self._fault_reset_pending_check and state not in (DriveState.FAULT, None):
             # the drive took the fault reset: whatever its EMCY said is acknowledged
             self._emcy = None
             self._fault_reset_pending_check = False
-        if previous == DriveState.FAULT and self._drive_state == DriveState.SWITCH_ON_DISABLED:
+        if previous == DriveState.FAULT and state == DriveState.SWITCH_ON_DISABLED:
             self._emcy = None
-        if self._drive_state == DriveState.SWITCH_ON_DISABLED and self._enabling_since is None:
-            self._deadline_missed = None  # a missed deadline holds until the drive is safely unpowered
+        if state in _POWERED:
+            self._powered_t = now
+        if state == DriveState.OPERATION_ENABLED:
+            self._enabled_t = now
+        elif self._holding_enabled and self._deadline_missed is None:
+            self._deadline_missed = f"left operation enabled by itself (statusword {state})"
 
     def on_tpdo2(self, pdo: Tpdo2) -> None:
         self._tpdo2 = pdo
 
     def on_emcy(self, emcy: Emcy) -> None:
-        self._emcy = None if emcy.is_reset else emcy
+        if not emcy.is_reset:  # an error reset clears nothing: only the statusword does
+            self._emcy = emcy
 
     # --- conclusions ----------------------------------------------------------------------
     @property
@@ -192,7 +212,9 @@ class DriveController:
         state = self._drive_state
         if state == DriveState.OPERATION_ENABLED:
             self._enabling_since = None
+            self._holding_enabled = True
             return Controlword.ENABLE_OPERATION, target_velocity
+        self._holding_enabled = False
         if self._enabling_since is None:
             self._enabling_since = now
         elif now - self._enabling_since > self._cfg.enable_timeout_s and self._deadline_missed is None:
@@ -211,22 +233,28 @@ class DriveController:
     def _plan_stop(self, *, latched: bool, now: float) -> tuple[Controlword, int]:
         cfg = self._cfg
         self._enabling_since = None
+        self._holding_enabled = False
         state = self._drive_state
-        if state in (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE):
+        stopped = state not in _POWERED and now - self._powered_t >= cfg.drive_feedback_timeout_s
+        if not stopped:
             if self._stopping_since is None:
                 self._stopping_since = now
-            elapsed = now - self._stopping_since
             if self._deadline_missed is None:
-                if state == DriveState.OPERATION_ENABLED and elapsed > cfg.quick_stop_confirm_timeout_s:
+                if self._enabled_t - self._stopping_since > cfg.quick_stop_confirm_timeout_s:
                     self._deadline_missed = (
                         f"quick stop not confirmed within {cfg.quick_stop_confirm_timeout_s}s"
+                        + ("" if state == DriveState.OPERATION_ENABLED else " (operation enabled again)")
                     )
-                elif elapsed > cfg.stop_timeout_s:
+                elif self._powered_t - self._stopping_since > cfg.stop_timeout_s:
                     self._deadline_missed = f"not at standstill within {cfg.stop_timeout_s}s"
             if state == DriveState.QUICK_STOP_ACTIVE and self._at_standstill():
                 return Controlword.DISABLE_VOLTAGE, 0  # transition 12: stopped, now remove power
-            return Controlword.QUICK_STOP, 0
-        self._stopping_since = None
+            if state in _POWERED:
+                return Controlword.QUICK_STOP, 0
+        else:
+            self._stopping_since = None
+            if state == DriveState.SWITCH_ON_DISABLED:
+                self._deadline_missed = None  # a missed deadline holds until the drive is safely off
         if (
             latched
             and self._faulted_since is not None

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from supervisor.actuation.canopen_frames import Emcy, NmtState, Tpdo1
 from supervisor.actuation.cia402 import Controlword, DriveState, encode_statusword
 from supervisor.actuation.drive_control import DriveController
@@ -105,8 +107,7 @@ def test_fault_bit_emcy_undefined_statusword_and_wrong_mode_are_drive_faults() -
     _alive(d, 0.0, DriveState.SWITCH_ON_DISABLED)
     d.on_emcy(Emcy(1, 0x2310, 1))
     assert "EMCY 0x2310" in d.faults(0.0)[Fault.DRIVE_FAULT]
-    d.on_emcy(Emcy(1, 0x0000, 0))
-    assert d.faults(0.0) == {}
+    d = DriveController(1, CFG)
     d.on_heartbeat(NmtState.OPERATIONAL, 0.0)
     d.on_tpdo1(Tpdo1(0x0001, 0), 0.0)  # ready bit without switch-on-disabled: no CiA 402 state
     assert "undefined statusword 0x0001" in d.faults(0.0)[Fault.DRIVE_FAULT]
@@ -156,3 +157,77 @@ def test_motion_wanted_again_during_a_quick_stop_finishes_the_stop_first() -> No
     assert (plan.controlword, plan.target_velocity) == (CW.DISABLE_VOLTAGE, 0)  # then power up again
     _alive(d, 0.04, DriveState.SWITCH_ON_DISABLED)
     assert d.plan(want_motion=True, target_velocity=9000, latched=False, now=0.04).controlword is CW.SHUTDOWN
+
+
+def _flicker_while_stopping(d: DriveController, seconds: float, tpdos_per_tick: int) -> list[float]:
+    """The drive alternates 'operation enabled' / 'switch on disabled' while being stopped.
+
+    ``tpdos_per_tick`` 1: one statusword a tick, alternating; 2: both within every tick (the tick
+    itself only ever sees 'switch on disabled'). Returns the times drive_fault was active.
+    """
+    faulted, t, k = [], 0.0, 0
+    while t < seconds:
+        states = (
+            [DriveState.OPERATION_ENABLED, DriveState.SWITCH_ON_DISABLED]
+            if tpdos_per_tick == 2
+            else [DriveState.OPERATION_ENABLED if k % 2 == 0 else DriveState.SWITCH_ON_DISABLED]
+        )
+        for state in states:
+            _alive(d, t, state)
+        if Fault.DRIVE_FAULT in d.faults(t):
+            faulted.append(t)
+        d.plan(want_motion=False, target_velocity=0, latched=True, now=t)
+        t, k = t + 0.02, k + 1
+    return faulted
+
+
+@pytest.mark.parametrize("tpdos_per_tick", [1, 2])
+def test_a_statusword_flickering_between_enabled_and_disabled_is_a_drive_fault(tpdos_per_tick: int) -> None:
+    d = DriveController(1, CFG)
+    faulted = _flicker_while_stopping(d, 3.0, tpdos_per_tick)
+    assert faulted, "a drive that keeps re-enabling itself while stopped raised no drive_fault"
+    # judged over the stop window: raised soon after the confirm timeout and held while it flickers
+    assert faulted[0] <= CFG.quick_stop_confirm_timeout_s + 0.1
+    assert faulted == pytest.approx([k * 0.02 for k in range(round(faulted[0] / 0.02), 150)])
+    assert "quick stop not confirmed" in d.faults(3.0)[Fault.DRIVE_FAULT]
+    # once it stays disabled for drive_feedback_timeout_s the fault clears (an operator may reset)
+    t = 3.0
+    while t < 3.0 + CFG.drive_feedback_timeout_s + 0.1:
+        _alive(d, t, DriveState.SWITCH_ON_DISABLED)
+        d.plan(want_motion=False, target_velocity=0, latched=True, now=t)
+        t += 0.02
+    assert d.faults(t) == {}
+
+
+def test_a_drive_that_leaves_operation_enabled_by_itself_while_driving_is_a_drive_fault() -> None:
+    d = DriveController(1, CFG)
+    _alive(d, 0.0, DriveState.OPERATION_ENABLED)
+    assert d.plan(want_motion=True, target_velocity=1000, latched=False, now=0.0).target_velocity == 1000
+    # one statusword of 'switch on disabled' between two of 'operation enabled', within one tick
+    _alive(d, 0.02, DriveState.SWITCH_ON_DISABLED)
+    _alive(d, 0.02, DriveState.OPERATION_ENABLED)
+    assert "left operation enabled" in d.faults(0.02)[Fault.DRIVE_FAULT]
+
+
+def test_an_emcy_error_reset_alone_never_clears_a_fault() -> None:
+    # a forged EMCY 0x0000 (or a drive's own, sent before its statusword agrees) is no evidence
+    d = DriveController(1, CFG)
+    _alive(d, 0.0, DriveState.SWITCH_ON_DISABLED)
+    d.on_emcy(Emcy(1, 0x8130, 1))
+    d.on_emcy(Emcy(1, 0x0000, 0))
+    assert "EMCY 0x8130" in d.faults(0.0)[Fault.DRIVE_FAULT]
+    t = 0.0
+    while True:  # latched: the fault reset comes after fault_reset_retry_s, as for any fault
+        _alive(d, t, DriveState.SWITCH_ON_DISABLED)
+        assert Fault.DRIVE_FAULT in d.faults(t), f"cleared at {t} before any fault reset"
+        if d.plan(want_motion=False, target_velocity=0, latched=True, now=t).controlword is CW.FAULT_RESET:
+            break
+        t += 0.02
+    assert t >= CFG.fault_reset_retry_s - 1e-6
+    t += 0.02
+    _alive(d, t, DriveState.SWITCH_ON_DISABLED)  # the statusword after the fault reset: the evidence
+    assert d.faults(t) == {}
+    # a drive in fault stays faulted whatever EMCY says, until its statusword leaves fault
+    _alive(d, t, DriveState.FAULT)
+    d.on_emcy(Emcy(1, 0x0000, 0))
+    assert "statusword fault" in d.faults(t)[Fault.DRIVE_FAULT]

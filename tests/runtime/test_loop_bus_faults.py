@@ -202,3 +202,31 @@ def test_a_foreign_command_while_moving_stops_the_robot_in_that_tick() -> None:
         assert sent == [co.Rpdo1(int(Controlword.QUICK_STOP), 0)]  # quick stop in the same tick
     finally:
         h.close()
+
+
+def test_a_forged_emcy_error_reset_neither_clears_a_fault_nor_lets_a_reset_through() -> None:
+    # the EMCY error stands for a genuine one that left the statusword alone (an EMCY-only fault)
+    h = build_harness(StaticSource())
+    try:
+        h.run_until(lambda r: not r.inputs.faults, max_ticks=50)  # booted latched, drives healthy
+        node = h.cfg.can.left_node_id
+        h.send_panel(co.encode_emcy(co.Emcy(node, 0x3210, 0x05)))  # DC link over-voltage
+        (rec,) = h.run_ticks(1)
+        assert Fault.DRIVE_FAULT in rec.inputs.faults
+        h.send_panel(co.encode_emcy(co.Emcy(node, 0x0000, 0x00)))  # the forger's "error reset"
+        h.send_panel(_reset_frame(h, 1))  # and a valid press right behind it
+        for rec in h.run_ticks(5):
+            assert Fault.DRIVE_FAULT in rec.inputs.faults
+            assert rec.result.state is State.ESTOP
+        assert any(r.feedback.reset_requested for r in h.records[-5:])  # the press itself was valid
+        # the statusword's evidence clears it: the drive is not in fault after our fault reset
+        cleared = h.run_until(lambda r: not r.inputs.faults, max_ticks=100)
+        resets = [t for t, p in h.rpdos(node, own=True) if p.controlword == Controlword.FAULT_RESET]
+        assert resets and resets[0] < cleared.index
+        assert cleared.result.state is State.ESTOP  # and still latched until a new press
+        h.send_panel(_reset_frame(h, 2, pressed=False))
+        h.send_panel(_reset_frame(h, 3))
+        (rec,) = h.run_ticks(1)
+        assert rec.result.state is State.IDLE
+    finally:
+        h.close()
