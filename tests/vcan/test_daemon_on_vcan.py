@@ -476,3 +476,25 @@ def test_foreign_commands_on_a_drive_rpdo_are_a_bus_error_latched_or_not(rig: Ri
     assert beat.value.cause == Cause.BUS_ERROR, beat.value
     assert all(b.value.state == "idle" for b in rig.heartbeats(since=idle.t) if b.t < forged_at)
     _still_latched(rig, 2.0, "after the forger stopped")
+
+
+def test_a_forged_emcy_error_reset_does_not_let_a_reset_through(rig: Rig) -> None:
+    from supervisor.actuation import canopen_frames as co
+    from supervisor.core.types import Fault
+
+    rig.start_drives()
+    rig.start_daemon(rig.write_scenario([{"t": 0.0, **NO_HAND}], LONG))
+    rig.wait_heartbeat(lambda h: h.state == "estop" and not h.faults, "latched at boot, drives healthy")
+    node = rig.nodes[0]
+    forged_at = time.time()
+    for code, register in ((0x3210, 0x05), (0x0000, 0x00)):  # an EMCY error, then its "reset"
+        frame = co.encode_emcy(co.Emcy(node, code, register))
+        rig.recorder.send(frame.arbitration_id, frame.data)
+    rig.press_reset()  # a valid press right behind the forged reset
+    rig.wait_heartbeat(lambda h: Fault.DRIVE_FAULT in h.faults, "drive_fault from the EMCY", forged_at)
+    _still_latched(rig, 1.0, "after the forged EMCY reset and a press")
+    # the drive's statusword after the fault reset clears it; then a new press resets
+    rig.wait_heartbeat(lambda h: not h.faults, "fault cleared by the statusword", since=time.time())
+    pressed_at = time.time()
+    rig.press_reset()
+    rig.wait_heartbeat(lambda h: h.state == "idle", "idle after a press with no fault", since=pressed_at)
