@@ -180,7 +180,7 @@ can:
   supervisor_heartbeat_period_s: 0.05  # SupervisorHeartbeat period (drives stop after 200 ms without)
   estop_repeat_period_s: 0.1       # EStop frame repeated at this period while latched
   drive_heartbeat_timeout_s: 0.35  # drive heartbeat older than this: drive_heartbeat_lost
-  drive_feedback_timeout_s: 0.2    # statusword TPDO older than this: drive_heartbeat_lost
+  drive_feedback_timeout_s: 0.2    # statusword older than this: drive_heartbeat_lost; a stop ends after this long unpowered
   quick_stop_confirm_timeout_s: 0.1  # statusword must leave "operation enabled" this fast: else drive_fault
   stop_timeout_s: 2.0              # quick-stopped drive at standstill and disabled within this: else drive_fault
   enable_timeout_s: 0.5            # power-up (shutdown, switch on, enable) within this: else drive_fault

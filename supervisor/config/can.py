@@ -104,7 +104,8 @@ class CanConfig(StrictModel):
         ge=0.02,
         le=10.0,
         description="A drive whose statusword TPDO is older than this cannot confirm anything "
-        "(drive_heartbeat_lost).",
+        "(drive_heartbeat_lost); a stop is over once no statusword said 'operation enabled' or "
+        "'quick stop active' for this long (a drive flickering back is judged in the same stop).",
     )
     quick_stop_confirm_timeout_s: float = Field(
         default=0.1,
