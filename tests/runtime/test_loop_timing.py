@@ -13,8 +13,8 @@ import threading
 from collections.abc import Callable
 
 from supervisor.actuation.cia402 import Controlword
-from supervisor.core.types import Fault
 from supervisor.runtime.control_loop import FakeClock, TickRecord
+from supervisor.vocabulary import Fault
 
 from .harness import StaticSource, build_harness
 

@@ -453,7 +453,7 @@ def _forge_drive_commands(rig: Rig, node: int, seconds: float) -> float:
 
 def test_foreign_commands_on_a_drive_rpdo_are_a_bus_error_latched_or_not(rig: Rig) -> None:
     from supervisor.actuation.supervisor_frames import Cause
-    from supervisor.core.types import Fault
+    from supervisor.vocabulary import Fault
 
     rig.start_drives()
     daemon = rig.start_daemon(rig.write_scenario([{"t": 0.0, **NO_HAND}], LONG))
@@ -480,7 +480,7 @@ def test_foreign_commands_on_a_drive_rpdo_are_a_bus_error_latched_or_not(rig: Ri
 
 def test_a_forged_emcy_error_reset_does_not_let_a_reset_through(rig: Rig) -> None:
     from supervisor.actuation import canopen_frames as co
-    from supervisor.core.types import Fault
+    from supervisor.vocabulary import Fault
 
     rig.start_drives()
     rig.start_daemon(rig.write_scenario([{"t": 0.0, **NO_HAND}], LONG))
