@@ -227,3 +227,16 @@ daemon:
     level: info                    # debug | info | warning | error
     format: text                   # text | json (one line per event either way)
   status_interval_s: 0.2           # refresh of the status snapshot served on the socket
+
+# --- ros2 section: see supervisor/config/ros2.py ---
+# ROS 2 over DDS (optional extra: pip install -e '.[ros2]'; README "Fleet: ROS 2"). Off: nothing
+# DDS is loaded. On: gesture_commands, state, persons, diagnostics published under the namespace,
+# and one input, <namespace>/estop (std_msgs/Bool true latches remote_estop). A DDS failure is
+# logged and counted; it never stops or starts the robot. Changing it needs a restart.
+ros2:
+  enabled: false
+  domain_id: 0                     # ROS_DOMAIN_ID of the ROS 2 machines (0..232)
+  namespace: /                     # this robot's namespace, e.g. /robot1 (valid ROS 2 name, absolute)
+  interface: null                  # network interface for DDS (e.g. eth0; lo keeps it on the machine)
+  multicast: true                  # false: discovery by unicast to `peers` only
+  peers: []                        # discovery peers (addresses or host names) when multicast is off

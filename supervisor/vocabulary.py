@@ -174,6 +174,7 @@ class TickInputs:
     faults: frozenset[Fault] = frozenset()
     reset_requested: bool = False
     odometry: Pose2D | None = None
+    remote_estop: bool = False  # an e-stop request from the network (ROS 2 estop topic) this tick
 
 
 @dataclass(frozen=True, slots=True)

@@ -40,6 +40,7 @@ class Cause(IntEnum):
     SHUTDOWN = 10
     INTERNAL_ERROR = 11
     PERSON_IN_WARNING_ZONE = 12
+    REMOTE_ESTOP = 13
     OTHER = 255
 
     @classmethod

@@ -32,11 +32,14 @@ if TYPE_CHECKING:
 
     from hil.drive_sim import DriveSim
     from supervisor.actuation.frame_names import FrameDescriber
-    from supervisor.runtime.control_loop import Clock, TickRecord
+    from supervisor.config.schema import SupervisorConfig
+    from supervisor.runtime.control_loop import Clock, ControlLoop, TickRecord
+    from supervisor.runtime.ros2_bridge import Ros2Bridge
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "demo.yaml"
 VALUE_PRINT_GAP_S = 0.5
 POSE_PRINT_GAP_S = 1.0
+ROS2_WAIT_S = 5.0
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -54,6 +57,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--all-frames", action="store_true", help="print every frame (floods: 200+ per second)"
     )
     parser.add_argument("--verbose", action="store_true", help="also show the daemon's log lines (stderr)")
+    parser.add_argument(
+        "--ros2", action="store_true",
+        help="publish on ROS 2 topics (ros2: in the config; needs the [ros2] extra); real time, "
+        "runs on after the scenario until Ctrl-C",
+    )  # fmt: skip
     parser.set_defaults(func=run)
 
 
@@ -132,6 +140,53 @@ class SimStepper:
             sim.step(record.now)
 
 
+class Ros2Printer:
+    """Loop observer (demo --ros2): says how fast a remote e-stop was latched, and when the scenario ended."""
+
+    def __init__(self, bridge: Ros2Bridge) -> None:
+        self._bridge = bridge
+        self._finished = False
+
+    def on_tick(self, record: TickRecord) -> None:
+        latch = self._bridge.last_estop_latch
+        if record.inputs.remote_estop and latch is not None and latch.tick == record.index:
+            print(f"ros2 < remote e-stop latched by tick {latch.tick} ({latch.ticks_in_between} tick(s) in "
+                  f"between, {latch.delay_s * 1000:.1f} ms after it arrived)", flush=True)  # fmt: skip
+        if record.sample.finished and not self._finished:
+            self._finished = True
+            print("scenario finished; still publishing on ROS 2 (Ctrl-C ends)", flush=True)
+
+
+def _start_ros2(cfg: SupervisorConfig, loop: ControlLoop) -> Ros2Bridge | None:
+    from supervisor.ros2.topics import PUBLISHED, ros_topic  # noqa: PLC0415
+    from supervisor.runtime.ros2_bridge import Ros2Bridge  # noqa: PLC0415
+
+    ros2 = cfg.ros2
+    ns = ros2.namespace
+
+    def echo(topic: str, text: str) -> None:
+        print(f"ros2 > {ros_topic(ns, topic)} {text!r}", flush=True)
+
+    bridge = Ros2Bridge(cfg, echo=echo)
+    bridge.attach(loop)
+    loop.observers.append(Ros2Printer(bridge))
+    if not bridge.start():
+        print("demo --ros2: DDS could not be started (see the error above)", file=sys.stderr)
+        return None
+    print(f"ros2: domain {ros2.domain_id}, interface {ros2.interface or 'default'}, topics "
+          + ", ".join(f"{ros_topic(ns, t.name)} [{t.ros_type}]" for t in PUBLISHED)
+          + f"; subscribed {ros_topic(ns, 'estop')} [std_msgs/msg/Bool]")  # fmt: skip
+    print(f"  look: ros2 topic echo {ros_topic(ns, 'gesture_commands')} std_msgs/msg/String "
+          f"(ROS_DOMAIN_ID={ros2.domain_id}), or build/fastdds-probe --domain {ros2.domain_id} "
+          f"--namespace {ns}", flush=True)  # fmt: skip
+    # volatile topics reach only those already matched: give a subscriber started first the chance
+    print(f"  waiting up to {ROS2_WAIT_S:.0f} s for a subscriber to {ros_topic(ns, 'gesture_commands')} ...",
+          flush=True)  # fmt: skip
+    found = bridge.wait_for_subscriber(ROS2_WAIT_S)
+    print(f"  {'subscriber matched' if found else 'no subscriber yet'}; starting the scenario", flush=True)
+    return bridge
+
+
 def run(args: argparse.Namespace) -> int:
     import can  # noqa: PLC0415
 
@@ -161,8 +216,16 @@ def run(args: argparse.Namespace) -> int:
     logging.getLogger("transitions").setLevel(logging.WARNING)
     channel = f"gesture-demo-{os.getpid()}"
     cfg = with_can_overrides(cfg, interface="virtual", channel=channel)
+    if args.ros2:
+        from supervisor.runtime.ros2_bridge import dds_available  # noqa: PLC0415
+
+        if not dds_available():
+            print("demo --ros2 needs the [ros2] extra: .venv/bin/pip install -c constraints.txt -e '.[ros2]'",
+                  file=sys.stderr)  # fmt: skip
+            return 2
+        cfg = cfg.model_copy(update={"ros2": cfg.ros2.model_copy(update={"enabled": True})})
     codec = load_codec(cfg.can)
-    clock: Clock = MonotonicClock() if args.real_time else FakeClock()
+    clock: Clock = MonotonicClock() if args.real_time or args.ros2 else FakeClock()
     describer = FrameDescriber(codec, {cfg.can.left_node_id: "left", cfg.can.right_node_id: "right"})
     printer = DemoPrinter(describer, clock, all_frames=args.all_frames)
     sims = [
@@ -174,17 +237,24 @@ def run(args: argparse.Namespace) -> int:
         for node in (cfg.can.left_node_id, cfg.can.right_node_id)
     ]
     drives = DriveBus(cfg.can, can.Bus(interface="virtual", channel=channel), codec, taps=[printer])
-    loop = ControlLoop(cfg, source, drives, clock=clock, observers=[SimStepper(sims), printer])
+    loop = ControlLoop(cfg, source, drives, clock=clock, observers=[SimStepper(sims), printer],
+                       stop_when_source_finished=not args.ros2)  # fmt: skip
+    bridge = _start_ros2(cfg, loop) if args.ros2 else None
+    if args.ros2 and bridge is None:
+        loop.close()
+        return 1
     print(
         f"gesture-supervisor demo: {args.scenario.name} ({scenario.duration:.1f} s) "
         f"at {cfg.control.rate_hz:.0f} Hz "
         f"on virtual CAN, drives node {cfg.can.left_node_id} (left) and {cfg.can.right_node_id} (right), "
-        f"{'real time' if args.real_time else 'simulated time'}"
+        f"{'real time' if args.real_time or args.ros2 else 'simulated time'}"
     )
     wall_start = time.monotonic()
     try:
         code = loop.run()
     finally:
+        if bridge is not None:
+            bridge.stop()
         loop.close()
         for sim in sims:
             sim.bus.shutdown()

@@ -177,6 +177,14 @@ def run(args: argparse.Namespace) -> int:
         loop.observers.append(recorder)
     if services is not None:
         services.attach(loop)
+    bridge = None
+    if cfg.ros2.enabled:  # DDS is imported only here; a failure to start is logged, the robot runs on
+        from supervisor.runtime.ros2_bridge import Ros2Bridge  # noqa: PLC0415
+
+        journal = services.journal if services is not None else None
+        bridge = Ros2Bridge(cfg, journal_health=journal.health if journal is not None else None)
+        bridge.attach(loop)
+        bridge.start()
     log.info(
         "control loop at %.0f Hz on %s %s, source %s; latched until the drives are healthy and reset",
         cfg.control.rate_hz, cfg.can.interface, cfg.can.channel, args.source,
@@ -185,6 +193,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         code = loop.run()
     finally:
+        if bridge is not None:
+            bridge.stop()
         if services is not None:
             services.stop(loop, code)
         if recorder is not None:

@@ -11,6 +11,7 @@ from supervisor.config.daemon import DaemonConfig
 from supervisor.config.gestures import GesturesConfig, Twist
 from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig, ZoneMode
+from supervisor.config.ros2 import Ros2Config
 
 
 class SupervisorConfig(StrictModel):
@@ -22,6 +23,7 @@ class SupervisorConfig(StrictModel):
     perception: PerceptionConfig = Field(default_factory=PerceptionConfig)
     can: CanConfig = Field(default_factory=CanConfig)
     daemon: DaemonConfig = Field(default_factory=DaemonConfig)
+    ros2: Ros2Config = Field(default_factory=Ros2Config)
 
 
 def cross_section_errors(cfg: SupervisorConfig) -> list[tuple[tuple[str, ...], str]]:

@@ -179,7 +179,9 @@ class SupervisorCore:
             nearest, inside = None, self._zone.inside
         was_warning = "person_in_warning_zone" in self._latches.active
         warning, scale = zone_flags(nearest, inside, self.zones, was_warning)
-        return Observation(now, t, fresh, inputs.faults, held, nearest, inside, warning, scale)
+        return Observation(
+            now, t, fresh, inputs.faults, held, nearest, inside, warning, scale, inputs.remote_estop is True
+        )
 
     # --- 3. e-stop and reset --------------------------------------------------------------
 

@@ -130,6 +130,7 @@ class Observation:
     in_protective_zone: bool  # inside now, or lost from view inside
     in_warning_zone: bool
     speed_scale: float  # 1.0 clear .. min_speed_scale at the protective distance, 0 inside
+    remote_estop: bool = False  # TickInputs.remote_estop
 
     @property
     def estop_gesture(self) -> bool:

@@ -64,6 +64,8 @@ def _fault(fault: Fault) -> Callable[[Observation], bool]:
 RULES: tuple[Rule, ...] = (
     Rule("estop_gesture", lambda o: o.estop_gesture, Severity.ESTOP, ClearClass.ON_RESET,
          "A gesture mapped to estop is held for its hold time."),
+    Rule("remote_estop", lambda o: o.remote_estop, Severity.ESTOP, ClearClass.ON_RESET,
+         "An e-stop request from the network (ROS 2 <namespace>/estop, std_msgs/Bool true)."),
     Rule("drive_fault", _fault(Fault.DRIVE_FAULT), Severity.ESTOP, ClearClass.ON_RESET,
          "A drive reports a fault (EMCY or statusword fault bit)."),
     Rule("drive_heartbeat_lost", _fault(Fault.DRIVE_HEARTBEAT_LOST), Severity.ESTOP, ClearClass.ON_RESET,

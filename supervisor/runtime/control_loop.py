@@ -25,8 +25,9 @@ ends with exit code 1.
 
 Hooks for the daemon services (systemd notify, control socket, metrics, journal): ``observers``
 (called in the loop thread after every tick), :meth:`request_reset` (an operator reset, same
-conditions as any reset), :meth:`call_at_safe_point` / :meth:`request_config` (run something in
-the loop thread when the core is idle or latched, e.g. swap the config). The request methods are
+conditions as any reset), :meth:`request_remote_estop` (``TickInputs.remote_estop`` for the next
+tick), :meth:`call_at_safe_point` / :meth:`request_config` (run something in the loop thread
+when the core is idle or latched, e.g. swap the config). The request methods are
 thread-safe.
 """
 
@@ -156,6 +157,7 @@ class ControlLoop:
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._reset_injected = False
+        self._remote_estop_injected = False
         self._safe_point_calls: list[Callable[[ControlLoop], None]] = []
         self._first_tick_t: float | None = None
         self._source_started = False
@@ -176,6 +178,11 @@ class ControlLoop:
         """An operator reset for the next tick (the core applies the usual conditions)."""
         with self._lock:
             self._reset_injected = True
+
+    def request_remote_estop(self) -> None:
+        """A remote e-stop (ROS 2 ``estop``) for the next tick; the core latches ``remote_estop``."""
+        with self._lock:
+            self._remote_estop_injected = True
 
     def call_at_safe_point(self, fn: Callable[[ControlLoop], None]) -> None:
         """Run ``fn(loop)`` in the loop thread at the start of the first tick in idle or e-stop."""
@@ -220,6 +227,7 @@ class ControlLoop:
         t2 = time.perf_counter()
         with self._lock:
             injected, self._reset_injected = self._reset_injected, False
+            remote_estop, self._remote_estop_injected = self._remote_estop_injected, False
         inputs = TickInputs(
             evidence_t=sample.evidence_t,
             hand=sample.hand,
@@ -227,6 +235,7 @@ class ControlLoop:
             faults=sample.faults | feedback.faults,
             reset_requested=feedback.reset_requested or sample.reset_requested or injected,
             odometry=feedback.odometry,
+            remote_estop=remote_estop,
         )
         t3 = time.perf_counter()
         result = self.core.step(inputs, now)

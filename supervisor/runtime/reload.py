@@ -43,6 +43,7 @@ RESTART_ONLY_PREFIXES = (
     "daemon.journal.",
     "daemon.watchdog.",
     "daemon.log.format",
+    "ros2.",
 )
 
 

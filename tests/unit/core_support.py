@@ -62,7 +62,7 @@ class Driver:
         self.events: list[Event] = []
         self.last: StepResult | None = None
 
-    def tick(self, *, reset: bool = False, dt: float = DT) -> StepResult:
+    def tick(self, *, reset: bool = False, remote_estop: bool = False, dt: float = DT) -> StepResult:
         if self.fresh:
             self.evidence_t = self.t
         inputs = TickInputs(
@@ -72,6 +72,7 @@ class Driver:
             faults=frozenset(self.faults),
             reset_requested=reset,
             odometry=self.odometry,
+            remote_estop=remote_estop,
         )
         self.last = self.core.step(inputs, self.t)
         self.events.extend(self.last.events)
