@@ -20,7 +20,7 @@ import logging
 import os
 import sys
 import time
-from collections import Counter
+from collections import Counter, deque
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -28,6 +28,8 @@ from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError, SourceError
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     import can
 
     from hil.drive_sim import DriveSim
@@ -141,14 +143,25 @@ class SimStepper:
 
 
 class Ros2Printer:
-    """Loop observer (demo --ros2): says how fast a remote e-stop was latched, and when the scenario ended."""
+    """Loop observer (demo --ros2): what went out on gesture_commands, how fast a remote e-stop was
+    latched, the end of the scenario. Prints in the loop thread only, so lines never interleave."""
 
-    def __init__(self, bridge: Ros2Bridge) -> None:
-        self._bridge = bridge
+    def __init__(self, namespace: str) -> None:
+        from supervisor.ros2.topics import ros_topic  # noqa: PLC0415
+
+        self.bridge: Ros2Bridge | None = None
+        self._topic: Callable[[str], str] = lambda name: ros_topic(namespace, name)
+        self._published: deque[str] = deque(maxlen=100)
         self._finished = False
 
+    def echo(self, topic: str, text: str) -> None:
+        """The bridge's hook, called in its publisher thread."""
+        self._published.append(f"ros2 > {self._topic(topic)} {text!r}")
+
     def on_tick(self, record: TickRecord) -> None:
-        latch = self._bridge.last_estop_latch
+        while self._published:
+            print(self._published.popleft(), flush=True)
+        latch = self.bridge.last_estop_latch if self.bridge is not None else None
         if record.inputs.remote_estop and latch is not None and latch.tick == record.index:
             print(f"ros2 < remote e-stop latched by tick {latch.tick} ({latch.ticks_in_between} tick(s) in "
                   f"between, {latch.delay_s * 1000:.1f} ms after it arrived)", flush=True)  # fmt: skip
@@ -163,13 +176,10 @@ def _start_ros2(cfg: SupervisorConfig, loop: ControlLoop) -> Ros2Bridge | None:
 
     ros2 = cfg.ros2
     ns = ros2.namespace
-
-    def echo(topic: str, text: str) -> None:
-        print(f"ros2 > {ros_topic(ns, topic)} {text!r}", flush=True)
-
-    bridge = Ros2Bridge(cfg, echo=echo)
+    printer = Ros2Printer(ns)
+    bridge = printer.bridge = Ros2Bridge(cfg, echo=printer.echo)
     bridge.attach(loop)
-    loop.observers.append(Ros2Printer(bridge))
+    loop.observers.append(printer)
     if not bridge.start():
         print("demo --ros2: DDS could not be started (see the error above)", file=sys.stderr)
         return None
