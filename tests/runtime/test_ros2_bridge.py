@@ -115,6 +115,7 @@ def test_a_remote_estop_from_another_thread_latches_in_the_next_tick() -> None:
         (record,) = h.run_ticks(1)
         assert record.inputs.remote_estop
         assert (record.result.state, record.result.command.cause) == (State.ESTOP, "remote_estop")
+        assert h.cfg.can.estop_frame_id in {f.arbitration_id for f in h.tx if f.tick == record.index}
         latch = bridge.last_estop_latch
         assert latch is not None and (latch.tick, latch.ticks_in_between) == (record.index, 0)
         assert bridge.stats()["remote_estops"] == 1
