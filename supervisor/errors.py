@@ -11,7 +11,9 @@
      ├── BusError                    the CAN bus edge
      │    └── BusOpenError           the configured interface/channel cannot be opened
      ├── DaemonStartError            a daemon service (control socket, metrics) cannot start
-     └── ControlSocketError          the control socket cannot be created (daemon) or reached (client)
+     ├── ControlSocketError          the control socket cannot be created (daemon) or reached (client)
+     └── Ros2Error                   DDS refused the ros2 settings, or a sample could not be written
+                                     (logged and counted by the publisher; never a stop)
 
 These are setup-path errors: bad input or an unusable environment, reported as one line that
 names the file, device or model, with no traceback (exit 2 for bad input, 1 for the rest). The
@@ -69,3 +71,11 @@ class DaemonStartError(SupervisorError):
 
 class ControlSocketError(SupervisorError):
     """The control socket cannot be created (daemon side) or reached (client side)."""
+
+
+class Ros2Error(SupervisorError):
+    """Cyclone DDS refused the ``ros2`` settings, or a sample could not be written.
+
+    Raised by :mod:`supervisor.ros2.link` only; the ROS 2 bridge logs and counts it and the robot
+    runs on (DDS carries no safety function).
+    """

@@ -1,7 +1,7 @@
 """One Cyclone DDS participant: the four writers and the e-stop reader (the DDS edge).
 
 Not tick-path: :mod:`supervisor.runtime.ros2_bridge` calls the ``publish_*`` methods from its own
-thread. Every failure is a :class:`~supervisor.errors.Ros2Error`; the caller logs and counts it.
+thread. Every DDS failure is a :class:`~supervisor.errors.Ros2Error`; the caller logs and counts it.
 Remote e-stops arrive on Cyclone DDS's listener thread and go straight to ``on_estop``.
 """
 
@@ -20,6 +20,7 @@ from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
 from supervisor.config.ros2 import Ros2Config
+from supervisor.errors import Ros2Error
 from supervisor.ros2.cyclone_config import cyclone_config_xml
 from supervisor.ros2.messages import (
     Bool,
@@ -45,10 +46,6 @@ from supervisor.ros2.topics import (
 log = logging.getLogger(__name__)
 
 EstopCallback = Callable[[float], None]  # monotonic arrival time
-
-
-class Ros2Error(Exception):
-    """DDS could not be set up or a sample could not be written."""
 
 
 def _qos(spec: TopicQos) -> Qos:

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from supervisor.core.observation import nearest_distance
-from supervisor.vocabulary import Event, Fault, PersonEvidence, StepResult, TickInputs
-from supervisor.core.zones import ZoneDistances
+from supervisor.core.zones import ZoneDistances, zone_of
 from supervisor.ros2.topics import Diagnostic, DiagnosticLevel
+from supervisor.vocabulary import Event, Fault, PersonEvidence, StepResult, TickInputs
 
 if TYPE_CHECKING:
     from supervisor.actuation.drive_bus import DriveFeedback
@@ -88,9 +88,7 @@ def person_zone(person: PersonEvidence, zones: ZoneDistances) -> str:
     """``protective``, ``warning`` or ``clear``, judged as the core does (distance less one sigma)."""
     effective = nearest_distance((person,))
     assert effective is not None  # one person in, one distance out
-    if effective <= zones.protective_m:
-        return "protective"
-    return "warning" if effective < zones.warning_m else "clear"
+    return zone_of(effective, zones).value
 
 
 def persons_json(inputs: TickInputs, zones: ZoneDistances, now: float, wall_time: float) -> str:

@@ -15,10 +15,10 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.ros2 import Ros2Config
-from supervisor.vocabulary import Direction, Gesture, HandEvidence, State
 from supervisor.ros2.topics import Diagnostic
 from supervisor.runtime import ros2_bridge
 from supervisor.runtime.ros2_bridge import Ros2Bridge
+from supervisor.vocabulary import Direction, Gesture, HandEvidence, State
 
 from .harness import Harness, StaticSource, build_harness
 
