@@ -39,6 +39,7 @@ from typing import TYPE_CHECKING, Protocol, TypeVar
 from supervisor.config.ros2 import Ros2Config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.zones import separation_distances
+from supervisor.errors import Ros2Error
 from supervisor.ros2.topics import (
     DIAGNOSTICS,
     GESTURE_COMMANDS,
@@ -95,6 +96,8 @@ def dds_available() -> bool:
 
 
 def _cyclone_link(cfg: Ros2Config, on_estop: Callable[[float], None]) -> Ros2Link:
+    if not dds_available():
+        raise Ros2Error("ros2.enabled needs the [ros2] extra: pip install -c constraints.txt -e '.[ros2]'")
     from supervisor.ros2.link import DdsLink  # noqa: PLC0415 - DDS only when enabled
 
     return DdsLink(cfg, on_estop)
