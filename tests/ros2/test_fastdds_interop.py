@@ -9,7 +9,9 @@ by hand from the .msg files. Checked on the wire:
 * a remote e-stop (std_msgs/Bool true on <ns>/estop) sent while the robot homes is latched by
   the daemon within one tick, and shows in state and gesture_commands;
 * a subscriber that joins after the last state change still gets the current state (transient
-  local).
+  local);
+* ``run`` (the daemon with its journal) publishes state and diagnostics, and journals a remote
+  e-stop as a fault with cause remote_estop.
 
 Loopback only: both sides use only 127.0.0.1 (Cyclone: interface lo, multicast off, peer
 127.0.0.1; Fast DDS: UDPv4 on 127.0.0.1 only, no multicast, no shared memory), a domain id and
@@ -188,3 +190,48 @@ def test_fast_dds_sees_commands_and_late_state_and_its_estop_latches(probe: Path
     state = json.loads(first["data"])
     assert state["state"] == "estop"
     assert "remote_estop" in state["causes"] and state["command"]["action"] == "estop"
+
+
+def test_the_daemon_run_publishes_state_and_diagnostics_and_journals_a_remote_estop(
+    probe: Path, tmp_path: Path
+) -> None:
+    # `run` with its services (journal, socket) and no drives answering: it stays latched
+    domain = 100 + (os.getpid() + 50) % 100
+    namespace = f"/run_{os.getpid()}"
+    journal = tmp_path / "journal"
+    config = tmp_path / "run.yaml"
+    config.write_text(
+        f"ros2:\n  enabled: true\n  domain_id: {domain}\n  namespace: {namespace}\n"
+        "  interface: lo\n  multicast: false\n  peers: [127.0.0.1]\n"
+        f"daemon:\n  socket: {{path: {tmp_path / 'ctl.sock'}}}\n  metrics: {{enabled: false}}\n"
+        f"  journal: {{dir: {journal}, flush_interval_s: 0.1}}\n",
+        encoding="utf-8",
+    )
+    listener, lines = _start_probe(probe, domain, namespace, "--listen", "state,diagnostics",
+                                   "--seconds", "120")  # fmt: skip
+    daemon = subprocess.Popen(
+        [sys.executable, "-m", "supervisor", "run", "--config", str(config), "--source",
+         f"scenario:{REPO / 'config/scenarios/demo.yaml'}", "--interface", "virtual",
+         "--channel", "no-drives", "--startup-timeout", "0.5", "--linger"],
+        cwd=REPO, stdout=subprocess.DEVNULL, stderr=(tmp_path / "run.stderr").open("w"), text=True,
+    )  # fmt: skip
+    try:
+        diag = json.loads(lines.wait_for(_topic("diagnostics"), 60, "diagnostics")).get("data")
+        rows = {s["name"].removeprefix("gesture_supervisor: "): s for s in diag["status"]}
+        assert rows["journal"]["level"] == 0 and rows["journal"]["values"]["path"].startswith(str(journal))
+        assert rows["drive node 1"]["level"] == 2  # nobody answers on this bus
+        lines.wait_for(_topic("state", lambda d: json.loads(d)["state"] == "estop"), 30, "state estop")
+        assert listener.stdin is not None
+        listener.stdin.write("estop\n")
+        listener.stdin.flush()
+        lines.wait_for(_topic("state", lambda d: "remote_estop" in json.loads(d)["causes"]), 30,
+                       "state with cause remote_estop")  # fmt: skip
+        daemon.send_signal(signal.SIGTERM)
+        assert daemon.wait(30) == 0
+    finally:
+        for proc in (daemon, listener):
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(10)
+    records = [json.loads(x) for x in (journal / "journal.jsonl").read_text().splitlines()]
+    assert any(r["kind"] == "fault" and r.get("cause") == "remote_estop" for r in records)
