@@ -11,6 +11,11 @@ drives' odometry. It ends by itself with exit 0.
 By default time is simulated: one clock (``FakeClock``) jumps from tick to tick and the
 drives are stepped by the same clock after every tick, so the run is faster than real time
 and frame for frame what it would be in real time. ``--real-time`` runs on the wall clock.
+
+``--ros2`` also publishes on ROS 2 topics (``ros2:`` in the config, the ``[ros2]`` extra; see
+:mod:`supervisor.runtime.ros2_bridge`): in real time, after waiting up to 5 s for a subscriber,
+printing each gesture_commands message and each remote e-stop latch, and publishing on after the
+scenario until Ctrl-C, so that a person can look with ``ros2 topic echo`` or the Fast DDS probe.
 """
 
 from __future__ import annotations
@@ -252,6 +257,8 @@ def run(args: argparse.Namespace) -> int:
     bridge = _start_ros2(cfg, loop) if args.ros2 else None
     if args.ros2 and bridge is None:
         loop.close()
+        for sim in sims:
+            sim.bus.shutdown()
         return 1
     print(
         f"gesture-supervisor demo: {args.scenario.name} ({scenario.duration:.1f} s) "
