@@ -154,6 +154,7 @@ class EvidenceSample:
     evidence_t: float | None
     hand: HandEvidence | None = None
     persons: tuple[PersonEvidence, ...] = ()
+    persons_t: float | None = None  # capture time of the persons' frame; None: evidence_t
     faults: frozenset[Fault] = frozenset()
     reset_requested: bool = False  # scenario sources can script an operator reset
     finished: bool = False  # a finite source (file, scenario) has nothing more to give
@@ -165,12 +166,15 @@ class TickInputs:
 
     ``evidence_t`` is the capture time of the newest perception result (hand and persons); the
     core compares it with ``now`` to detect stale evidence, and ``None`` (nothing seen yet) counts
-    as stale. ``persons`` is every person in view at ``evidence_t``.
+    as stale. ``persons`` is every person in view at ``persons_t``: the capture time of the frame
+    the pose model last finished, which can be older than ``evidence_t`` when the pose cannot keep
+    up with the hands (``None``: the same as ``evidence_t``). Old persons are stale evidence too.
     """
 
     evidence_t: float | None = None
     hand: HandEvidence | None = None
     persons: tuple[PersonEvidence, ...] = ()
+    persons_t: float | None = None
     faults: frozenset[Fault] = frozenset()
     reset_requested: bool = False
     odometry: Pose2D | None = None

@@ -169,8 +169,15 @@ class SupervisorCore:
     def _observe(self, inputs: TickInputs, now: float, clock_ok: bool) -> Observation:
         ctl = self.config.control
         t = inputs.evidence_t
-        # evidence from the future means two clocks disagree: as untrustworthy as stale (NaN too)
-        fresh = clock_ok and t is not None and -ctl.period_s <= now - t <= ctl.evidence_stale_timeout_s
+        # persons from an earlier frame (the pose could not keep up) carry that frame's time: an
+        # old distance is stale evidence like an old hand, never "nobody there"
+        persons_t = t if inputs.persons_t is None else inputs.persons_t
+
+        def recent(seen_t: float | None) -> bool:
+            # from the future means two clocks disagree: as untrustworthy as stale (NaN too)
+            return seen_t is not None and -ctl.period_s <= now - seen_t <= ctl.evidence_stale_timeout_s
+
+        fresh = clock_ok and recent(t) and recent(persons_t)
         held = self._holds.update(inputs.hand if fresh else None, now)
         if fresh:
             nearest = nearest_distance(inputs.persons)

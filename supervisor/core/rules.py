@@ -77,7 +77,8 @@ RULES: tuple[Rule, ...] = (
     Rule("perception_error", _fault(Fault.PERCEPTION_ERROR), Severity.ESTOP, ClearClass.ON_RESET,
          "The perception pipeline (models) failed."),
     Rule("stale_evidence", lambda o: not o.evidence_fresh, Severity.ESTOP, ClearClass.ON_RESET,
-         "No evidence yet, or the newest is older than control.evidence_stale_timeout_s."),
+         "No evidence yet, or the newest hands or person distances are older than "
+         "control.evidence_stale_timeout_s."),
     Rule("startup", lambda o: False, Severity.ESTOP, ClearClass.ON_RESET,
          "The core boots latched; raised once by the constructor, never by a condition."),
     Rule("person_in_protective_zone", lambda o: o.in_protective_zone, Severity.STOP,

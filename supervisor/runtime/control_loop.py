@@ -232,6 +232,7 @@ class ControlLoop:
             evidence_t=sample.evidence_t,
             hand=sample.hand,
             persons=sample.persons,
+            persons_t=sample.persons_t,
             faults=sample.faults | feedback.faults,
             reset_requested=feedback.reset_requested or sample.reset_requested or injected,
             odometry=feedback.odometry,
