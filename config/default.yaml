@@ -147,6 +147,9 @@ perception:
     min_tracking_confidence: 0.5
     enabled: true                  # false: no person distances (nobody is ever seen!)
     num_poses: 4                   # every person counts, not only the operator
+    concurrent: true               # pose on its own thread, alongside the hands (README: Performance)
+    max_wait_s: 0.01               # wait this long after the hands for the same frame's pose, else
+                                   # use the newest finished one; its persons carry that frame's age
   landmark_filter:                 # constant-velocity Kalman filter per hand landmark
     image_accel_std: 4.0           # process noise, image widths / s^2 (a waving hand: ~4)
     image_measurement_std: 0.006   # image widths

@@ -126,6 +126,7 @@ def _records(
         read_image,
     )
     from supervisor.perception.landmarkers import RunMode  # noqa: PLC0415
+    from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S  # noqa: PLC0415
     from supervisor.perception.report import result_dict  # noqa: PLC0415
 
     if path.suffix.lower() in IMAGE_SUFFIXES:
@@ -142,7 +143,9 @@ def _records(
             if limit is not None and frames >= limit:
                 break
             frames += 1
-            found = result_dict(pipe.process(frame) if smoothed else pipe.observe(frame))
+            # every frame its own pose, as offline results should be (the daemon does not wait)
+            result = pipe.process(frame, pose_wait_s=WAIT_FOR_OWN_POSE_S) if smoothed else pipe.observe(frame)
+            found = result_dict(result)
             yield {"file": str(path), "frame": frame.index, "t": round(frame.t_capture, 3), **found}
     if frames == 0:
         raise SourceError(f"{spec}: no frame could be decoded (empty or corrupt?)")

@@ -106,6 +106,7 @@ def replay_events(
     from supervisor.core.engine import SupervisorCore  # noqa: PLC0415
     from supervisor.core.simulation import integrate  # noqa: PLC0415
     from supervisor.perception.annotate import annotate  # noqa: PLC0415
+    from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S  # noqa: PLC0415
     from supervisor.vocabulary import CommandAction, Fault, MotionCommand, Pose2D, State, TickInputs  # noqa: PLC0415
 
     core = SupervisorCore(cfg)
@@ -127,12 +128,13 @@ def replay_events(
             while pending_resets and t >= pending_resets[0]:
                 pending_resets.pop(0)
             try:
-                result = pipeline.process(frame, hold=core.state in (State.EXECUTING, State.HOME))
+                hold = core.state in (State.EXECUTING, State.HOME)
+                result = pipeline.process(frame, hold=hold, pose_wait_s=WAIT_FOR_OWN_POSE_S)
                 sample = result.sample
                 assert sample is not None
                 inputs = TickInputs(
                     evidence_t=sample.evidence_t, hand=sample.hand, persons=sample.persons,
-                    reset_requested=reset, odometry=pose,
+                    persons_t=sample.persons_t, reset_requested=reset, odometry=pose,
                 )
             except ModelError as exc:
                 print(f"replay: frame {frame.index}: {exc}", file=sys.stderr)

@@ -83,6 +83,17 @@ class PoseConfig(_LandmarkerThresholds):
 
     enabled: bool = Field(default=True, description="Run the pose landmarker (person distance).")
     num_poses: int = Field(default=4, ge=1, le=10, description="Most people detected per frame.")
+    concurrent: bool = Field(
+        default=True,
+        description="Run the pose model on its own thread, at the same time as the hand model "
+        "(false: one after the other on one thread).",
+    )
+    max_wait_s: float = Field(
+        default=0.01, ge=0.0, le=1.0,
+        description="Concurrent only: how long a frame's evidence waits, after its hands, for the "
+        "pose of the same frame. Beyond it the evidence goes out with the newest finished pose (an "
+        "earlier frame, whose capture time the person distances carry as their age).",
+    )
 
 
 class LandmarkFilterConfig(StrictModel):

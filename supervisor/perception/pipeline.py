@@ -6,7 +6,14 @@
           └▶ PoseLandmarker ─▶ observe_person (distance) ─▶ DistanceTracker ────────────────────┤
                                                                             EvidenceSample ◀──┘
 
-``evidence_t`` of the sample is the frame's capture time. The operator's hand is chosen by
+``evidence_t`` of the sample is the frame's capture time. The pose model runs on its own thread
+(:class:`~supervisor.perception.newest_frame_worker.NewestFrameWorker`, ``perception.pose.concurrent``)
+while the hand model runs on the caller's: the sample waits up to ``perception.pose.max_wait_s``
+after the hands for the pose of its own frame. A pose that cannot keep up is thereby run on
+every second (third, ...) frame, and the persons of the sample come from the newest frame it
+finished: ``persons_t`` is that frame's capture time, which the core judges for staleness like
+``evidence_t``. Until the first pose result, ``persons_t`` is ``-inf`` (infinitely old, never
+"nobody there"). The operator's hand is chosen by
 :class:`~supervisor.smoothing.tracking.OperatorSelector` (largest hand; kept while the loop says
 it is executing, ``hold=True``). One exception, for safety: a gesture mapped to ``estop`` (open
 palm by default) is passed on from any hand in view when the operator's hand shows none, so a
@@ -24,6 +31,7 @@ evidence source turns that into the ``perception_error`` fault.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -41,6 +49,7 @@ from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
 from supervisor.perception.models import ModelKind, resolve_model
+from supervisor.perception.newest_frame_worker import NewestFrameWorker, WorkerStats
 from supervisor.proximity.camera import CameraGeometry
 from supervisor.proximity.distance import DistanceEstimate
 from supervisor.proximity.landmarks import PoseLandmarks
@@ -53,6 +62,8 @@ from supervisor.vocabulary import Action, Direction, EvidenceSample, Gesture, Ha
 
 Box = tuple[float, float, float, float]
 _log = logging.getLogger(__name__)
+# Offline callers (observe, replay, bench) wait for each frame's own pose; this only ends a hang.
+WAIT_FOR_OWN_POSE_S = 30.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,10 +117,21 @@ class PerceptionResult:
     tracked_persons: tuple[TrackedPerson, ...] = ()
     sample: EvidenceSample | None = None  # process() only
     timings_s: dict[str, float] = field(default_factory=dict)
+    persons_t: float = -math.inf  # capture time of the frame ``persons`` come from
+    pose_frame_index: int | None = None  # the frame whose pose was new in this result, if any
 
     @property
     def operator(self) -> HandObservation | None:
         return next((h for h in self.hands if h.is_operator), None)
+
+
+@dataclass(frozen=True, slots=True)
+class _PoseReadout:
+    """The pose model's answer for one frame, ranged (made on the pose worker's thread)."""
+
+    persons: tuple[PersonReading, ...]
+    pose_s: float  # inference
+    distance_s: float  # ranging
 
 
 @dataclass(slots=True)
@@ -175,6 +197,15 @@ class PerceptionPipeline:
             self._hands.close()
             raise
         self._camera = CameraGeometry.from_config(proximity.camera)
+        self._pose_worker: NewestFrameWorker[_PoseReadout] | None = None
+        if self._pose is not None and perception.pose.concurrent:
+            self._pose_worker = NewestFrameWorker("pose", self._read_pose)
+        # persons of the newest pose result, reused until the next one arrives
+        self._persons: tuple[PersonReading, ...] = ()
+        self._tracked: tuple[TrackedPerson, ...] = ()
+        self._person_evidence: tuple[PersonEvidence, ...] = ()
+        # None: no pose model, the persons (none) are as new as the hands
+        self._persons_t: float | None = -math.inf if self._pose is not None else None
         self.zones: ZoneDistances = separation_distances(proximity)
         tracking = perception.tracking
         self._hand_ids = CentroidTracker(tracking.max_match_distance, tracking.dropout_s)
@@ -205,10 +236,15 @@ class PerceptionPipeline:
     def operator_track(self) -> int | None:
         return self._operator.operator
 
+    def pose_worker_stats(self) -> WorkerStats | None:
+        """Counters of the pose thread (``None`` when pose runs inline or is disabled)."""
+        return None if self._pose_worker is None else self._pose_worker.stats()
+
     def close(self) -> None:
-        """Release both landmarkers. Safe to call twice."""
+        """Stop the pose thread, release both landmarkers. Safe to call twice."""
+        stopped = self._pose_worker is None or self._pose_worker.close()
         self._hands.close()
-        if self._pose is not None:
+        if self._pose is not None and stopped:  # a pose call stuck in native code keeps its model
             self._pose.close()
 
     def __enter__(self) -> PerceptionPipeline:
@@ -219,18 +255,51 @@ class PerceptionPipeline:
 
     # -- per frame -------------------------------------------------------------------------
 
-    def _read_persons(self, frame: Frame, timings: dict[str, float]) -> tuple[PersonReading, ...]:
-        if self._pose is None:
-            return ()
-        with _timed(timings, "pose"):
-            poses = self._pose.detect(frame)
+    def _read_pose(self, frame: Frame) -> _PoseReadout:
+        """Pose inference and ranging of one frame (on the pose thread when concurrent)."""
+        assert self._pose is not None
+        start = time.perf_counter()
+        poses = self._pose.detect(frame)
+        inferred = time.perf_counter()
         readings = []
-        with _timed(timings, "distance"):
-            for pose in poses:
-                obs = observe_person(pose, self._camera, self._proximity)
-                zone = None if obs is None else zone_of(obs.estimate.distance_m, self.zones)
-                readings.append(PersonReading(pose, obs, zone))
-        return tuple(readings)
+        for pose in poses:
+            obs = observe_person(pose, self._camera, self._proximity)
+            zone = None if obs is None else zone_of(obs.estimate.distance_m, self.zones)
+            readings.append(PersonReading(pose, obs, zone))
+        return _PoseReadout(tuple(readings), inferred - start, time.perf_counter() - inferred)
+
+    def _start_pose(self, frame: Frame) -> int | None:
+        """Hand ``frame`` to the pose thread; its ticket (``None`` when pose runs inline)."""
+        return None if self._pose_worker is None else self._pose_worker.submit(frame)
+
+    def _finish_pose(
+        self, frame: Frame, ticket: int | None, wait_s: float, timings: dict[str, float]
+    ) -> tuple[_PoseReadout, float, int] | None:
+        """The newest pose result not used before (readout, its capture time, its frame index),
+        waiting up to ``wait_s`` for ``frame``'s own; ``None`` when none is new.
+
+        Raises:
+            ModelError: the pose model (or ranging) failed on the frame of the result.
+        """
+        if self._pose is None:
+            return None
+        if self._pose_worker is None or ticket is None:
+            readout = self._read_pose(frame)
+            t, index = frame.t_capture, frame.index
+        else:
+            with _timed(timings, "pose_wait"):
+                done = self._pose_worker.collect(ticket, wait_s)
+            if done is None:
+                return None
+            if done.error is not None:
+                if isinstance(done.error, ModelError):
+                    raise done.error
+                raise ModelError(f"pose failed on frame {done.frame_index}: {done.error!r}") from done.error
+            assert done.value is not None
+            readout, t, index = done.value, done.t_capture, done.frame_index
+        timings["pose"] = readout.pose_s
+        timings["distance"] = readout.distance_s
+        return readout, t, index
 
     def observe(self, frame: Frame) -> PerceptionResult:
         """Raw per-frame view: every hand classified on its own, every person ranged on their own.
@@ -243,9 +312,13 @@ class PerceptionPipeline:
 
     def _observe(self, frame: Frame) -> PerceptionResult:
         timings: dict[str, float] = {}
+        ticket = self._start_pose(frame)
         with _timed(timings, "hand"):
             hands = self._hands.detect(frame)
-        persons = self._read_persons(frame, timings)
+        pose = self._finish_pose(frame, ticket, WAIT_FOR_OWN_POSE_S, timings)
+        if self._pose is not None and pose is None:
+            raise ModelError(f"pose gave no result for frame {frame.index} within {WAIT_FOR_OWN_POSE_S} s")
+        persons = () if pose is None else pose[0].persons
         with _timed(timings, "classification"):
             observed = [HandObservation(h, classify_hand(h)) for h in hands]
         # Operator rule without history: the largest hand first.
@@ -254,27 +327,34 @@ class PerceptionPipeline:
             observed[0] = _with_operator(observed[0])
         return PerceptionResult(frame.index, frame.t_capture, tuple(observed), persons, timings_s=timings)
 
-    def process(self, frame: Frame, *, hold: bool = False) -> PerceptionResult:
+    def process(
+        self, frame: Frame, *, hold: bool = False, pose_wait_s: float | None = None
+    ) -> PerceptionResult:
         """Full pipeline on one frame of a stream (frames in capture order).
 
         Args:
             frame: the newest frame.
             hold: the loop is executing a command; keep the current operator.
+            pose_wait_s: how long to wait after the hands for this frame's pose (default
+                ``perception.pose.max_wait_s``; offline callers pass :data:`WAIT_FOR_OWN_POSE_S`
+                so that every frame gets its own pose, as in the sequential path).
 
         Raises:
             ModelError: MediaPipe, or any later stage, failed on this frame. A failure of a pure
                 stage is reported the same way (it becomes ``perception_error``, a stop) and
                 logged with its traceback.
         """
+        wait = self._cfg.pose.max_wait_s if pose_wait_s is None else pose_wait_s
         with _failures_as_model_error(frame):
-            return self._process(frame, hold)
+            return self._process(frame, hold, wait)
 
-    def _process(self, frame: Frame, hold: bool) -> PerceptionResult:
+    def _process(self, frame: Frame, hold: bool, pose_wait_s: float) -> PerceptionResult:
         timings: dict[str, float] = {}
         t = frame.t_capture
+        ticket = self._start_pose(frame)  # the pose thread works on it while the hands run here
         with _timed(timings, "hand"):
             hands = self._hands.detect(frame)
-        persons = self._read_persons(frame, timings)
+        pose = self._finish_pose(frame, ticket, pose_wait_s, timings)
 
         with _timed(timings, "smoothing"):
             centroids = [_centroid(h) for h in hands]
@@ -285,7 +365,12 @@ class PerceptionPipeline:
             for track_id, hand in zip(ids, hands, strict=True):
                 track = self._tracks.get(track_id) or self._new_track(track_id)
                 smoothed[track_id] = track.smoother.update(hand, t)
-            tracked = self._people.update(tuple(p.observation for p in persons if p.observation), t)
+            if pose is not None:  # a new pose result: track it at its own frame's time
+                readout, t_pose, _ = pose
+                self._persons, self._persons_t = readout.persons, t_pose
+                observed_persons = tuple(p.observation for p in self._persons if p.observation)
+                self._tracked = self._people.update(observed_persons, t_pose)
+                self._person_evidence = self._evidence_of_persons(self._tracked, self._persons)
 
         with _timed(timings, "classification"):
             observations: dict[int, HandObservation] = {}
@@ -324,9 +409,14 @@ class PerceptionPipeline:
         sample = EvidenceSample(
             evidence_t=t,
             hand=self._operator_evidence(bystander_stop or reported),
-            persons=self._person_evidence(tracked, persons),
+            persons=self._person_evidence,
+            persons_t=self._persons_t,
         )
-        return PerceptionResult(frame.index, t, ordered, persons, tracked, sample, timings)
+        return PerceptionResult(
+            frame.index, t, ordered, self._persons, self._tracked, sample, timings,
+            persons_t=t if self._persons_t is None else self._persons_t,
+            pose_frame_index=None if pose is None else pose[2],
+        )
 
     def _new_track(self, track_id: int) -> _HandTrack:
         cfg = self._cfg
@@ -366,7 +456,7 @@ class PerceptionPipeline:
         )
 
     @staticmethod
-    def _person_evidence(
+    def _evidence_of_persons(
         tracked: tuple[TrackedPerson, ...], persons: tuple[PersonReading, ...]
     ) -> tuple[PersonEvidence, ...]:
         evidence = [p.evidence() for p in tracked]

@@ -32,7 +32,7 @@ from supervisor.config.schema import SupervisorConfig
 from supervisor.perception.frames import FrameSource, open_source
 from supervisor.perception.grabber import FrameGrabber, GrabberHealth
 from supervisor.perception.landmarkers import RunMode
-from supervisor.perception.pipeline import PerceptionPipeline
+from supervisor.perception.pipeline import PerceptionPipeline, PerceptionResult
 from supervisor.vocabulary import EvidenceSample, Fault
 
 _log = logging.getLogger(__name__)
@@ -61,8 +61,12 @@ class CameraEvidenceSource:
         camera_timeout_s: float,
         *,
         clock: Callable[[], float] = time.monotonic,
+        on_result: Callable[[PerceptionResult, float], None] | None = None,
     ) -> None:
+        """``on_result(result, published_at)`` is called on the perception thread after each
+        published sample (``bench`` and the soak measure with it); it must be quick."""
         self._clock = clock
+        self._on_result = on_result
         self._grabber = FrameGrabber(source, camera_timeout_s, clock=clock)
         self._pipeline = pipeline
         self._lock = threading.Lock()
@@ -130,12 +134,15 @@ class CameraEvidenceSource:
                         self._errors += 1
                     continue
                 assert result.sample is not None
+                published = self._clock()
                 with self._lock:
                     self._sample = result.sample
                     self._error = None
                     self._processed += 1
                     self._timings = result.timings_s
-                    self._latency = self._clock() - frame.t_capture
+                    self._latency = published - frame.t_capture
+                if self._on_result is not None:
+                    self._on_result(result, published)
         except BaseException as exc:  # the thread must not die silently: poll() reports it
             _log.critical("perception thread died: %s", exc)
             with self._lock:

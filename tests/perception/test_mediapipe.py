@@ -139,7 +139,8 @@ def test_camera_source_reports_the_video_end_as_camera_stall(
     assert any(s.evidence_t is not None and not s.faults for s in seen)
     assert stats.processed >= 1 and stats.frames == 45
     assert stats.processed + stats.dropped <= 45
-    assert {"hand", "pose", "smoothing", "classification"} <= set(stats.last_timings_s)
+    # the pose runs on its own thread: a frame has its wait for it, and its time when it was new
+    assert {"hand", "pose_wait", "smoothing", "classification"} <= set(stats.last_timings_s)
 
 
 def test_a_failing_stage_becomes_a_model_error_not_a_crash(
