@@ -23,6 +23,7 @@ COMMANDS: dict[str, str] = {
     "journal": "journal",
     "models": "models",
     "detect": "detect",
+    "bench": "bench",
     "replay": "replay",
     "run": "run",
     "demo": "demo",

@@ -1,13 +1,15 @@
 """``gesture-supervisor check-config FILE``: validate a configuration file.
 
 Prints one summary line and exits 0, or prints every error (``FILE:LINE: path: message``) on
-stderr and exits 2. Never a traceback for a bad file.
+stderr and exits 2. Never a traceback for a bad file. ``--bench JSON`` (a ``bench --json``
+report) adds a warning, still exit 0, for each latency term tighter than measured.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
@@ -21,6 +23,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "check-config", help="validate a configuration file (exit 0 valid, 2 invalid)"
     )
     parser.add_argument("file", metavar="FILE", help="the YAML configuration to check")
+    parser.add_argument(
+        "--bench", metavar="JSON", type=Path, default=None,
+        help="a `bench --json` report: warn when the latency budget is tighter than it measured",
+    )
     parser.set_defaults(func=run)
 
 
@@ -54,4 +60,16 @@ def run(args: argparse.Namespace) -> int:
         print(f"{display_path(args.file)}: {len(exc.errors)} error(s)", file=sys.stderr)
         return 2
     print(f"{display_path(args.file)}: OK: {summary(cfg)}")
+    if args.bench is not None:
+        from supervisor.cli.latency_budget import BenchFileError, budget_warnings  # noqa: PLC0415
+
+        try:
+            warnings = budget_warnings(cfg, args.bench)
+        except BenchFileError as exc:
+            print(exc, file=sys.stderr)
+            return 2
+        for line in warnings:
+            print(f"{display_path(args.file)}: warning: {line}", file=sys.stderr)
+        if not warnings:
+            print(f"{display_path(args.file)}: latency budget covers {args.bench}")
     return 0

@@ -1,0 +1,229 @@
+"""``gesture-supervisor bench [--video V | --camera N] [--seconds S] [--json]``: size a computer.
+
+Runs the perception path in several configurations, one after the other on the same source, and
+prints a side-by-side table (see :mod:`supervisor.runtime.bench` for what each row and column
+means). Without ``--video`` or ``--camera`` it plays the built-in 1280×720 clip. ``--json``
+prints the same figures as one JSON object, which ``check-config FILE --bench JSON`` compares
+with the configured latency budget. A progress bar goes to stderr.
+
+Example: ``gesture-supervisor bench --video walk.mp4 --seconds 20 --json > bench.json``.
+Exit codes: 0 measured, 2 bad input (config, source, models).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
+
+from supervisor.cli._perception import add_config_argument, load_cli_config
+
+if TYPE_CHECKING:
+    from supervisor.perception.frames import FrameSource
+    from supervisor.runtime.bench import Percentiles, RowResult
+
+_BAR_WIDTH = 30
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = sub.add_parser(
+        "bench",
+        help="measure the perception path, configuration by configuration (frames/s, latency, CPU)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--video", metavar="V", type=Path, help="video file (looped when shorter than S)")
+    source.add_argument("--camera", metavar="N", type=int, help="camera index")
+    parser.add_argument(
+        "--seconds", metavar="S", type=float, default=10.0, help="seconds per configuration (default 10)"
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    parser.add_argument(
+        "--only", metavar="NAMES", default=None,
+        help="comma-separated configurations: hand,pose,sequential,pipeline_all_pose,pipeline,loop",
+    )
+    parser.add_argument(
+        "--interval", metavar="S", type=float, default=None,
+        help="loop: also record frames, drops, p99 and RSS every S seconds (soak runs)",
+    )
+    add_config_argument(parser)
+    parser.set_defaults(func=run)
+
+
+def machine() -> dict[str, object]:
+    """What the figures were measured on."""
+    model = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as info:
+            model = next((ln.split(":", 1)[1].strip() for ln in info if ln.startswith("model name")), model)
+    except OSError:
+        pass
+    import mediapipe  # noqa: PLC0415
+
+    return {
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "load_avg_1m": round(os.getloadavg()[0], 2),
+        "python": platform.python_version(),
+        "mediapipe": getattr(mediapipe, "__version__", "?"),
+        "os": f"{platform.system()} {platform.release()}",
+    }
+
+
+class ProgressBar:
+    """``[#####-----]  42% label`` on stderr: redrawn in place on a terminal, else a line per 10 %.
+
+    One bar per phase: the side-by-side configurations (interleaved), then the full loop.
+    """
+
+    def __init__(self, labels: dict[str, str], stream: TextIO | None = None) -> None:
+        self._labels = labels
+        self._stream = sys.stderr if stream is None else stream
+        self._tty = self._stream.isatty()
+        self._shown: tuple[str, int] | None = None
+        self._open = False
+
+    def __call__(self, name: str, done: float) -> None:
+        percent = int(100 * min(max(done, 0.0), 1.0))
+        phase = "full loop" if name == "loop" else "side by side"
+        if self._shown is not None and self._shown[0] != phase:
+            self.close()
+        step = percent if self._tty else percent // 10 * 10
+        shown = (phase, step)
+        if shown == self._shown and self._open:
+            return
+        self._shown, self._open = shown, True
+        filled = _BAR_WIDTH * percent // 100
+        bar = "#" * filled + "-" * (_BAR_WIDTH - filled)
+        line = f"[{bar}] {step:3d}% {phase}: {self._labels.get(name, name)}"
+        self._stream.write(f"\r{line:<80}" if self._tty else line + "\n")
+        self._stream.flush()
+
+    def close(self) -> None:
+        if self._tty and self._open:
+            self._stream.write("\n")
+            self._stream.flush()
+        self._open = False
+
+
+def _pair(p: Percentiles | None) -> str:
+    return "—" if p is None else f"{p.p50_ms:.1f} / {p.p99_ms:.1f}"
+
+
+def table(rows: list[RowResult]) -> str:
+    """The side-by-side table (markdown, so the README can show it as printed)."""
+    header = (
+        "| configuration | frames/s | capture→evidence p50/p99 ms | capture→person p50/p99 ms "
+        "| not inference p50/p99 ms | capture→CAN p50/p99 ms | CPU % | RSS MiB |"
+    )
+    lines = [header, "|" + "---|" * 8]
+    for r in rows:
+        lines.append(
+            f"| {r.label} | {r.frames_per_s:.1f} | {_pair(r.capture_to_evidence)} | "
+            f"{_pair(r.capture_to_person)} | {_pair(r.non_inference)} | {_pair(r.capture_to_can)} | "
+            f"{r.cpu_percent:.0f} | {r.rss_mib:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def ratios(rows: list[RowResult]) -> dict[str, float]:
+    """The pipeline against the hand model alone, measured in the same run."""
+    by = {r.name: r for r in rows}
+    hand = by.get("hand")
+    out: dict[str, float] = {}
+    if hand is None or hand.capture_to_evidence is None:
+        return out
+    for name in ("pipeline_all_pose", "pipeline", "sequential"):
+        row = by.get(name)
+        if row is None or row.capture_to_evidence is None:
+            continue
+        out[f"{name}_throughput_vs_hand"] = row.frames_per_s / hand.frames_per_s
+        out[f"{name}_p99_vs_hand"] = row.capture_to_evidence.p99_ms / hand.capture_to_evidence.p99_ms
+    return out
+
+
+def _opener(args: argparse.Namespace, seconds: float) -> tuple[str, Callable[[], FrameSource]]:
+    from supervisor.perception.bench_sources import BuiltinClip, LoopingSource  # noqa: PLC0415
+    from supervisor.perception.frames import open_source  # noqa: PLC0415
+
+    if args.camera is not None:
+        spec = f"camera:{args.camera}"
+
+        def camera() -> FrameSource:
+            return open_source(spec)
+
+        return spec, camera
+    if args.video is not None:
+        path = str(args.video)
+        open_source(f"video:{path}").close()  # fail now, with the source's own message
+
+        def video() -> FrameSource:
+            return LoopingSource(lambda: open_source(f"video:{path}"))
+
+        return f"video:{path}", video
+
+    def clip() -> FrameSource:
+        return LoopingSource(lambda: BuiltinClip(min(seconds, 10.0)))
+
+    return "builtin clip (1280x720, 30 frames/s; no hands or people in it)", clip
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = load_cli_config(args, "bench")
+    if cfg is None:
+        return 2
+    from supervisor.perception.errors import ModelError, SourceError  # noqa: PLC0415
+    from supervisor.runtime.bench import CONFIGURATIONS, rss_mib, run_full_loop, run_side_by_side  # noqa: PLC0415
+
+    names = tuple(CONFIGURATIONS) if args.only is None else tuple(n.strip() for n in args.only.split(","))
+    unknown = [n for n in names if n not in CONFIGURATIONS]
+    if unknown or args.seconds <= 0:
+        problem = f"unknown configuration(s) {', '.join(unknown)}" if unknown else "--seconds must be > 0"
+        print(f"bench: {problem} (configurations: {', '.join(CONFIGURATIONS)})", file=sys.stderr)
+        return 2
+    bar = ProgressBar(CONFIGURATIONS)
+    base_rss = rss_mib()
+    try:
+        described, open_fn = _opener(args, args.seconds)
+        head = machine()
+        side = tuple(n for n in names if n != "loop")
+        rows = run_side_by_side(cfg, open_fn, args.seconds, side, progress=bar) if side else []
+        if "loop" in names:
+            rows.append(run_full_loop(
+                cfg, open_fn, args.seconds, progress=bar, interval_s=args.interval, base_rss=base_rss
+            ))
+    except (ModelError, SourceError) as exc:
+        bar.close()
+        print(f"bench: {exc}", file=sys.stderr)
+        return 2
+    bar.close()
+    head["load_avg_1m_after"] = round(os.getloadavg()[0], 2)
+    budget = {
+        "pipeline_latency_s": cfg.proximity.separation.pipeline_latency_s,
+        "pose_concurrent": cfg.perception.pose.concurrent,
+        "pose_max_wait_s": cfg.perception.pose.max_wait_s,
+        "num_poses": cfg.perception.pose.num_poses,
+        "pose_variant": cfg.perception.models.pose_variant.value,
+    }
+    measured = ratios(rows)
+    report = {
+        "machine": head, "source": described, "seconds_per_configuration": args.seconds,
+        "config": budget, "rows": [r.as_dict() for r in rows], "ratios": measured,
+    }
+    if args.json:
+        print(json.dumps(report, indent=2))
+        return 0
+    print(
+        f"{head['cpu']}, {head['cores']} cores, load {head['load_avg_1m']} → {head['load_avg_1m_after']}; "
+        f"mediapipe {head['mediapipe']}; {described}; {args.seconds:g} s per configuration"
+    )
+    print(table(rows))
+    for key, value in measured.items():
+        print(f"{key}: {value:.2f}")
+    return 0

@@ -1,0 +1,81 @@
+"""``bench`` as a real subprocess on the built-in clip, and ``check-config --bench`` on its JSON."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from perception.helpers import REPO, assert_clean_failure, run_cli
+
+ROW_FIELDS = {"frames_per_s", "capture_to_evidence", "capture_to_person", "non_inference",
+              "capture_to_can", "cpu_percent", "rss_mib"}
+
+
+@pytest.mark.models
+def test_bench_json_on_the_builtin_clip_then_check_config_against_it(
+    model_env: dict[str, str], tmp_path: Path
+) -> None:
+    proc = run_cli(["bench", "--seconds", "2", "--only", "hand,pipeline,loop", "--json"], env=model_env,
+                   timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert "builtin clip" in report["source"] and report["machine"]["cores"] >= 1
+    rows = {r["name"]: r for r in report["rows"]}
+    assert list(rows) == ["hand", "pipeline", "loop"]
+    for row in rows.values():
+        assert set(row) >= ROW_FIELDS and row["frames"] > 0 and row["frames_per_s"] > 0
+        assert row["capture_to_evidence"]["p50_ms"] <= row["capture_to_evidence"]["p99_ms"]
+    assert rows["loop"]["capture_to_can"]["p50_ms"] > 0  # frames reached the virtual bus
+    assert rows["hand"]["capture_to_can"] is None
+    assert "pipeline_throughput_vs_hand" in report["ratios"]
+    assert "side by side" in proc.stderr and "full loop" in proc.stderr  # the progress bar
+
+    bench = tmp_path / "bench.json"
+    bench.write_text(proc.stdout)
+    loose = tmp_path / "loose.yaml"
+    loose.write_text("proximity:\n  separation:\n    pipeline_latency_s: 2.0\n")
+    ok = run_cli(["check-config", str(loose), "--bench", str(bench)])
+    assert ok.returncode == 0 and "latency budget covers" in ok.stdout, ok.stderr
+
+
+def _report(tmp_path: Path, evidence_p99_ms: float, person_p99_ms: float, can_p99_ms: float) -> Path:
+    def pair(p99: float) -> dict[str, float]:
+        return {"p50_ms": p99 / 2, "p99_ms": p99}
+
+    row = {"name": "loop", "capture_to_evidence": pair(evidence_p99_ms),
+           "capture_to_person": pair(person_p99_ms), "capture_to_can": pair(can_p99_ms)}
+    path = tmp_path / "bench.json"
+    path.write_text(json.dumps({"rows": [row]}))
+    return path
+
+
+def test_check_config_warns_when_the_budget_is_tighter_than_measured(tmp_path: Path) -> None:
+    # default budget: pipeline_latency_s 0.35 s, control period 0.02 s
+    bench = _report(tmp_path, evidence_p99_ms=120.0, person_p99_ms=480.0, can_p99_ms=520.0)
+    proc = run_cli(["check-config", str(REPO / "config/default.yaml"), "--bench", str(bench)])
+    assert proc.returncode == 0, proc.stderr
+    warnings = [line for line in proc.stderr.splitlines() if "warning:" in line]
+    assert len(warnings) == 2, proc.stderr
+    assert "pipeline_latency_s 0.35 s is tighter than the measured capture→person p99 0.480 s" in warnings[0]
+    assert "protective distance would be" in warnings[0]
+    assert "capture→CAN p99 0.520 s" in warnings[1]
+
+
+def test_check_config_is_quiet_when_the_budget_covers_the_measurement(tmp_path: Path) -> None:
+    bench = _report(tmp_path, evidence_p99_ms=100.0, person_p99_ms=300.0, can_p99_ms=330.0)
+    proc = run_cli(["check-config", str(REPO / "config/default.yaml"), "--bench", str(bench)])
+    assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
+    assert "latency budget covers" in proc.stdout
+
+
+def test_check_config_refuses_a_file_that_is_not_a_bench_report(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.json"
+    junk.write_text("{not json")
+    assert_clean_failure(run_cli(["check-config", str(REPO / "config/default.yaml"), "--bench", str(junk)]),
+                         2, "junk.json", "bench report")
+    empty = tmp_path / "empty.json"
+    empty.write_text('{"rows": []}')
+    assert_clean_failure(run_cli(["check-config", str(REPO / "config/default.yaml"), "--bench", str(empty)]),
+                         2, "no 'loop' or 'pipeline' row")
