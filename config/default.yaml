@@ -147,6 +147,8 @@ perception:
     min_tracking_confidence: 0.5
     enabled: true                  # false: no person distances (nobody is ever seen!)
     num_poses: 4                   # every person counts, not only the operator
+    input_width_px: 640            # wider frames are shrunk to this for the pose model (area
+                                   # averaging): as many people found, for less time; null: as is
     concurrent: true               # pose on its own thread, alongside the hands (README: Performance)
     max_wait_s: 0.01               # wait this long after the hands for the same frame's pose, else
                                    # use the newest finished one; its persons carry that frame's age

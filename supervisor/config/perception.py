@@ -83,6 +83,12 @@ class PoseConfig(_LandmarkerThresholds):
 
     enabled: bool = Field(default=True, description="Run the pose landmarker (person distance).")
     num_poses: int = Field(default=4, ge=1, le=10, description="Most people detected per frame.")
+    input_width_px: int | None = Field(
+        default=640, ge=64, le=16384,
+        description="Frames wider than this are shrunk to it (area averaging) before the pose model; "
+        "null: full resolution. Measured on 1280x720 video (README: Performance): 640 px finds at "
+        "least as many people, for less time.",
+    )
     concurrent: bool = Field(
         default=True,
         description="Run the pose model on its own thread, at the same time as the hand model "

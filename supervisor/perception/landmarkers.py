@@ -60,8 +60,14 @@ class _Timestamps:
         return ms
 
 
-def _to_mp_image(frame: Frame) -> mp.Image:
-    rgb = cv2.cvtColor(frame.image_bgr, cv2.COLOR_BGR2RGB)
+def _to_mp_image(frame: Frame, max_width_px: int | None = None) -> mp.Image:
+    image = frame.image_bgr
+    if max_width_px is not None and frame.width > max_width_px:
+        # area averaging: MediaPipe's own resize to the detector's input aliases small people away
+        height = max(1, round(frame.height * max_width_px / frame.width))
+        shrunk = cv2.resize(image, (max_width_px, height), interpolation=cv2.INTER_AREA)
+        image = shrunk.astype(np.uint8, copy=False)
+    rgb = cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
     return mp.Image(image_format=mp.ImageFormat.SRGB, data=np.ascontiguousarray(rgb))
 
 
@@ -123,6 +129,9 @@ class _LandmarkerEdge(Generic[CfgT]):
     def _create(self, base: BaseOptions, running: vision.RunningMode) -> Any:
         raise NotImplementedError
 
+    def _input_width_px(self) -> int | None:
+        return None  # the model sees the frame as it is
+
     def _run(self, image: mp.Image, timestamp_ms: int) -> Any:
         if self.mode is RunMode.VIDEO:
             return self._task.detect_for_video(image, timestamp_ms)
@@ -132,7 +141,8 @@ class _LandmarkerEdge(Generic[CfgT]):
         if self._closed:
             raise ModelError(f"{self.what} {self.model_path}: used after close")
         try:
-            return self._run(_to_mp_image(frame), self._timestamps.next(frame.t_capture))
+            image = _to_mp_image(frame, self._input_width_px())
+            return self._run(image, self._timestamps.next(frame.t_capture))
         except (RuntimeError, ValueError, OSError) as exc:
             raise ModelError(f"{self.what} failed on frame {frame.index}: {exc}") from exc
 
@@ -200,6 +210,10 @@ class PoseLandmarkerEdge(_LandmarkerEdge[PoseConfig]):
     """MediaPipe PoseLandmarker: up to ``cfg.num_poses`` people per frame (``cfg``: PoseConfig)."""
 
     what = "pose landmarker"
+
+    def _input_width_px(self) -> int | None:
+        # landmarks are normalised, so they come back in the frame's own pixels all the same
+        return self._cfg.input_width_px
 
     def _create(self, base: BaseOptions, running: vision.RunningMode) -> Any:
         options = vision.PoseLandmarkerOptions(
