@@ -178,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_cli_config(args, "bench")
     if cfg is None:
         return 2
-    from supervisor.perception.errors import ModelError, SourceError  # noqa: PLC0415
+    from supervisor.errors import ModelError, SourceError  # noqa: PLC0415
     from supervisor.runtime.bench import CONFIGURATIONS, rss_mib, run_full_loop, run_side_by_side  # noqa: PLC0415
 
     names = tuple(CONFIGURATIONS) if args.only is None else tuple(n.strip() for n in args.only.split(","))

@@ -14,7 +14,7 @@ from pathlib import Path
 from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.config.yaml_lines import display_path
-from supervisor.errors import ConfigError
+from supervisor.errors import ConfigError, SourceError
 from supervisor.vocabulary import Action, Gesture
 
 
@@ -61,11 +61,11 @@ def run(args: argparse.Namespace) -> int:
         return 2
     print(f"{display_path(args.file)}: OK: {summary(cfg)}")
     if args.bench is not None:
-        from supervisor.cli.latency_budget import BenchFileError, budget_warnings  # noqa: PLC0415
+        from supervisor.cli.latency_budget import budget_warnings  # noqa: PLC0415
 
         try:
             warnings = budget_warnings(cfg, args.bench)
-        except BenchFileError as exc:
+        except SourceError as exc:
             print(exc, file=sys.stderr)
             return 2
         for line in warnings:

@@ -17,12 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from supervisor.config.schema import SupervisorConfig
+from supervisor.errors import SourceError
 
 _PREFERRED_ROWS = ("loop", "pipeline")  # the daemon's own path first, then the pipeline alone
-
-
-class BenchFileError(ValueError):
-    """The bench file cannot be read or is not a ``bench --json`` report."""
 
 
 def _p99_s(row: dict[str, Any], column: str) -> float | None:
@@ -36,18 +33,18 @@ def read_bench(path: Path) -> tuple[str, dict[str, Any]]:
     """The row the budget is checked against (its name and figures).
 
     Raises:
-        BenchFileError: unreadable, not JSON, or without a ``loop`` or ``pipeline`` row.
+        SourceError: unreadable, not JSON, or without a ``loop`` or ``pipeline`` row.
     """
     try:
         report = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise BenchFileError(f"{path}: cannot be read as a bench report ({exc})") from exc
+        raise SourceError(f"{path}: cannot be read as a bench report ({exc})") from exc
     listed = report.get("rows", []) if isinstance(report, dict) else []
     rows = {r.get("name"): r for r in listed if isinstance(r, dict)} if isinstance(listed, list) else {}
     for name in _PREFERRED_ROWS:
         if name in rows:
             return name, rows[name]
-    raise BenchFileError(
+    raise SourceError(
         f"{path}: no 'loop' or 'pipeline' row (written by `gesture-supervisor bench --json`?)"
     )
 
@@ -56,9 +53,9 @@ def budget_warnings(cfg: SupervisorConfig, bench: Path) -> list[str]:
     """One line per configured term that is tighter than ``bench`` measured (empty: all fit).
 
     Raises:
-        BenchFileError: see :func:`read_bench`.
+        SourceError: see :func:`read_bench`.
     """
-    from supervisor.proximity.zones import separation_distances  # noqa: PLC0415 - CLI starts fast
+    from supervisor.core.zones import separation_distances  # noqa: PLC0415 - CLI starts fast
 
     name, row = read_bench(bench)
     sep = cfg.proximity.separation

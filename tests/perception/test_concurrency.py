@@ -25,10 +25,10 @@ from supervisor.config.loader import load_config
 from supervisor.config.perception import PerceptionConfig, PoseConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.core.engine import SupervisorCore
-from supervisor.vocabulary import TickInputs
 from supervisor.perception.frames import Frame, open_source
 from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S, PerceptionPipeline, PerceptionResult
 from supervisor.runtime.camera_source import CameraEvidenceSource
+from supervisor.vocabulary import TickInputs
 
 pytestmark = pytest.mark.models
 
