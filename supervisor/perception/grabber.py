@@ -7,7 +7,9 @@ frame (older ones are counted as dropped: perception should always see the fresh
 and the end of a finite source are reported the same way, never raised into the caller.
 
 File sources are paced to their media time (``realtime=True``) and re-timed onto the grabber's
-clock, so a video behaves like a camera in the daemon: ``t_capture = start + media time``.
+clock, so a video behaves like a camera in the daemon: ``t_capture = start + media time``. A frame
+decoded later than its time (a loaded machine) is stamped when it arrives and the rest of the
+video slips with it, as a camera's late frame would: its age never grows with the lag.
 """
 
 from __future__ import annotations
@@ -82,6 +84,9 @@ class FrameGrabber:
                     delay = due - self._clock()
                     if delay > 0 and self._stop.wait(delay):
                         break
+                    if delay < 0:  # decoded late: it arrives now, and the video slips with it
+                        start -= delay
+                        due -= delay
                     frame = replace(frame, t_capture=due)
                 self._publish(frame)
         except Exception as exc:  # any read failure ends the source; health() reports it

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import shutil
 import threading
 import time
@@ -203,3 +204,41 @@ def test_gstreamer_pipeline_without_gstreamer_support_is_a_clear_error() -> None
         pytest.skip("this OpenCV has GStreamer: the pipeline might open")
     with pytest.raises(SourceError, match=r"GStreamer pipeline 'videotestsrc ! appsink': cannot be opened"):
         open_source("gst:videotestsrc ! appsink")
+
+
+class _SlowFileSource(_StoppingSource):
+    """A file (not live) that decodes slower than its 30 frames/s media time."""
+
+    live = False
+
+    def __init__(self, n: int) -> None:
+        super().__init__(n)
+        self.decoded_at: list[float] = []
+
+    def read(self) -> Frame | None:
+        if self._i >= self._n:
+            return None
+        time.sleep(0.1)  # 100 ms a frame for a 33 ms frame period
+        frame = Frame(np.zeros((4, 4, 3), np.uint8), self._i / 30.0, self._i)
+        self._i += 1
+        self.decoded_at.append(time.monotonic())
+        return frame
+
+
+def test_a_file_decoded_slower_than_real_time_is_stamped_on_arrival_not_behind() -> None:
+    source = _SlowFileSource(8)
+    grabber = FrameGrabber(source, timeout_s=5.0, realtime=True).start()
+    got = []
+    try:
+        for _ in range(100):  # bounded: the source ends after 8 frames
+            frame = grabber.next_frame(0.5)
+            if frame is not None:
+                got.append(frame)
+            elif grabber.health().finished:
+                break
+    finally:
+        grabber.close()
+    assert got
+    # without the slip a frame would be stamped with its media time, up to 0.5 s before it existed
+    assert all(f.t_capture >= source.decoded_at[f.index] for f in got)
+    assert all(a.t_capture < b.t_capture for a, b in itertools.pairwise(got))
