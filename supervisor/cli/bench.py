@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import platform
 import sys
@@ -187,6 +188,8 @@ def run(args: argparse.Namespace) -> int:
         problem = f"unknown configuration(s) {', '.join(unknown)}" if unknown else "--seconds must be > 0"
         print(f"bench: {problem} (configurations: {', '.join(CONFIGURATIONS)})", file=sys.stderr)
         return 2
+    # the loop runs latched without an operator: its fault lines would only bury the progress bar
+    logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     bar = ProgressBar(CONFIGURATIONS)
     base_rss = rss_mib()
     try:

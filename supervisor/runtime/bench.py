@@ -13,9 +13,10 @@ looped when ``seconds`` outlasts it; a camera gives each configuration its own l
                        control loop → CAN frames on python-can's ``virtual`` bus, two simulated drives
 =====================  ==========================================================================
 
-The first five take frames as fast as they can (a reader thread decodes ahead): frames/s is their
-capacity, and capture is the moment a frame is handed to them. ``loop`` gets frames at the
-source's own rate, like a camera, so its frames/s is at most that rate. Per configuration:
+The first five take frames as fast as they can (a reader thread decodes ahead), in one-second
+turns one after the other: frames/s is their capacity, and capture is the moment a frame is
+handed to them. ``loop`` gets frames at the source's own rate, like a camera, so its frames/s
+is at most that rate. Per configuration:
 frames/s; capture→evidence p50/p99 (hands); capture→person evidence (the age of the persons in
 the sample: pose may come from an earlier frame); the time outside model inference on the
 frame's critical path; capture→first CAN frame that reflects it (``loop``); CPU % of the
@@ -308,10 +309,11 @@ def run_side_by_side(
     names: tuple[str, ...],
     *,
     progress: Progress,
-    rounds: int = 5,
+    turn_s: float = 1.0,
 ) -> list[RowResult]:
-    """The as-fast-as-possible configurations, interleaved: ``rounds`` turns of ``seconds / rounds``
-    each, so that a change in the machine's load (it is shared) falls on all of them alike.
+    """The as-fast-as-possible configurations, interleaved in turns of about ``turn_s`` each, so
+    that a change in the machine's load (it may be shared) falls on all of them alike. (Frame by
+    frame would be finer still, but a pose that lags would then age by the other rows' time.)
 
     RSS of a row: the process before any model was loaded plus what that configuration's models
     added when they were loaded, i.e. a process running only that configuration.
@@ -325,7 +327,7 @@ def run_side_by_side(
     try:
         for name in names:
             runners.append(_build_runner(name, cfg, open_source))
-        turns = max(1, rounds)
+        turns = max(1, round(seconds / turn_s))
         slices = turns * len(runners)
         for turn in range(turns):
             for i, runner in enumerate(runners):
