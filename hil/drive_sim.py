@@ -1,36 +1,45 @@
-"""A simulated CiA 402 wheel drive on a CAN bus: a class for in-process use, a process for HIL.
+"""A simulated CiA 402 wheel drive built on canopen's ``LocalNode``: a class in-process, a process for HIL.
 
-``python -m hil.drive_sim --interface socketcan --channel vcan0 --node 1`` (or the console script
-``gesture-drive-sim``) runs one drive in real time until SIGTERM/SIGINT. ``DriveSim`` is the same
-drive as a class that the caller steps with its own clock (the ``demo`` and the host tests run it
-on python-can's ``virtual`` bus with a fake clock).
+``python -m hil.drive_sim --interface socketcan --channel vcan0 --node 1 [--profile full|adi-agv]
+[--eds FILE]`` (or the console script ``gesture-drive-sim``) runs one drive in real time until
+SIGTERM/SIGINT. :class:`DriveSim` is the same drive as a class that the caller steps with its own
+clock; ``hil.in_process.simulated_drives`` builds the two in-process drives of ``demo``.
 
-What it does, as a real drive in Profile Velocity mode with the fixed PDO mapping of
-:mod:`supervisor.actuation.canopen_frames`:
+The drive is its object dictionary: a ``canopen.LocalNode`` from the EDS (default
+``config/cia402_drive.eds``). canopen's SDO server answers the master (in-process: in canopen's
+notifier thread on a bus of its own, so a master configures the drive before anyone steps it; as
+a process: inside the firmware cycle). The PDO mapping, heartbeat times, dead-man and ramps are
+whatever the dictionary holds, i.e. whatever the master wrote: nothing here shares a codec with
+the supervisor. Like a real device it refuses (SDO abort) a mapping change while the PDO is
+valid, an object that cannot be mapped and a PDO longer than 8 bytes.
 
-* NMT: sends its boot-up message, starts pre-operational, obeys NMT start/stop/pre-op/reset;
-  RPDOs are processed only when operational; heartbeat (0x700+n) every ``heartbeat_period``.
+Each :meth:`DriveSim.step` is one firmware cycle:
+
+* NMT: boot-up message, then pre-operational (``full``) or straight to operational (``adi-agv``,
+  as that firmware does); obeys NMT start/stop/pre-op/reset. RPDOs are processed only when
+  operational. Heartbeat (0x700+n) at the producer heartbeat time 0x1017.
+* RPDOs decoded by the mapping in 0x1600ff, TPDOs built from 0x1A00ff, sent when their content
+  changes and at least every event timer (0x1800ff:05).
 * Power state machine driven by the controlword (tables in :mod:`supervisor.actuation.cia402`);
-  fault reset on the rising edge of bit 7.
-* In *operation enabled* with mode 3 it follows the target velocity under an acceleration
-  limit; *quick stop active* ramps to zero with the quick-stop deceleration and stays there
-  until *disable voltage*; position is integrated from the velocity. TPDO1 (statusword, mode,
-  velocity actual) and TPDO2 (position actual) every ``tpdo_period``.
-* **Watchdog**: once it has seen a valid RPDO1 (DLC 7) and a valid SupervisorHeartbeat (good
-  CRC, advancing counter), missing either for ``timeout`` (default 0.2 s) makes it stop by
-  itself: quick stop to standstill, then *fault* with EMCY 0x8130 (heartbeat/life guard error).
+  fault reset on the rising edge of bit 7; the halt bit (8) ramps to zero.
+* In *operation enabled* with mode 3 the velocity follows 0x60FF (capped by 0x607F), speeding up
+  with 0x6083 and slowing down with 0x6084; *quick stop active* and *fault reaction active* ramp
+  to zero with 0x6085. After a quick stop the drive stays in *quick stop active* (0x605A 5-8) or
+  goes to *switch on disabled* by itself (0x605A 1-4, and always with ``adi-agv``).
+* Dead-man (``full`` only; the ``adi-agv`` firmware has none): the consumer heartbeat 0x1016
+  (armed by the first heartbeat of the watched node) and the RPDO event timer 0x1400:05 (armed
+  by the first RPDO). A miss sends EMCY 0x8130 (heartbeat) / 0x8250 (RPDO timeout) and acts as
+  0x6007 says: 1 fault, 2 disable voltage, 3 quick stop.
 
-Fault injection:
-
-* command line: ``--fail-after S`` (drive fault, EMCY 0x4210), ``--no-heartbeat-after S`` (stop
-  sending its heartbeat), ``--silent-after S`` (send nothing at all: heartbeat, TPDOs, EMCY),
-  seconds after start;
-* at run time, either signals: ``SIGUSR1`` raises a drive fault, ``SIGUSR2`` stops the
-  heartbeat; or one command per line on stdin: ``fault``, ``heartbeat off``, ``heartbeat on``,
-  ``silent``, ``resume`` (heartbeat on, not silent), ``status``, ``quit``.
+Fault injection: ``--fail-after S`` (drive fault, EMCY 0x4210), ``--no-heartbeat-after S``,
+``--silent-after S`` (send nothing at all), ``--drop-object IDX`` (the object is not in the
+dictionary: SDO abort 0x06020000), ``--abort-write IDX=CODE`` (SDO writes of IDX are aborted
+with CODE); at run time ``SIGUSR1`` raises a drive fault, ``SIGUSR2`` stops the heartbeat, or one
+command per line on stdin: ``fault``, ``heartbeat off``, ``heartbeat on``, ``silent``, ``resume``,
+``status``, ``quit``.
 
 The process prints one JSON line per event on stdout (``{"event": "ready", ...}`` first, then
-``state``, ``fault``, ``watchdog``, ``nmt``, ``injected``), so a test can wait for it.
+``state``, ``fault``, ``watchdog``, ``nmt``, ``injected``, ``velocity``), so a test can wait for it.
 """
 
 from __future__ import annotations
@@ -46,9 +55,15 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
+from pathlib import Path
 from types import FrameType
+from typing import Any
 
 import can
+import canopen
+from canopen.objectdictionary import ODVariable
+from canopen.sdo.exceptions import SdoAbortedError
 
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import (
@@ -61,12 +76,17 @@ from supervisor.actuation.cia402 import (
     decode_controlword,
     encode_statusword,
 )
-from supervisor.actuation.supervisor_frames import SupervisorFrameCodec, load_codec
-from supervisor.config.can import CanConfig
+from supervisor.config.drives import PROJECT_EDS
 
 EMCY_HEARTBEAT_ERROR = 0x8130  # "life guard error or heartbeat error"
+EMCY_RPDO_TIMEOUT = 0x8250  # "RPDO timeout"
 EMCY_INJECTED_FAULT = 0x4210  # "excess temperature device"
 ERROR_REGISTER_GENERIC = 0x01
+ABORT_UNSUPPORTED_ACCESS = 0x06010000
+ABORT_NOT_MAPPABLE = 0x06040041
+ABORT_PDO_TOO_LONG = 0x06040042
+HALT_BIT = 0x0100
+_PDO_INVALID = 0x8000_0000
 _INT32 = 1 << 32
 
 
@@ -74,20 +94,30 @@ def _wrap_int32(value: float) -> int:
     return ((math.floor(value) + (1 << 31)) % _INT32) - (1 << 31)
 
 
+class Profile(StrEnum):
+    """Behaviour profiles (see the module docstring)."""
+
+    FULL = "full"  # consumer heartbeat, RPDO deadline, 0x6007, 0x605A, ramps 0x6083/0x6084/0x6085
+    ADI_AGV = "adi-agv"  # Analog Devices AGV motor controller firmware: no dead-man, quick stop ends disabled
+
+
 @dataclass
 class DriveSimOptions:
-    """Behaviour of one simulated drive (times in seconds, velocities in counts/s)."""
+    """Behaviour of one simulated drive (times in seconds, ramps in counts/s²)."""
 
     node_id: int
-    supervisor_heartbeat_id: int = 0x110
-    timeout: float = 0.2
-    heartbeat_period: float = 0.1
-    tpdo_period: float = 0.0  # 0: a TPDO pair on every step
-    acceleration: float = 100_000.0  # counts/s^2
-    quick_stop_deceleration: float = 250_000.0  # counts/s^2
+    profile: Profile = Profile.FULL
+    eds: Path | None = None  # None: config/cia402_drive.eds
+    acceleration: float = 100_000.0  # when the dictionary has no (or a zero) 0x6083 / 0x6084
+    quick_stop_deceleration: float = 250_000.0  # when it has no 0x6085 and no 0x6084
     fail_after: float | None = None
     no_heartbeat_after: float | None = None
     silent_after: float | None = None
+    drop_objects: tuple[int, ...] = ()
+    abort_writes: dict[int, int] = field(default_factory=dict)
+
+    def eds_path(self) -> Path:
+        return self.eds if self.eds is not None else PROJECT_EDS
 
 
 @dataclass
@@ -98,39 +128,134 @@ class _Injection:
     applied_fault: bool = field(default=False, repr=False)
 
 
+@dataclass(frozen=True)
+class _Pdo:
+    cob_id: int
+    entries: tuple[tuple[int, int, int], ...]  # (index, subindex, bytes)
+    event_timer_s: float
+
+
 class DriveSim:
-    """One simulated drive. Call :meth:`step` with a monotonic ``now`` at a steady rate."""
+    """One simulated drive. Call :meth:`step` with a monotonic ``now`` at a steady rate.
+
+    ``sdo_bus``: a bus on which canopen's notifier thread answers SDO at any time (in-process
+    use); without it, SDO requests are answered inside :meth:`step`.
+    """
 
     def __init__(
         self,
         bus: can.BusABC,
         options: DriveSimOptions,
         *,
-        codec: SupervisorFrameCodec | None = None,
+        sdo_bus: can.BusABC | None = None,
         on_event: Callable[[dict[str, object]], None] | None = None,
     ) -> None:
         self.bus = bus
         self.options = options
         self.node_id = options.node_id
-        self._codec = codec or load_codec(CanConfig(heartbeat_frame_id=options.supervisor_heartbeat_id))
         self._on_event = on_event or (lambda _event: None)
+        od = canopen.import_od(str(options.eds_path()), options.node_id)
+        for index in options.drop_objects:
+            if index in od:
+                del od[index]
+        self.node = canopen.LocalNode(options.node_id, od)
+        # the firmware cycle sends the heartbeat (and its injections), not canopen's timer thread
+        self.node._write_callbacks[:] = [self._on_sdo_write]  # replaces canopen's NmtSlave.on_write
+        self._network = canopen.Network(sdo_bus if sdo_bus is not None else bus)
+        self._network.subscribe(self.node.sdo.rx_cobid, self.node.sdo.on_request)
+        self.node.sdo.network = self._network
+        self._sdo_in_step = sdo_bus is None
+        if sdo_bus is not None:
+            self._network.NOTIFIER_CYCLE = 0.1  # close() waits at most this for the thread
+            self._network.connect()  # canopen's notifier thread on the SDO bus only
+        self._pdo_dirty = True
+        self._rpdos: list[_Pdo] = []
+        self._tpdos: list[_Pdo] = []
+        self._tpdo_sent: dict[int, tuple[float, bytes]] = {}
         self.nmt_state = co.NmtState.BOOT_UP
         self.state = DriveState.SWITCH_ON_DISABLED
-        self.mode = 0
-        self.controlword = 0
-        self.target_velocity = 0
         self.velocity = 0.0
         self.position = 0.0
         self.inject = _Injection()
+        self._previous_cw = 0
         self._start_t: float | None = None
         self._last_step_t: float | None = None
         self._last_heartbeat_t = float("-inf")
-        self._last_tpdo_t = float("-inf")
-        self._rpdo_t: float | None = None  # None: watchdog not armed yet
-        self._sup_heartbeat_t: float | None = None
-        self._sup_counter: int | None = None
-        self._stop_then_fault: int | None = None  # EMCY code to raise once the quick stop ends
+        self._rpdo_t: float | None = None  # None: RPDO deadline not armed yet
+        self._consumed: dict[int, float] = {}  # watched node -> last heartbeat
+        self._stop_then_fault: int | None = None  # EMCY code to raise once the stop ends
         self.emcy_sent: list[int] = []
+
+    # --- the object dictionary ------------------------------------------------------------
+    def has(self, index: int, subindex: int = 0) -> bool:
+        od = self.node.object_dictionary
+        if index not in od:
+            return False
+        obj = od[index]
+        return subindex == 0 if isinstance(obj, ODVariable) else subindex in obj.subindices
+
+    def _var(self, index: int, subindex: int) -> ODVariable:
+        obj = self.node.object_dictionary[index]
+        return obj if isinstance(obj, ODVariable) else obj[subindex]
+
+    def get(self, index: int, subindex: int = 0, default: int = 0) -> int:
+        """An integer object's current value (``default`` when the dictionary lacks it)."""
+        if not self.has(index, subindex):
+            return default
+        value = self._var(index, subindex).decode_raw(self.node.get_data(index, subindex))
+        return value if isinstance(value, int) else default
+
+    def _put(self, index: int, subindex: int, value: int) -> None:
+        """The firmware updates one of its own objects (no SDO write callbacks)."""
+        if self.has(index, subindex):
+            raw = self._var(index, subindex).encode_raw(value)
+            self.node.data_store.setdefault(index, {})[subindex] = raw
+
+    def _on_sdo_write(self, index: int, subindex: int, od: ODVariable, data: bytes, **_kw: Any) -> None:
+        """Checks of a master's SDO write, as a device makes them (raising aborts the transfer)."""
+        if index in self.options.abort_writes:
+            raise SdoAbortedError(self.options.abort_writes[index])
+        if 0x1600 <= index <= 0x17FF or 0x1A00 <= index <= 0x1BFF:
+            if not self.get(index - 0x200, 1) & _PDO_INVALID:
+                raise SdoAbortedError(ABORT_UNSUPPORTED_ACCESS)  # change a mapping only while disabled
+            value = int.from_bytes(data, "little")
+            if subindex > 0 and value:
+                target, target_sub, bits = value >> 16, (value >> 8) & 0xFF, value & 0xFF
+                if (
+                    not self.has(target, target_sub)
+                    or not self._var(target, target_sub).pdo_mappable
+                    or len(self._var(target, target_sub)) != bits
+                ):
+                    raise SdoAbortedError(ABORT_NOT_MAPPABLE)
+            if subindex == 0:
+                total = sum(self.get(index, s) & 0xFF for s in range(1, value + 1))
+                if total > 64:
+                    raise SdoAbortedError(ABORT_PDO_TOO_LONG)
+        self._pdo_dirty = True
+
+    def _read_pdos(self, comm_base: int) -> list[_Pdo]:
+        out = []
+        for comm in range(comm_base, comm_base + 0x200):
+            if not self.has(comm, 1):
+                if comm > comm_base + 8:
+                    break
+                continue
+            cob = self.get(comm, 1)
+            if cob & _PDO_INVALID:
+                continue
+            mapping = comm + 0x200
+            entries = []
+            for sub in range(1, self.get(mapping, 0) + 1):
+                value = self.get(mapping, sub)
+                entries.append((value >> 16, (value >> 8) & 0xFF, (value & 0xFF) // 8))
+            out.append(_Pdo(cob & 0x7FF, tuple(entries), self.get(comm, 5) / 1000.0))
+        return out
+
+    def _refresh_pdos(self) -> None:
+        if self._pdo_dirty:
+            self._pdo_dirty = False
+            self._rpdos = self._read_pdos(0x1400)
+            self._tpdos = self._read_pdos(0x1800)
 
     # --- public ---------------------------------------------------------------------------
     def step(self, now: float) -> None:
@@ -139,13 +264,20 @@ class DriveSim:
             self._start_t = now
             self._last_step_t = now
             self._send(co.encode_heartbeat(self.node_id, co.NmtState.BOOT_UP))
-            self._set_nmt(co.NmtState.PRE_OPERATIONAL)
+            self._set_nmt(
+                co.NmtState.OPERATIONAL
+                if self.options.profile == Profile.ADI_AGV
+                else co.NmtState.PRE_OPERATIONAL
+            )
         self._apply_schedule(now)
+        self._refresh_pdos()
         self._receive(now)
-        self._watchdog(now)
+        self._refresh_pdos()
+        self._dead_man(now)
         dt = max(0.0, now - (self._last_step_t if self._last_step_t is not None else now))
         self._last_step_t = now
         self._move(dt)
+        self._publish()
         self._transmit(now)
 
     def raise_fault(self) -> None:
@@ -160,9 +292,15 @@ class DriveSim:
             DriveState.OPERATION_ENABLED,
         ):
             extra |= SW_VOLTAGE_ENABLED
-        if self.state == DriveState.OPERATION_ENABLED and abs(self.velocity - self.target_velocity) < 1.0:
+        if self.state == DriveState.OPERATION_ENABLED and abs(self.velocity - self._target()) < 1.0:
             extra |= SW_TARGET_REACHED
         return encode_statusword(self.state, extra)
+
+    def close(self) -> None:
+        """Stop canopen's notifier (if any) and shut the buses down."""
+        if not self._sdo_in_step:
+            self._network.disconnect()  # shuts the SDO bus down
+        self.bus.shutdown()
 
     # --- internals ------------------------------------------------------------------------
     def _event(self, kind: str, **data: object) -> None:
@@ -217,6 +355,8 @@ class DriveSim:
         self._send(co.encode_emcy(co.Emcy(self.node_id, code, register)))
 
     def _receive(self, now: float) -> None:
+        rpdos = {pdo.cob_id: pdo for pdo in self._rpdos}
+        sdo_rx = self.node.sdo.rx_cobid
         while True:
             try:
                 msg = self.bus.recv(timeout=0.0)
@@ -226,13 +366,16 @@ class DriveSim:
                 return
             if msg.is_error_frame or msg.is_extended_id or msg.is_remote_frame:
                 continue
-            data = bytes(msg.data)
-            if msg.arbitration_id == co.NMT_COB_ID:
+            cob_id, data = msg.arbitration_id, bytes(msg.data)
+            if cob_id == co.NMT_COB_ID:
                 self._on_nmt(data)
-            elif msg.arbitration_id == co.pdo_cob_id(co.Pdo.RPDO1, self.node_id):
-                self._on_rpdo1(data, now)
-            elif msg.arbitration_id == self._codec.heartbeat_id:
-                self._on_supervisor_heartbeat(data, now)
+            elif cob_id == sdo_rx and self._sdo_in_step:
+                self.node.sdo.on_request(cob_id, data, msg.timestamp)  # type: ignore[no-untyped-call]
+                rpdos = {pdo.cob_id: pdo for pdo in self._read_pdos(0x1400)} if self._pdo_dirty else rpdos
+            elif cob_id in rpdos:
+                self._on_rpdo(rpdos[cob_id], data, now)
+            elif cob_id & 0x780 == co.HEARTBEAT_COB_BASE and len(data) == 1:
+                self._consumed[cob_id & 0x7F] = now
 
     def _on_nmt(self, data: bytes) -> None:
         decoded = co.decode_nmt(data)
@@ -245,26 +388,31 @@ class DriveSim:
             self._set_nmt(co.NmtState.STOPPED)
         elif command == co.NmtCommand.ENTER_PRE_OPERATIONAL:
             self._set_nmt(co.NmtState.PRE_OPERATIONAL)
-        else:  # reset node / communication: boot again, unpowered
+        else:  # reset node / communication: boot again, unpowered, dictionary from the EDS
             self._set_state(DriveState.SWITCH_ON_DISABLED, "nmt reset")
             self.velocity = 0.0
-            self._rpdo_t = self._sup_heartbeat_t = None
+            self._rpdo_t = None
+            self._consumed.clear()
+            self.node.data_store.clear()
+            self._pdo_dirty = True
             self._send(co.encode_heartbeat(self.node_id, co.NmtState.BOOT_UP))
             self.nmt_state = co.NmtState.BOOT_UP
             self._set_nmt(co.NmtState.PRE_OPERATIONAL)
 
-    def _on_rpdo1(self, data: bytes, now: float) -> None:
+    def _on_rpdo(self, pdo: _Pdo, data: bytes, now: float) -> None:
         if self.nmt_state != co.NmtState.OPERATIONAL:
             return
-        pdo = co.decode_rpdo1(data)
-        if pdo is None:
-            return
+        if len(data) < sum(size for _, _, size in pdo.entries):
+            return  # CiA 301: a short PDO is not processed
+        offset = 0
+        for index, subindex, size in pdo.entries:
+            self._put_raw(index, subindex, data[offset : offset + size])
+            offset += size
         self._rpdo_t = now
-        previous_cw, self.controlword = self.controlword, pdo.controlword
-        self.mode = pdo.mode
-        self.target_velocity = pdo.target_velocity
-        command = decode_controlword(pdo.controlword)
-        if command == Command.FAULT_RESET and previous_cw & 0x80:
+        controlword = self.get(0x6040)
+        previous, self._previous_cw = self._previous_cw, controlword
+        command = decode_controlword(controlword)
+        if command == Command.FAULT_RESET and previous & 0x80:
             return  # fault reset acts on the rising edge only
         if command is None or self.state == DriveState.FAULT_REACTION_ACTIVE:
             return
@@ -276,60 +424,98 @@ class DriveSim:
             self._emcy(0x0000)  # error reset
         self._set_state(nxt, command.value)
 
-    def _on_supervisor_heartbeat(self, data: bytes, now: float) -> None:
-        checked = self._codec.decode_heartbeat(data)
-        if checked is None or not checked.crc_ok:
-            return
-        counter = checked.fields.counter
-        if self._sup_counter is not None and counter == self._sup_counter:
-            return  # a repeated frame proves nothing about the sender being alive
-        self._sup_counter = counter
-        self._sup_heartbeat_t = now
+    def _put_raw(self, index: int, subindex: int, raw: bytes) -> None:
+        if self.has(index, subindex):
+            self.node.data_store.setdefault(index, {})[subindex] = bytes(raw)
 
-    def _watchdog(self, now: float) -> None:
-        limit = self.options.timeout
-        late_rpdo = self._rpdo_t is not None and now - self._rpdo_t > limit
-        late_heartbeat = self._sup_heartbeat_t is not None and now - self._sup_heartbeat_t > limit
-        if not (late_rpdo or late_heartbeat):
+    def _dead_man(self, now: float) -> None:
+        if self.options.profile != Profile.FULL:
+            return  # the ADI firmware has no consumer heartbeat and no RPDO timeout monitoring
+        for sub in range(1, self.get(0x1016, 0) + 1):
+            entry = self.get(0x1016, sub)
+            watched, limit_ms = (entry >> 16) & 0x7F, entry & 0xFFFF
+            seen = self._consumed.get(watched)
+            if limit_ms and seen is not None and now - seen > limit_ms / 1000.0:
+                del self._consumed[watched]  # re-armed by its next heartbeat
+                self._lost_connection(EMCY_HEARTBEAT_ERROR, f"no heartbeat of node {watched}")
+        deadline_ms = self.get(0x1400, 5)
+        if deadline_ms and self._rpdo_t is not None and now - self._rpdo_t > deadline_ms / 1000.0:
+            self._rpdo_t = None  # re-armed by the next RPDO
+            self._lost_connection(EMCY_RPDO_TIMEOUT, "no RPDO")
+
+    def _lost_connection(self, emcy_code: int, what: str) -> None:
+        option = self.get(0x6007, 0, default=0)
+        self._event("watchdog", missing=what, action=option)
+        if option == 1:
+            self._enter_fault(emcy_code, f"dead-man: {what}")
             return
-        what = "rpdo" if late_rpdo else "supervisor_heartbeat"
-        self._event("watchdog", missing=what)
-        self._rpdo_t = self._sup_heartbeat_t = None  # re-armed by the next valid frames
-        self._sup_counter = None
-        if self.state == DriveState.OPERATION_ENABLED:
-            self._set_state(DriveState.QUICK_STOP_ACTIVE, f"watchdog: no {what}")
-            self._stop_then_fault = EMCY_HEARTBEAT_ERROR
-        elif self.state not in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE):
-            self._enter_fault(EMCY_HEARTBEAT_ERROR, f"watchdog: no {what}")
+        self._emcy(emcy_code)
+        if option == 2 and self.state != DriveState.FAULT:
+            self._set_state(DriveState.SWITCH_ON_DISABLED, f"dead-man: {what}")
+        elif option == 3 and self.state == DriveState.OPERATION_ENABLED:
+            self._set_state(DriveState.QUICK_STOP_ACTIVE, f"dead-man: {what}")
+
+    def _target(self) -> float:
+        if self.get(0x6060) != co.PROFILE_VELOCITY_MODE or self.get(0x6040) & HALT_BIT:
+            return 0.0
+        limit = self.get(0x607F, default=0)
+        target = float(self.get(0x60FF))
+        return max(-limit, min(limit, target)) if limit > 0 else target
+
+    def _ramp(self, index: int, fallback: float) -> float:
+        value = self.get(index, default=0)
+        return float(value) if value > 0 else fallback
 
     def _move(self, dt: float) -> None:
         o = self.options
         if self.state == DriveState.OPERATION_ENABLED:
-            target = float(self.target_velocity) if self.mode == co.PROFILE_VELOCITY_MODE else 0.0
-            limit = o.acceleration * dt
+            target = self._target()
+            slowing = abs(target) < abs(self.velocity) or target * self.velocity < 0
+            rate = self._ramp(0x6084, o.acceleration) if slowing else self._ramp(0x6083, o.acceleration)
+            limit = rate * dt
         elif self.state in (DriveState.QUICK_STOP_ACTIVE, DriveState.FAULT_REACTION_ACTIVE):
-            target, limit = 0.0, o.quick_stop_deceleration * dt
+            target = 0.0
+            limit = self._ramp(0x6085, self._ramp(0x6084, o.quick_stop_deceleration)) * dt
         else:
             target, limit = 0.0, math.inf  # unpowered: no torque (the sim does not coast)
         previous = self.velocity
         self.velocity = previous + max(-limit, min(limit, target - previous))
         self.position += (previous + self.velocity) / 2.0 * dt
-        if self._stop_then_fault is not None and self.velocity == 0.0:
+        if self.velocity != 0.0:
+            return
+        if self._stop_then_fault is not None:
             code, self._stop_then_fault = self._stop_then_fault, None
             self._set_state(DriveState.FAULT, "stopped after fault reaction")
             self._emcy(code)
+        elif self.state == DriveState.QUICK_STOP_ACTIVE and self._quick_stop_ends_disabled():
+            self._set_state(DriveState.SWITCH_ON_DISABLED, "quick stop complete")
+
+    def _quick_stop_ends_disabled(self) -> bool:
+        if self.options.profile == Profile.ADI_AGV:
+            return True  # that firmware drops to switch on disabled once stopped
+        return 1 <= self.get(0x605A, default=6) <= 4
+
+    def _publish(self) -> None:
+        self._put(0x6041, 0, self.statusword())
+        self._put(0x6061, 0, self.get(0x6060))
+        self._put(0x606C, 0, round(self.velocity))
+        self._put(0x6064, 0, _wrap_int32(self.position))
 
     def _transmit(self, now: float) -> None:
-        o = self.options
-        if now - self._last_heartbeat_t >= o.heartbeat_period - 1e-9:
+        period = self.get(0x1017) / 1000.0
+        if period > 0 and now - self._last_heartbeat_t >= period - 1e-9:
             self._last_heartbeat_t = now
             if not self.inject.heartbeat_off:
                 self._send(co.encode_heartbeat(self.node_id, self.nmt_state))
-        if self.nmt_state == co.NmtState.OPERATIONAL and now - self._last_tpdo_t >= o.tpdo_period - 1e-9:
-            self._last_tpdo_t = now
-            velocity = round(self.velocity)
-            self._send(co.encode_tpdo1(self.node_id, co.Tpdo1(self.statusword(), velocity, self.mode)))
-            self._send(co.encode_tpdo2(self.node_id, co.Tpdo2(_wrap_int32(self.position))))
+        if self.nmt_state != co.NmtState.OPERATIONAL:
+            return
+        for pdo in self._tpdos:
+            payload = b"".join(self.node.get_data(i, s)[:size] for i, s, size in pdo.entries)
+            last_t, last = self._tpdo_sent.get(pdo.cob_id, (float("-inf"), b""))
+            timer_due = pdo.event_timer_s > 0 and now - last_t >= pdo.event_timer_s - 1e-9
+            if payload != last or timer_due:
+                self._tpdo_sent[pdo.cob_id] = (now, payload)
+                self._send(co.Frame(pdo.cob_id, payload))
 
     def _send(self, frame: co.Frame) -> None:
         if self.inject.silent:
@@ -341,26 +527,35 @@ class DriveSim:
 
 
 # --- process ----------------------------------------------------------------------------------
+def _abort_spec(text: str) -> tuple[int, int]:
+    index, _, code = text.partition("=")
+    return int(index, 0), int(code or "0x08000000", 0)
+
+
 def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="gesture-drive-sim", description=__doc__.split("\n\n")[0])
     p.add_argument("--interface", default="socketcan", help="python-can interface (default socketcan)")
     p.add_argument("--channel", default="vcan0", help="python-can channel (default vcan0)")
     p.add_argument("--node", type=int, required=True, help="CANopen node id (1..127)")
-    p.add_argument(
-        "--supervisor-heartbeat-id", type=lambda s: int(s, 0), default=0x110, help="id of SupervisorHeartbeat"
-    )
-    p.add_argument("--timeout", type=float, default=0.2, help="watchdog timeout in s (default 0.2)")
+    p.add_argument("--profile", choices=[p.value for p in Profile], default=Profile.FULL.value)
+    p.add_argument("--eds", type=Path, help="EDS of the dictionary (default config/cia402_drive.eds)")
     p.add_argument("--period", type=float, default=0.01, help="firmware cycle in s (default 0.01)")
-    p.add_argument("--heartbeat-period", type=float, default=0.1, help="own heartbeat period in s")
-    p.add_argument("--acceleration", type=float, default=100_000.0, help="counts/s^2")
-    p.add_argument("--quick-stop-deceleration", type=float, default=250_000.0, help="counts/s^2")
+    p.add_argument("--acceleration", type=float, default=100_000.0, help="counts/s^2 without 0x6083/0x6084")
+    p.add_argument("--quick-stop-deceleration", type=float, default=250_000.0, help="counts/s^2, no 0x6085")
     p.add_argument("--fail-after", type=float, help="raise a drive fault S seconds after start")
     p.add_argument("--no-heartbeat-after", type=float, help="stop the heartbeat S seconds after start")
     p.add_argument("--silent-after", type=float, help="send nothing at all S seconds after start")
+    p.add_argument("--drop-object", action="append", default=[], type=lambda s: int(s, 0),
+                   help="leave this object out of the dictionary (repeatable)")  # fmt: skip
+    p.add_argument("--abort-write", action="append", default=[], type=_abort_spec, metavar="IDX=CODE",
+                   help="abort SDO writes of IDX with CODE (repeatable)")  # fmt: skip
+    p.add_argument("--report-velocity", action="store_true", help="print each change of velocity actual")
     p.add_argument("--duration", type=float, help="exit 0 after S seconds (default: run until SIGTERM)")
     args = p.parse_args(argv)
     if not 1 <= args.node <= 127:
         p.error("--node must be 1..127")
+    if args.profile == Profile.ADI_AGV.value and args.eds is None:
+        p.error("--profile adi-agv needs --eds (the ADI EDS files are not part of this project)")
     return args
 
 
@@ -410,14 +605,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = _parse_args(argv)
     options = DriveSimOptions(
         node_id=args.node,
-        supervisor_heartbeat_id=args.supervisor_heartbeat_id,
-        timeout=args.timeout,
-        heartbeat_period=args.heartbeat_period,
+        profile=Profile(args.profile),
+        eds=args.eds,
         acceleration=args.acceleration,
         quick_stop_deceleration=args.quick_stop_deceleration,
         fail_after=args.fail_after,
         no_heartbeat_after=args.no_heartbeat_after,
         silent_after=args.silent_after,
+        drop_objects=tuple(args.drop_object),
+        abort_writes=dict(args.abort_write),
     )
     try:
         bus = can.Bus(interface=args.interface, channel=args.channel)
@@ -434,13 +630,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             stop.set()
 
-    sim = DriveSim(bus, options, on_event=_print_event)
+    try:
+        sim = DriveSim(bus, options, on_event=_print_event)
+    except (OSError, ValueError, KeyError) as exc:
+        bus.shutdown()
+        print(f"gesture-drive-sim: cannot load {options.eds_path()}: {exc}", file=sys.stderr)
+        return 1
     for signum in (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1, signal.SIGUSR2):
         signal.signal(signum, _on_signal)
     commands: queue.Queue[str] = queue.Queue()
     threading.Thread(target=_stdin_commands, args=(commands,), daemon=True, name="stdin").start()
-    _print_event({"event": "ready", "node": args.node, "interface": args.interface, "channel": args.channel})
+    _print_event({"event": "ready", "node": args.node, "interface": args.interface, "channel": args.channel,
+                  "profile": args.profile, "eds": str(options.eds_path())})  # fmt: skip
     start = next_t = time.monotonic()
+    last_velocity: int | None = None
     try:
         while not stop.is_set():
             now = time.monotonic()
@@ -450,6 +653,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 if not _apply_command(sim, commands.get_nowait()):
                     stop.set()
             sim.step(now)
+            if args.report_velocity and round(sim.velocity) != last_velocity:
+                last_velocity = round(sim.velocity)
+                _print_event({"event": "velocity", "node": args.node, "t": now, "velocity": last_velocity,
+                              "state": sim.state.value})  # fmt: skip
             next_t += args.period
             delay = next_t - time.monotonic()
             if delay < -args.period:  # overrun (e.g. host paused): resynchronise, do not burst

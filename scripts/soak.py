@@ -123,7 +123,7 @@ class Drives(threading.Thread):
         super().__init__(name="drive-sims", daemon=True)
         self.buses = [can.Bus(interface="virtual", channel=channel) for _ in nodes]
         self.sims = [
-            DriveSim(bus, DriveSimOptions(node_id=node, supervisor_heartbeat_id=heartbeat_id, timeout=0.5))
+            DriveSim(bus, DriveSimOptions(node_id=node))
             for bus, node in zip(self.buses, nodes, strict=True)
         ]
         self.stop_event = threading.Event()

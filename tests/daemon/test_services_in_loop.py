@@ -78,10 +78,7 @@ class Rig:
         self._buses = [can.Bus(interface="virtual", channel=channel) for _ in range(2)]
         cfg = self.config.can
         self._sims = [
-            DriveSim(
-                bus,
-                DriveSimOptions(node_id=node, supervisor_heartbeat_id=cfg.heartbeat_frame_id, timeout=0.5),
-            )
+            DriveSim(bus, DriveSimOptions(node_id=node))
             for bus, node in zip(self._buses, (cfg.left_node_id, cfg.right_node_id), strict=True)
         ]
         self._stop = threading.Event()
