@@ -178,6 +178,32 @@ can:
   bitrate: 500000                  # bit/s, for interfaces that set it (SocketCAN: `ip link` sets it)
   left_node_id: 1                  # CANopen node ids of the CiA 402 wheel drives
   right_node_id: 2
+  left_drive:                      # boot configuration by SDO before the loop starts (every write read back)
+    eds: null                      # the drive's EDS; null: config/cia402_drive.eds (the simulated drive)
+    vendor_id: 0x00000000          # expected 0x1018:01 / :02; another drive is refused (drive_config)
+    product_code: 0x00000402
+    producer_heartbeat_ms: 100     # 0x1017: the drive's heartbeat
+    consumer_heartbeat_ms: 250     # 0x1016: the drive quick-stops (0x6007) this long after our NMT heartbeat stops; 0: none
+    rpdo_deadline_ms: 0            # 0x1400:05: receive deadline, only if the firmware monitors it; 0: none
+    tpdo_event_timer_ms: 20        # 0x1800:05 / 0x1801:05: status TPDOs at least this often
+    external_stop_chain: false     # true: a hardware stop chain stops this drive when we die (required if no dead-man)
+  right_drive:                     # same fields as left_drive (a YAML anchor &drive / *drive works too)
+    eds: null
+    vendor_id: 0x00000000
+    product_code: 0x00000402
+    producer_heartbeat_ms: 100
+    consumer_heartbeat_ms: 250
+    rpdo_deadline_ms: 0
+    tpdo_event_timer_ms: 20
+    external_stop_chain: false
+  supervisor_node_id: 127          # our NMT heartbeat is 0x700 + this (what the drives' 0x1016 watches)
+  nmt_heartbeat_period_s: 0.05     # NMT heartbeat period (operational)
+  sdo_timeout_s: 1.0               # boot configuration: no SDO answer this long refuses the drive
+  limits:                          # acceleration limiter between the core and the drives (and their ramps)
+    max_linear_acceleration_mps2: 0.5     # speeding up (0x6083 with the angular term)
+    max_angular_acceleration_radps2: 2.0
+    stop_deceleration_mps2: 0.5           # controlled stop (STOP, leaving a motion): 0x6084
+    quick_stop_deceleration_mps2: 1.5     # quick stop (ESTOP, faults): 0x6085; >= proximity robot_deceleration_mps2
   estop_frame_id: 0x010            # supervisor frames (config/supervisor.dbc); 11-bit, unique,
   heartbeat_frame_id: 0x110        #   clear of the drives' CANopen COB-IDs
   reset_panel_frame_id: 0x120      # ResetRequest accepted only from this id

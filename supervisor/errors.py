@@ -9,7 +9,9 @@
      ├── ModelError                  a MediaPipe model is missing, has the wrong SHA-256, or fails
      │    └── ModelLoadError         MediaPipe rejects the file when loading it (bad input)
      ├── BusError                    the CAN bus edge
-     │    └── BusOpenError           the configured interface/channel cannot be opened
+     │    ├── BusOpenError           the configured interface/channel cannot be opened
+     │    └── DriveConfigError       a drive refused by its boot configuration (identity, SDO
+     │                               abort or timeout, missing object, no dead-man): drive_config
      ├── DaemonStartError            a daemon service (control socket, metrics) cannot start
      ├── ControlSocketError          the control socket cannot be created (daemon) or reached (client)
      └── Ros2Error                   DDS refused the ros2 settings, or a sample could not be written
@@ -63,6 +65,18 @@ class BusError(SupervisorError):
 
 class BusOpenError(BusError):
     """The configured CAN interface/channel could not be opened."""
+
+
+class DriveConfigError(BusError):
+    """A drive refused at boot; ``str()`` is the one-line reason naming node and object.
+
+    Raised inside the boot configuration only; the daemon reports it as the latched fault
+    ``drive_config`` (and keeps running, latched), ``check-config`` as an error (exit 2).
+    """
+
+    def __init__(self, node_id: int, message: str) -> None:
+        super().__init__(f"node {node_id}: {message}")
+        self.node_id = node_id
 
 
 class DaemonStartError(SupervisorError):

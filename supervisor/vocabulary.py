@@ -75,6 +75,7 @@ class Fault(StrEnum):
     BUS_ERROR = "bus_error"
     DRIVE_HEARTBEAT_LOST = "drive_heartbeat_lost"
     DRIVE_FAULT = "drive_fault"
+    DRIVE_CONFIG = "drive_config"  # a drive refused at boot (identity, SDO, missing object, no dead-man)
 
 
 # Faults that mean the drives cannot be commanded (yet): the daemon is not ready while one is present.

@@ -1,16 +1,13 @@
-"""CANopen frames of the two wheel drives: NMT, heartbeat, EMCY and the fixed PDO mapping. Pure.
+"""CANopen frames of the two wheel drives: NMT, heartbeat, EMCY and the loop's PDO mapping. Pure.
 
-Why PDOs are encoded here and not through ``canopen.RemoteNode.pdo``: canopen's PDO objects
-learn their mapping either from an EDS plus SDO uploads at start (``pdo.read()``, a round trip
-per object that can time out on a half-alive bus) or from code that then must be kept equal to
-the drive's configuration anyway. A fixed mapping, written down once as data
-(:data:`PDO_LAYOUTS`) and checked by a test against the default mapping in
-``config/cia402_drive.eds`` (read with ``canopen.objectdictionary.import_od``), needs no bus
-traffic to start, cannot half-fail, and keeps encode/decode a pure function that the tests
-and ``hil.drive_sim`` share. A real drive is commissioned once with this mapping (the EDS is
-its description); start-up then is only NMT start. The canopen library is used for what it is
-good at here: the object dictionary (names of the objects for decoding and the demo) and the
-EMCY error-code texts.
+The tick path encodes and decodes its PDOs here, as pure functions over one mapping written down
+as data (:data:`PDO_LAYOUTS`), and not through ``canopen.RemoteNode.pdo``: no threads, no
+SDO round trips, nothing that can half-fail inside a tick. The drives get this mapping at boot:
+:mod:`supervisor.actuation.drive_setup` writes it into each drive by SDO (and reads it back)
+before the loop starts, whatever the drive's defaults were. ``config/cia402_drive.eds`` (the
+simulated drive) has it as its default too; a test checks that. The canopen library is used
+for the object dictionary (names for decoding and the demo), the boot SDO client and the EMCY
+error-code texts.
 
 Mapping (little-endian, CiA 301 predefined connection set, node id ``n``):
 

@@ -8,7 +8,14 @@ Tick path, called from the control loop only (no threads, no notifier):
   and returns a :class:`DriveFeedback` (odometry, faults, reset request) for the core.
 * :meth:`DriveBus.write` turns the core's :class:`~supervisor.vocabulary.StepResult` into
   frames: the EStop frame first in the tick that enters e-stop (and repeated while latched),
-  NMT start where needed, one RPDO1 per drive every tick, the SupervisorHeartbeat at its period.
+  NMT start where needed, one RPDO1 per drive every tick, the SupervisorHeartbeat and the NMT
+  heartbeat (0x700 + ``supervisor_node_id``, what the drives' consumer heartbeat watches) at
+  their periods. The twist goes through the :class:`~supervisor.actuation.accel_limit.AccelerationLimiter`;
+  leaving a motion ramps down (controlled stop), e-stop resets it (quick stop).
+
+Set-up path: :meth:`DriveBus.configure_drives` configures both drives by SDO
+(:mod:`supervisor.actuation.drive_setup`) before the loop starts; a refused drive is the latched
+fault ``drive_config`` in every :meth:`DriveBus.read`.
 
 Nothing here raises into the loop: a failed send or receive (``can.CanError``, ``OSError``
 such as ENETDOWN/ENOBUFS) is counted and reported as ``bus_error`` in the next
@@ -31,8 +38,10 @@ from typing import Protocol
 import can
 
 from supervisor.actuation import canopen_frames as co
-from supervisor.actuation.cia402 import Controlword
+from supervisor.actuation.accel_limit import AccelerationLimiter
+from supervisor.actuation.cia402 import Controlword, DriveState
 from supervisor.actuation.drive_control import DriveController, DriveSnapshot, due
+from supervisor.actuation.drive_setup import SetupReport, configure_drives
 from supervisor.actuation.kinematics import BaseGeometry, Odometry
 from supervisor.actuation.reset_panel import ResetRequestFilter, ResetVerdict
 from supervisor.actuation.supervisor_frames import (
@@ -53,6 +62,7 @@ MAX_QUEUED_FRAME_AGE_S = 60.0  # older receive stamps than this are a clock jump
 # wall minus monotonic may move this much between two reads before it counts as a step: NTP slews
 # far less; a preemption between the two clock reads can take a few ms
 MAX_WALL_CLOCK_DRIFT_S = 0.05
+DEFAULT_TICK_PERIOD_S = 0.02  # until the loop says its period (set_tick_period)
 _MOTION_STATES = frozenset({State.EXECUTING, State.HOME})
 _MOTION_ACTIONS = frozenset({CommandAction.NAVIGATE, CommandAction.HOME})
 
@@ -137,6 +147,9 @@ class DriveBus:
         self._heartbeat_counter = 0
         self._estop_counter = 0
         self._last_heartbeat_t = float("-inf")
+        self._last_nmt_heartbeat_t = float("-inf")
+        self.limiter = AccelerationLimiter(cfg.limits, DEFAULT_TICK_PERIOD_S)
+        self.setup_report: SetupReport | None = None
         self._last_estop_t = float("-inf")
         self._last_state: State | None = None
         self._active_faults: frozenset[Fault] = frozenset()
@@ -172,6 +185,22 @@ class DriveBus:
     def bus(self) -> can.BusABC:
         return self._bus
 
+    def set_tick_period(self, period_s: float) -> None:
+        """The loop's nominal period: the limiter's largest step (the loop calls it)."""
+        self.limiter = AccelerationLimiter(self._cfg.limits, period_s)
+
+    def configure_drives(self, max_speed: tuple[float, float]) -> SetupReport:
+        """Boot configuration of both drives by SDO, on a bus of its own (set-up path, blocking).
+
+        ``max_speed``: the core's (m/s, rad/s) limits, for the drives' 0x607F. A refused drive
+        is reported as ``drive_config`` by every later :meth:`read`.
+
+        Raises:
+            BusOpenError: the configuration's bus cannot be opened.
+        """
+        self.setup_report = configure_drives(self._cfg, max_speed, lambda: open_bus(self._cfg))
+        return self.setup_report
+
     @property
     def reset_refusals(self) -> dict[str, int]:
         """How many ResetRequests were refused, by reason."""
@@ -200,6 +229,8 @@ class DriveBus:
         for side, drive in (("left", self.left), ("right", self.right)):
             for fault, reason in drive.faults(now).items():
                 reasons.setdefault(fault, f"{side} drive (node {drive.node_id}): {reason}")
+        if self.setup_report is not None and self.setup_report.refused:
+            reasons[Fault.DRIVE_CONFIG] = "; ".join(str(e) for e in self.setup_report.refused)
         if self._bus_error is not None:
             reasons[Fault.BUS_ERROR] = self._bus_error
             self._bus_error = None
@@ -299,11 +330,18 @@ class DriveBus:
         if latched and (entering_estop or due(now, self._last_estop_t, self._cfg.estop_repeat_period_s)):
             self._send_estop(cause, now)
         want_motion = state in _MOTION_STATES and command.action in _MOTION_ACTIONS
-        left_v, right_v = (
-            self._geometry.wheel_velocities(command.linear, command.angular) if want_motion else (0, 0)
-        )
+        enabled = all(d.drive_state == DriveState.OPERATION_ENABLED for d in (self.left, self.right))
+        if latched or (want_motion and not enabled):
+            self.limiter.reset(now)  # quick stop (or still powering up): the demand is zero at once
+        else:
+            target = (command.linear, command.angular) if want_motion else (0.0, 0.0)
+            self.limiter.step(*target, now)
+        left_v, right_v = self._geometry.wheel_velocities(self.limiter.linear, self.limiter.angular)
         for drive, velocity in ((self.left, left_v), (self.right, right_v)):
-            plan = drive.plan(want_motion=want_motion, target_velocity=velocity, latched=latched, now=now)
+            plan = drive.plan(
+                want_motion=want_motion, target_velocity=velocity, latched=latched, now=now,
+                ramping=self.limiter.moving,
+            )  # fmt: skip
             if plan.nmt_start:
                 self._send(co.encode_nmt(co.NmtCommand.START, drive.node_id))
             self._send(co.encode_rpdo1(drive.node_id, co.Rpdo1(int(plan.controlword), plan.target_velocity)))
@@ -323,6 +361,9 @@ class DriveBus:
                 )
             )
             self._heartbeat_counter = (self._heartbeat_counter + 1) % 256
+        if due(now, self._last_nmt_heartbeat_t, self._cfg.nmt_heartbeat_period_s):
+            self._last_nmt_heartbeat_t = now
+            self._send(co.encode_heartbeat(self._cfg.supervisor_node_id, co.NmtState.OPERATIONAL))
 
     def emergency_stop(self, cause: Cause, now: float) -> None:
         """Best-effort quick stop of both drives and an EStop frame (shutdown and crash path)."""

@@ -9,14 +9,19 @@ Policy:
   walked to *operation enabled* (shutdown → switch on → enable operation, one step per confirmed
   statusword) and gets its target velocity; the velocity stays 0 until the statusword confirms
   *operation enabled*. Power-up must finish within ``enable_timeout_s``.
-* **Otherwise quick stop, then disable.** A drive in *operation enabled* gets the quick-stop
-  controlword; the statusword must leave *operation enabled* within
+* **A controlled stop when the core stops a motion** (STOP, hand lost, max duration: not latched):
+  the drive stays in *operation enabled* while the acceleration limiter ramps the demand to zero
+  (the drive's own profile deceleration 0x6084 ramps with it), and gets *disable voltage* once the
+  demand is zero and the drive at standstill, within ``stop_timeout_s``.
+* **A quick stop when latched** (ESTOP, every fault): a drive in *operation enabled* gets the
+  quick-stop controlword (ramp 0x6085); the statusword must leave *operation enabled* within
   ``quick_stop_confirm_timeout_s``; at standstill it gets *disable voltage*; it must be disabled
   within ``stop_timeout_s``. Any miss is a ``drive_fault``. The deadlines are judged over the
   stop window, on every statusword received, not on the one a tick happens to see: the window
   closes only once the drive has reported no powered state (*operation enabled*, *quick stop
   active*) for ``drive_feedback_timeout_s``, so a drive that flickers back to *operation enabled*
-  misses its deadline instead of restarting it.
+  misses its deadline instead of restarting it. A drive that drops to *switch on disabled* by
+  itself after the quick stop (as the ADI firmware does) has simply arrived.
 * **A drive that leaves operation enabled by itself** while it is commanded to stay there (it
   confirmed *operation enabled* and still gets *enable operation*) is a ``drive_fault``, even for
   one statusword between two ticks.
@@ -93,6 +98,7 @@ class DriveController:
         self._enabled_t = _NEVER  # the last statusword that said operation enabled
         self._powered_t = _NEVER  # ... that said operation enabled or quick stop active
         self._holding_enabled = False  # confirmed operation enabled and commanded to stay there
+        self._controlled_since: float | None = None  # a controlled stop (not latched) since
         self._enabling_since: float | None = None
         self._deadline_missed: str | None = None
         self._fault_reset_t = _NEVER
@@ -187,8 +193,14 @@ class DriveController:
         )
 
     # --- commands -------------------------------------------------------------------------
-    def plan(self, *, want_motion: bool, target_velocity: int, latched: bool, now: float) -> DrivePlan:
-        """The controlword and velocity for this tick (tick path: no I/O)."""
+    def plan(
+        self, *, want_motion: bool, target_velocity: int, latched: bool, now: float, ramping: bool = False
+    ) -> DrivePlan:
+        """The controlword and velocity for this tick (tick path: no I/O).
+
+        ``ramping``: the acceleration limiter's demand is not zero yet (a controlled stop keeps
+        the drive enabled until it is, and the drive has reached standstill).
+        """
         nmt_start = self._nmt_state != NmtState.OPERATIONAL and due(
             now, self._nmt_start_t, self._cfg.nmt_start_retry_s
         )
@@ -202,13 +214,13 @@ class DriveController:
         controlword, velocity = (
             self._plan_motion(target_velocity, now)
             if want_motion
-            else self._plan_stop(latched=latched, now=now)
+            else self._plan_stop(latched=latched, now=now, target_velocity=target_velocity, ramping=ramping)
         )
         self._last_controlword = controlword
         return DrivePlan(controlword, velocity, nmt_start)
 
     def _plan_motion(self, target_velocity: int, now: float) -> tuple[Controlword, int]:
-        self._stopping_since = None
+        self._stopping_since = self._controlled_since = None
         state = self._drive_state
         if state == DriveState.OPERATION_ENABLED:
             self._enabling_since = None
@@ -226,15 +238,31 @@ class DriveController:
         step = controlword_towards(state, DriveState.OPERATION_ENABLED)
         return (Controlword.DISABLE_VOLTAGE if step is None else step), 0
 
+    def _controlled_stop(self, now: float, target_velocity: int, ramping: bool) -> tuple[Controlword, int]:
+        """STOP: stay enabled on the limiter's ramp (and 0x6084), disable once at standstill."""
+        if self._controlled_since is None:
+            self._controlled_since = now
+        timeout = self._cfg.stop_timeout_s
+        if now - self._controlled_since > timeout and self._deadline_missed is None:
+            self._deadline_missed = f"not at standstill within {timeout}s of a controlled stop"
+        if ramping or not self._at_standstill():
+            return Controlword.ENABLE_OPERATION, target_velocity
+        return Controlword.DISABLE_VOLTAGE, 0  # transition 9: stopped, now remove power
+
     def _at_standstill(self) -> bool:
         velocity = self._tpdo1.velocity_actual if self._tpdo1 is not None else 0
         return abs(velocity) <= self._cfg.standstill_counts_per_s
 
-    def _plan_stop(self, *, latched: bool, now: float) -> tuple[Controlword, int]:
+    def _plan_stop(
+        self, *, latched: bool, now: float, target_velocity: int, ramping: bool
+    ) -> tuple[Controlword, int]:
         cfg = self._cfg
         self._enabling_since = None
         self._holding_enabled = False
         state = self._drive_state
+        if not latched and state == DriveState.OPERATION_ENABLED and self._stopping_since is None:
+            return self._controlled_stop(now, target_velocity, ramping)
+        self._controlled_since = None
         stopped = state not in _POWERED and now - self._powered_t >= cfg.drive_feedback_timeout_s
         if not stopped:
             if self._stopping_since is None:

@@ -17,6 +17,8 @@ from supervisor.actuation.cia402 import Controlword, decode_statusword
 from supervisor.actuation.supervisor_frames import SupervisorFrameCodec
 
 DEFAULT_EDS = Path(__file__).resolve().parents[2] / "config" / "cia402_drive.eds"
+SDO_RESPONSE_BASE = 0x580  # server -> client
+SDO_REQUEST_BASE = 0x600  # client -> server
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,6 +57,17 @@ class FrameDescriber:
         self._codec = codec
         self._nodes = node_names  # node id -> "left" / "right"
         self._names = object_names(eds)
+
+    def _sdo(self, request: bool, data: bytes) -> str:
+        """An expedited SDO frame (the boot configuration uses nothing else)."""
+        command, index, subindex = data[0] & 0xE0, int.from_bytes(data[1:3], "little"), data[3]
+        where = f"0x{index:04X}:{subindex:02X} {self._names.get(index, '?')}"
+        value = int.from_bytes(data[4:8], "little")
+        if command == 0x80:
+            return f"abort {where}: 0x{value:08X}"
+        if request:
+            return f"write {where} = 0x{value:X}" if command == 0x20 else f"read {where}"
+        return f"value {where} = 0x{value:X}" if command == 0x40 else f"ok {where}"
 
     def _obj(self, index: int) -> str:
         return f"0x{index:04X} {self._names.get(index, '?')}"
@@ -117,6 +130,9 @@ class FrameDescriber:
                 return Described(f"TPDO2 {who}", "", text)
             if function == co.HEARTBEAT_COB_BASE and (h := co.decode_heartbeat(data)) is not None:
                 return Described(f"Heartbeat {who}", h.name, f"Heartbeat {who}: {h.name}")
+            if function in (SDO_REQUEST_BASE, SDO_RESPONSE_BASE) and len(data) == 8:
+                content = self._sdo(function == SDO_REQUEST_BASE, data)
+                return Described(f"SDO {who}", content, f"SDO {who}: {content}")
             if function == co.EMCY_COB_BASE and (e := co.decode_emcy(node, data)) is not None:
                 content = f"0x{e.error_code:04X} {e.description() if e.error_code else 'error reset'}"
                 return Described(f"EMCY {who}", content, f"EMCY {who}: {content}")

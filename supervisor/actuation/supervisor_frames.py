@@ -41,6 +41,7 @@ class Cause(IntEnum):
     INTERNAL_ERROR = 11
     PERSON_IN_WARNING_ZONE = 12
     REMOTE_ESTOP = 13
+    DRIVE_CONFIG = 14
     OTHER = 255
 
     @classmethod

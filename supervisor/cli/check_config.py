@@ -51,6 +51,30 @@ def summary(cfg: SupervisorConfig) -> str:
     )
 
 
+def drive_lines(cfg: SupervisorConfig) -> tuple[list[str], list[str]]:
+    """Per drive: its EDS and dead-man (what stops it when the supervisor dies), and what refuses it."""
+    # reads the EDS files (canopen): imported here so the CLI starts fast
+    from supervisor.actuation.drive_setup import dead_man, load_od, static_errors  # noqa: PLC0415
+    from supervisor.errors import DriveConfigError  # noqa: PLC0415
+
+    lines, errors = [], []
+    can = cfg.can
+    drives = (("left", can.left_node_id, can.left_drive), ("right", can.right_node_id, can.right_drive))
+    for side, node_id, setup in drives:
+        try:
+            od = load_od(setup, node_id)
+        except DriveConfigError as exc:
+            errors.append(f"can.{side}_drive.eds: {exc}")
+            continue
+        chain = "; external stop chain declared (external_stop_chain: true)" * setup.external_stop_chain
+        lines.append(
+            f"{side} drive (node {node_id}): EDS {display_path(setup.eds_path())}, "
+            f"dead-man {dead_man(setup, od).describe()}{chain}"
+        )
+        errors += [f"can.{side}_drive: node {node_id}: {e}" for e in static_errors(can, setup, node_id, od)]
+    return lines, errors
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         cfg = load_config(args.file)
@@ -59,7 +83,15 @@ def run(args: argparse.Namespace) -> int:
             print(line, file=sys.stderr)
         print(f"{display_path(args.file)}: {len(exc.errors)} error(s)", file=sys.stderr)
         return 2
+    drives, refusals = drive_lines(cfg)
+    if refusals:  # the daemon would start latched on drive_config with this file
+        for line in refusals:
+            print(f"{display_path(args.file)}: {line}", file=sys.stderr)
+        print(f"{display_path(args.file)}: {len(refusals)} error(s)", file=sys.stderr)
+        return 2
     print(f"{display_path(args.file)}: OK: {summary(cfg)}")
+    for line in drives:
+        print(f"  {line}")
     if args.bench is not None:
         from supervisor.cli.latency_budget import budget_warnings  # noqa: PLC0415
 

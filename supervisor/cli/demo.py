@@ -1,7 +1,10 @@
 """``gesture-supervisor demo``: the whole daemon on a virtual CAN bus, no hardware needed.
 
 The real control loop, core and CANopen edge run on python-can's ``virtual`` bus with two
-simulated CiA 402 drives (``hil.drive_sim.DriveSim``) in the same process, driven by the built-in
+simulated CiA 402 drives (``hil.in_process.simulated_drives``: canopen ``LocalNode`` devices from
+their EDS) in the same process. Before the loop starts the supervisor configures them by SDO
+exactly as real drives (identity, PDO mapping, heartbeats, dead-man, ramps; every write read
+back) and prints what each drive got. Then the loop runs the built-in
 scenario ``config/scenarios/demo.yaml`` (reset, point, hold, drive, open palm e-stop, reset,
 fist → home). It prints each transition, the frames on the bus decoded by the DBC and the
 CANopen object names (a periodic frame is printed when its content changes, at most every
@@ -37,7 +40,6 @@ if TYPE_CHECKING:
 
     import can
 
-    from hil.drive_sim import DriveSim
     from supervisor.actuation.frame_names import FrameDescriber
     from supervisor.config.schema import SupervisorConfig
     from supervisor.runtime.control_loop import Clock, ControlLoop, TickRecord
@@ -101,7 +103,8 @@ class DemoPrinter:
         last = self._last.get(key)
         changed = last is None or last[0] != d.content
         due = last is None or last[1] != major or t - last[2] >= VALUE_PRINT_GAP_S
-        if self._all or (changed and due):
+        quiet = d.kind.startswith("SDO")  # the boot configuration: summarised per drive instead
+        if self._all or (changed and due and not quiet):
             self._last[key] = (d.content, major, t)
             print(f"{t:7.3f}  {direction} 0x{msg.arbitration_id:03X} {d.text}")
 
@@ -134,17 +137,6 @@ class DemoPrinter:
             print(f"{t:7.3f}  pose: no odometry yet")
         else:
             print(f"{t:7.3f}  pose x={pose.x:+.3f} m y={pose.y:+.3f} m theta={pose.theta:+.3f} rad")
-
-
-class SimStepper:
-    """Loop observer: steps the simulated drives on the loop's clock after each tick's frames."""
-
-    def __init__(self, sims: list[DriveSim]) -> None:
-        self.sims = sims
-
-    def on_tick(self, record: TickRecord) -> None:
-        for sim in self.sims:
-            sim.step(record.now)
 
 
 class Ros2Printer:
@@ -205,7 +197,7 @@ def _start_ros2(cfg: SupervisorConfig, loop: ControlLoop) -> Ros2Bridge | None:
 def run(args: argparse.Namespace) -> int:
     import can  # noqa: PLC0415
 
-    from hil.drive_sim import DriveSim, DriveSimOptions  # noqa: PLC0415
+    from hil.in_process import simulated_drives  # noqa: PLC0415
     from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
     from supervisor.actuation.frame_names import FrameDescriber  # noqa: PLC0415
     from supervisor.actuation.supervisor_frames import load_codec  # noqa: PLC0415
@@ -241,31 +233,33 @@ def run(args: argparse.Namespace) -> int:
         cfg = cfg.model_copy(update={"ros2": cfg.ros2.model_copy(update={"enabled": True})})
     codec = load_codec(cfg.can)
     clock: Clock = MonotonicClock() if args.real_time or args.ros2 else FakeClock()
-    describer = FrameDescriber(codec, {cfg.can.left_node_id: "left", cfg.can.right_node_id: "right"})
+    nodes = {cfg.can.left_node_id: "left", cfg.can.right_node_id: "right"}
+    nodes[cfg.can.supervisor_node_id] = "supervisor"
+    describer = FrameDescriber(codec, nodes)
     printer = DemoPrinter(describer, clock, all_frames=args.all_frames)
-    sims = [
-        DriveSim(
-            can.Bus(interface="virtual", channel=channel),
-            DriveSimOptions(node_id=node, supervisor_heartbeat_id=cfg.can.heartbeat_frame_id),
-            codec=codec,
-        )
-        for node in (cfg.can.left_node_id, cfg.can.right_node_id)
-    ]
-    drives = DriveBus(cfg.can, can.Bus(interface="virtual", channel=channel), codec, taps=[printer])
-    loop = ControlLoop(cfg, source, drives, clock=clock, observers=[SimStepper(sims), printer],
-                       stop_when_source_finished=not args.ros2)  # fmt: skip
-    bridge = _start_ros2(cfg, loop) if args.ros2 else None
-    if args.ros2 and bridge is None:
-        loop.close()
-        for sim in sims:
-            sim.bus.shutdown()
-        return 1
     print(
         f"gesture-supervisor demo: {args.scenario.name} ({scenario.duration:.1f} s) "
         f"at {cfg.control.rate_hz:.0f} Hz "
         f"on virtual CAN, drives node {cfg.can.left_node_id} (left) and {cfg.can.right_node_id} (right), "
         f"{'real time' if args.real_time or args.ros2 else 'simulated time'}"
     )
+    sims = simulated_drives(cfg.can)
+    drives = DriveBus(cfg.can, can.Bus(interface="virtual", channel=channel), codec, taps=[printer])
+    report = drives.configure_drives((cfg.control.max_linear_mps, cfg.control.max_angular_radps))
+    for done in report.configured:
+        print(f"  boot: {done.describe()}; configured by SDO in {done.boot_s * 1000:.0f} ms, "
+              f"{len(done.values)} objects written and read back")  # fmt: skip
+        picked = ("0x6060", "0x1016", "0x6083", "0x6084", "0x6085", "0x607F")
+        print("        " + ", ".join(f"{k}={v}" for k, v in done.values.items() if k.startswith(picked)))
+    for refused in report.refused:
+        print(f"  boot: drive_config: {refused}")
+    loop = ControlLoop(cfg, source, drives, clock=clock, observers=[sims, printer],
+                       stop_when_source_finished=not args.ros2)  # fmt: skip
+    bridge = _start_ros2(cfg, loop) if args.ros2 else None
+    if args.ros2 and bridge is None:
+        loop.close()
+        sims.close()
+        return 1
     wall_start = time.monotonic()
     try:
         code = loop.run()
@@ -273,8 +267,7 @@ def run(args: argparse.Namespace) -> int:
         if bridge is not None:
             bridge.stop()
         loop.close()
-        for sim in sims:
-            sim.bus.shutdown()
+        sims.close()
     wall = time.monotonic() - wall_start
     record = loop.last_record
     if record is not None:

@@ -147,6 +147,13 @@ def run(args: argparse.Namespace) -> int:
         source.close()
         print(f"gesture-supervisor run: {exc}", file=sys.stderr)
         return 1
+    try:  # before the loop: a refused drive keeps the robot latched on drive_config
+        drives.configure_drives((cfg.control.max_linear_mps, cfg.control.max_angular_radps))
+    except BusOpenError as exc:
+        drives.close()
+        source.close()
+        print(f"gesture-supervisor run: {exc}", file=sys.stderr)
+        return 1
     services = None
     if not args.no_services:
         from supervisor.runtime.daemon_services import DaemonServices  # noqa: PLC0415

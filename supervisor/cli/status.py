@@ -33,6 +33,19 @@ def _fmt_drives(drives: dict[str, Any]) -> str:
     return "; ".join(parts)
 
 
+def _fmt_dead_man(setup: dict[str, Any]) -> str:
+    """Per drive what stops it when the daemon dies, from the boot configuration."""
+    parts = []
+    for side, info in setup.items():
+        if isinstance(info, dict):
+            chain = " + external stop chain" if info.get("external_stop_chain") else ""
+            boot = f"boot {info.get('boot_ms')} ms"
+            parts.append(f"{side} (node {info.get('node')}): {info.get('dead_man')}{chain}, {boot}")
+        else:
+            parts.append(f"REFUSED {info}")
+    return "; ".join(parts) or "-"
+
+
 def render(reply: dict[str, Any]) -> list[str]:
     """Human-readable status lines (one fact per line)."""
     causes = reply.get("causes") or []
@@ -46,6 +59,7 @@ def render(reply: dict[str, Any]) -> list[str]:
         f"persons:  {_fmt_persons(reply.get('persons') or [])}",
         f"speed:    x{reply.get('speed_scale', 1.0)}",
         f"drives:   {_fmt_drives(reply.get('drives') or {})}",
+        f"dead-man: {_fmt_dead_man(reply.get('drive_setup') or {})}",
         "rates:    " + (" ".join(f"{k}={v}" for k, v in rates.items()) or "-"),
         f"journal:  {'ok' if journal.get('healthy', True) else 'FAILING'} "
         f"(written={journal.get('written', 0)} lost={journal.get('lost', 0)}) {journal.get('path', '')}",

@@ -14,6 +14,7 @@ from pathlib import Path
 from pydantic import Field, model_validator
 
 from supervisor.config.base import StrictModel
+from supervisor.config.drives import DriveSetup, MotionLimits
 
 MAX_STD_ID = 0x7FF
 
@@ -60,6 +61,31 @@ class CanConfig(StrictModel):
     left_node_id: int = Field(default=1, ge=1, le=127, description="CANopen node id of the left wheel drive.")
     right_node_id: int = Field(
         default=2, ge=1, le=127, description="CANopen node id of the right wheel drive."
+    )
+    left_drive: DriveSetup = Field(
+        default_factory=DriveSetup,
+        description="Boot configuration of the left drive (EDS, identity, dead-man).",
+    )
+    right_drive: DriveSetup = Field(
+        default_factory=DriveSetup,
+        description="Boot configuration of the right drive (EDS, identity, dead-man).",
+    )
+    supervisor_node_id: int = Field(
+        default=127, ge=1, le=127,
+        description="CANopen node id of the supervisor: its NMT heartbeat is 0x700 + this id, the one "
+        "the drives' consumer heartbeat (0x1016) watches.",
+    )  # fmt: skip
+    nmt_heartbeat_period_s: float = Field(
+        default=0.05, ge=0.01, le=1.0,
+        description="Period of the supervisor's NMT heartbeat (operational); must be well under every "
+        "drive's consumer_heartbeat_ms.",
+    )  # fmt: skip
+    sdo_timeout_s: float = Field(
+        default=1.0, ge=0.05, le=30.0,
+        description="Boot configuration: an SDO transfer that gets no answer this long refuses the drive.",
+    )  # fmt: skip
+    limits: MotionLimits = Field(
+        default_factory=MotionLimits, description="Acceleration limits between the core and the drives."
     )
     estop_frame_id: int = Field(
         default=0x010,
@@ -189,9 +215,12 @@ class CanConfig(StrictModel):
         for side, node_id in (("left", self.left_node_id), ("right", self.right_node_id)):
             for obj, cob_id in canopen_cob_ids(node_id).items():
                 reserved[cob_id] = f"{obj} of the {side} drive (node {node_id})"
+        reserved[0x700 + self.supervisor_node_id] = "NMT heartbeat of the supervisor"
         for name, cob_id in supervisor_ids.items():
             if cob_id in reserved:
                 raise ValueError(f"{name} 0x{cob_id:03X} collides with CANopen {reserved[cob_id]}")
+        if self.supervisor_node_id in (self.left_node_id, self.right_node_id):
+            raise ValueError(f"supervisor_node_id {self.supervisor_node_id} is a drive's node id")
         if self.drive_heartbeat_timeout_s <= self.supervisor_heartbeat_period_s:
             raise ValueError(
                 f"drive_heartbeat_timeout_s ({self.drive_heartbeat_timeout_s}) must be longer than "
@@ -202,4 +231,20 @@ class CanConfig(StrictModel):
                 f"stop_timeout_s ({self.stop_timeout_s}) must be longer than "
                 f"quick_stop_confirm_timeout_s ({self.quick_stop_confirm_timeout_s})"
             )
+        for side, setup in (("left", self.left_drive), ("right", self.right_drive)):
+            if 0 < setup.consumer_heartbeat_ms < 2000 * self.nmt_heartbeat_period_s:
+                raise ValueError(
+                    f"{side}_drive.consumer_heartbeat_ms ({setup.consumer_heartbeat_ms}) must be at least "
+                    f"twice nmt_heartbeat_period_s ({self.nmt_heartbeat_period_s} s)"
+                )
+            if setup.producer_heartbeat_ms >= 1000 * self.drive_heartbeat_timeout_s:
+                raise ValueError(
+                    f"{side}_drive.producer_heartbeat_ms ({setup.producer_heartbeat_ms}) must be shorter "
+                    f"than drive_heartbeat_timeout_s ({self.drive_heartbeat_timeout_s} s)"
+                )
+            if setup.tpdo_event_timer_ms >= 1000 * self.drive_feedback_timeout_s:
+                raise ValueError(
+                    f"{side}_drive.tpdo_event_timer_ms ({setup.tpdo_event_timer_ms}) must be shorter "
+                    f"than drive_feedback_timeout_s ({self.drive_feedback_timeout_s} s)"
+                )
         return self

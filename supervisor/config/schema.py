@@ -32,6 +32,9 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[tuple[tuple[str, ...], s
     A protective distance computed for a faster control loop or a slower robot than the one
     configured would be too small, so both are errors, located at the separation term.
 
+    The braking deceleration the stopping distance assumes must not exceed the quick stop
+    deceleration the drives are configured with (0x6085).
+
     Returns:
         (YAML path, message) per violation; empty when consistent.
     """
@@ -55,5 +58,13 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[tuple[tuple[str, ...], s
             (*where, "robot_max_speed_mps"),
             f"{sep.robot_max_speed_mps:g} m/s is below the fastest configured linear speed "
             f"{fastest:g} m/s (pointing twists, control.home.max_linear_mps)",
+        ))
+    quick_stop = cfg.can.limits.quick_stop_deceleration_mps2
+    if sep.robot_deceleration_mps2 > quick_stop + 1e-9:
+        errors.append((
+            (*where, "robot_deceleration_mps2"),
+            f"{sep.robot_deceleration_mps2:g} m/s² is more than the drives brake in a quick stop "
+            f"(can.limits.quick_stop_deceleration_mps2 {quick_stop:g}): the stopping distance "
+            "would be too short",
         ))
     return errors

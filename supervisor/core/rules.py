@@ -70,6 +70,9 @@ RULES: tuple[Rule, ...] = (
          "A drive reports a fault (EMCY or statusword fault bit)."),
     Rule("drive_heartbeat_lost", _fault(Fault.DRIVE_HEARTBEAT_LOST), Severity.ESTOP, ClearClass.ON_RESET,
          "A drive's heartbeat is overdue."),
+    Rule("drive_config", _fault(Fault.DRIVE_CONFIG), Severity.ESTOP, ClearClass.ON_RESET,
+         "A drive was refused by its boot configuration (until a restart; a silent drive is "
+         "reported as drive_heartbeat_lost first)."),
     Rule("bus_error", _fault(Fault.BUS_ERROR), Severity.ESTOP, ClearClass.ON_RESET,
          "The CAN bus is down, bus-off or refuses frames."),
     Rule("camera_stall", _fault(Fault.CAMERA_STALL), Severity.ESTOP, ClearClass.ON_RESET,

@@ -149,6 +149,7 @@ class ControlLoop:
         self.clock: Clock = clock or MonotonicClock()
         self.observers: list[LoopObserver] = list(observers)
         self.period_s = 1.0 / config.control.rate_hz
+        drives.set_tick_period(self.period_s)
         self.startup_timeout_s = startup_timeout_s
         self.stop_when_source_finished = stop_when_source_finished
         self.ticks = 0
@@ -204,6 +205,7 @@ class ControlLoop:
             loop.config = config
             loop.core.reconfigure(config)
             loop.period_s = 1.0 / config.control.rate_hz
+            loop.drives.set_tick_period(loop.period_s)
             logger.info("config applied at a safe point; state, latches and start pose kept")
             if on_applied is not None:
                 on_applied()

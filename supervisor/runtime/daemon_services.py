@@ -151,6 +151,9 @@ class DaemonServices:
         self._loop = loop
         if self not in loop.observers:
             loop.observers.append(self)
+        report = loop.drives.setup_report
+        if report is not None:  # the boot configuration ran before the loop: journal what it set
+            self._record("drive_config", None, **report.as_dict())
 
     def stop(self, loop: ControlLoop | None, exit_code: int) -> None:
         """Journal the stop and close everything (idempotent; call it from ``finally``)."""
@@ -288,6 +291,11 @@ class DaemonServices:
                 "errors": journal.errors, "lost": journal.lost, "last_error": journal.last_error,
             },
             last_reload=self.reload.last.as_dict() if self.reload.last else None,
+            drive_setup=(
+                self._loop.drives.setup_report.as_dict()
+                if self._loop is not None and self._loop.drives.setup_report is not None
+                else None
+            ),
             reload_pending=self.reload.pending,
         )
         return snapshot

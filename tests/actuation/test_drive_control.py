@@ -54,23 +54,49 @@ def test_enable_timeout_is_a_drive_fault() -> None:
     assert Fault.DRIVE_FAULT in d.faults(t)
 
 
-def test_quick_stop_then_disable_at_standstill() -> None:
+def test_latched_quick_stop_then_disable_at_standstill() -> None:
     d = DriveController(1, CFG)
     _alive(d, 0.0, DriveState.OPERATION_ENABLED, velocity=20000)
-    assert d.plan(want_motion=False, target_velocity=0, latched=False, now=0.0).controlword is CW.QUICK_STOP
+    assert d.plan(want_motion=False, target_velocity=0, latched=True, now=0.0).controlword is CW.QUICK_STOP
     _alive(d, 0.02, DriveState.QUICK_STOP_ACTIVE, velocity=10000)
-    assert d.plan(want_motion=False, target_velocity=0, latched=False, now=0.02).controlword is CW.QUICK_STOP
+    assert d.plan(want_motion=False, target_velocity=0, latched=True, now=0.02).controlword is CW.QUICK_STOP
     _alive(d, 0.04, DriveState.QUICK_STOP_ACTIVE, velocity=CFG.standstill_counts_per_s)
     assert (
-        d.plan(want_motion=False, target_velocity=0, latched=False, now=0.04).controlword
+        d.plan(want_motion=False, target_velocity=0, latched=True, now=0.04).controlword
         is CW.DISABLE_VOLTAGE
     )
     _alive(d, 0.06, DriveState.SWITCH_ON_DISABLED)
     assert (
-        d.plan(want_motion=False, target_velocity=0, latched=False, now=0.06).controlword
+        d.plan(want_motion=False, target_velocity=0, latched=True, now=0.06).controlword
         is CW.DISABLE_VOLTAGE
     )
     assert d.faults(0.06) == {}
+
+
+def test_controlled_stop_stays_enabled_on_the_ramp_then_disables_at_standstill() -> None:
+    d = DriveController(1, CFG)
+    _alive(d, 0.0, DriveState.OPERATION_ENABLED, velocity=20000)
+    plan = d.plan(want_motion=False, target_velocity=15000, latched=False, now=0.0, ramping=True)
+    assert (plan.controlword, plan.target_velocity) == (CW.ENABLE_OPERATION, 15000)  # the limiter's ramp
+    _alive(d, 0.02, DriveState.OPERATION_ENABLED, velocity=5000)
+    plan = d.plan(want_motion=False, target_velocity=0, latched=False, now=0.02, ramping=False)
+    assert (plan.controlword, plan.target_velocity) == (CW.ENABLE_OPERATION, 0)  # the drive's 0x6084 ramp
+    _alive(d, 0.04, DriveState.OPERATION_ENABLED, velocity=CFG.standstill_counts_per_s)
+    plan = d.plan(want_motion=False, target_velocity=0, latched=False, now=0.04)
+    assert plan.controlword is CW.DISABLE_VOLTAGE
+    _alive(d, 0.06, DriveState.OPERATION_ENABLED, velocity=10000)  # an e-stop during the ramp: quick stop
+    assert d.plan(want_motion=False, target_velocity=0, latched=True, now=0.06).controlword is CW.QUICK_STOP
+    assert d.faults(0.06) == {}
+
+
+def test_controlled_stop_that_never_reaches_standstill_is_a_drive_fault() -> None:
+    d = DriveController(1, CFG)
+    t = 0.0
+    while t < CFG.stop_timeout_s + 0.1:
+        _alive(d, t, DriveState.OPERATION_ENABLED, velocity=20000)
+        d.plan(want_motion=False, target_velocity=0, latched=False, now=t)
+        t += 0.02
+    assert "controlled stop" in d.faults(t - 0.02)[Fault.DRIVE_FAULT]
 
 
 def test_unconfirmed_quick_stop_is_a_drive_fault_after_its_timeout() -> None:

@@ -75,7 +75,9 @@ class Daemon:
         for key, value in (daemon_cfg or {}).items():
             daemon[key] = {**daemon.get(key, {}), **value} if isinstance(value, dict) else value
         self.config_data: dict[str, Any] = {
-            "can": {"interface": "virtual", "channel": f"daemon-test-{os.getpid()}-{id(self)}"},
+            # no drive answers here: its boot configuration gives up fast (a drive_config refusal)
+            "can": {"interface": "virtual", "channel": f"daemon-test-{os.getpid()}-{id(self)}",
+                    "sdo_timeout_s": 0.05},
             "daemon": daemon,
             **config,
         }

@@ -17,6 +17,7 @@ from pathlib import Path
 import can
 
 from hil.drive_sim import DriveSim, DriveSimOptions
+from hil.in_process import sdo_bus
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.drive_bus import DriveBus
 from supervisor.actuation.supervisor_frames import SupervisorFrameCodec, load_codec
@@ -134,6 +135,8 @@ class Harness:
 
     def close(self) -> None:
         self.loop.drives.close()
+        for sim in self.sims:
+            sim.close()
         for bus in self._buses:
             bus.shutdown()
 
@@ -163,7 +166,10 @@ def build_harness(
     overrides: dict[str, object] | None = None,
     sim_options: dict[str, object] | None = None,
     wrap_bus: Callable[[can.BusABC], can.BusABC] | None = None,
+    boot: bool = False,
 ) -> Harness:
+    """The whole daemon in this process; ``boot``: configure the drives by SDO first, as ``run`` does
+    (without it they keep their EDS defaults: the loop's PDO mapping, no dead-man)."""
     interface, channel = can_target()
     if scenario is not None:
         sc = load_scenario(scenario)
@@ -184,15 +190,17 @@ def build_harness(
     sims = [
         DriveSim(
             new_bus(),
-            DriveSimOptions(
-                node_id=n, supervisor_heartbeat_id=cfg.can.heartbeat_frame_id, **(sim_options or {})
-            ),  # type: ignore[arg-type]
-            codec=codec,
+            DriveSimOptions(node_id=n, **(sim_options or {})),  # type: ignore[arg-type]
+            # with boot: canopen's notifier answers SDO while nobody steps the drives yet
+            sdo_bus=sdo_bus(cfg.can, n) if boot else None,
         )
         for n in (cfg.can.left_node_id, cfg.can.right_node_id)
     ]
     daemon_bus = can.Bus(interface=interface, channel=channel)
     drives = DriveBus(cfg.can, wrap_bus(daemon_bus) if wrap_bus else daemon_bus, codec)
+    if boot:
+        report = drives.configure_drives((cfg.control.max_linear_mps, cfg.control.max_angular_radps))
+        assert not report.refused, report.refused
     loop = ControlLoop(cfg, source, drives, clock=FakeClock(100.0))
     harness = Harness(cfg, loop, sims, recorder, codec, panel, _buses=buses)
     harness.settle_s = 0.0 if interface == "virtual" else 0.002

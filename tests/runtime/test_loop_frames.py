@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from supervisor.actuation import canopen_frames as co
+from supervisor.actuation.accel_limit import max_wheel_step
 from supervisor.actuation.cia402 import Controlword, DriveState
 from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.actuation.supervisor_frames import Cause
@@ -65,16 +66,22 @@ def test_scenario_drives_the_expected_controlword_and_velocity_sequence(scenario
                 Controlword.DISABLE_VOLTAGE,  # latched at boot, idle, confirming: unpowered
                 Controlword.SHUTDOWN,  # executing: power up one confirmed step at a time
                 Controlword.SWITCH_ON,
-                Controlword.ENABLE_OPERATION,
-                Controlword.QUICK_STOP,  # hand lost: quick stop ...
+                Controlword.ENABLE_OPERATION,  # hand lost: a controlled stop, still enabled, ramps down ...
                 Controlword.DISABLE_VOLTAGE,  # ... then disable at standstill
                 Controlword.QUICK_STOP,  # the loop's final quick stop on exit
             ]
             # the velocity is never non-zero unless the controlword enables operation ...
             assert all(p.target_velocity == 0 for p in pdos if p.controlword != Controlword.ENABLE_OPERATION)
-            # ... and while enabled it is 0 until the statusword confirms, then the twist's wheel speed
-            enabled = [p.target_velocity for p in pdos if p.controlword == Controlword.ENABLE_OPERATION]
-            assert runs(enabled) == [0, target]
+            # ... and while enabled it is 0 until the statusword confirms, then ramps to the twist's
+            # wheel speed and back to 0, never by more than the acceleration limit per tick
+            enabled = runs([p.target_velocity for p in pdos if p.controlword == Controlword.ENABLE_OPERATION])
+            peak = enabled.index(target)
+            assert enabled[0] == 0 and enabled[-1] == 0 and max(enabled) == target
+            assert enabled[: peak + 1] == sorted(enabled[: peak + 1])
+            assert enabled[peak:] == sorted(enabled[peak:], reverse=True)
+            step = max_wheel_step(h.cfg.can.limits, h.cfg.can.track_width_m, geometry.counts_per_metre,
+                                  h.loop.period_s)  # fmt: skip
+            assert all(abs(b - a) <= step + 1 for a, b in itertools.pairwise(enabled))
         assert h.records[-1].result.state is State.IDLE
         assert all(s.state is DriveState.QUICK_STOP_ACTIVE or s.velocity == 0 for s in h.sims)
     finally:
@@ -133,9 +140,7 @@ def test_drive_heartbeat_loss_stops_the_robot(silence: str) -> None:
         assert Fault.DRIVE_HEARTBEAT_LOST in rec.inputs.faults
         assert "drive_heartbeat_lost" in rec.result.causes
         # our own timeout plus at most the drive's heartbeat period and one tick
-        limit = (
-            h.cfg.can.drive_heartbeat_timeout_s + h.sims[0].options.heartbeat_period
-        ) / h.loop.period_s + 1
+        limit = (h.cfg.can.drive_heartbeat_timeout_s + h.sims[0].get(0x1017) / 1000.0) / h.loop.period_s + 1
         assert rec.index - lost_at <= limit
         h.run_ticks(30)
         assert all(p.target_velocity == 0 for t, p in h.rpdos(h.cfg.can.right_node_id) if t >= rec.index)
@@ -193,7 +198,7 @@ def test_final_quick_stop_and_estop_when_the_loop_crashes() -> None:
 
 def test_drive_sims_stop_by_themselves_when_the_supervisor_goes_quiet() -> None:
     source = StaticSource()
-    h = build_harness(source)
+    h = build_harness(source, boot=True)  # the boot configuration sets their consumer heartbeat
     try:
         _reset_and_execute(h, source)
         # the daemon dies (as after SIGKILL): only the drives keep running
@@ -201,8 +206,8 @@ def test_drive_sims_stop_by_themselves_when_the_supervisor_goes_quiet() -> None:
         for k in range(1, 60):
             for sim in h.sims:
                 sim.step(t0 + k * 0.01)
-        for sim in h.sims:
-            assert sim.state is DriveState.FAULT
+        for sim in h.sims:  # consumer heartbeat 250 ms, then 0x6007 = quick stop (0x605A = 6: stay)
+            assert sim.state is DriveState.QUICK_STOP_ACTIVE
             assert sim.velocity == 0.0
             assert 0x8130 in sim.emcy_sent
     finally:

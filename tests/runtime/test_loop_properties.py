@@ -1,8 +1,9 @@
 """Properties of the frames the loop puts on the bus, over random timelines (hypothesis).
 
-Whatever the hands, drive faults, heartbeat losses and resets: a drive is only ever powered or
-given a velocity in a tick whose core state allows motion, and the tick that decides an e-stop
-sends the EStop frame and zero velocity to both drives.
+Whatever the hands, drive faults, heartbeat losses and resets: a drive is only ever powered up or
+given a velocity in a tick whose core state allows motion, except the controlled stop that ends
+a motion (still enabled, never latched, the demand only shrinking); and the tick that decides an
+e-stop sends the EStop frame and zero velocity to both drives.
 """
 
 from __future__ import annotations
@@ -62,13 +63,19 @@ def test_no_power_or_velocity_outside_executing_and_home(
             h.run_ticks(ticks)
         by_tick = {r.index: r for r in h.records}
         for node in (h.cfg.can.left_node_id, h.cfg.can.right_node_id):
+            previous_velocity = 0
             for tick, pdo in h.rpdos(node, own=True):
                 record = by_tick.get(tick)
                 if record is None:
                     continue
-                if pdo.target_velocity != 0 or pdo.controlword in POWERING:
-                    assert record.result.state in MOTION_STATES, (tick, record.result.state, pdo)
-                    assert record.result.command.is_motion or pdo.target_velocity == 0
+                moving = pdo.target_velocity != 0 or pdo.controlword in POWERING
+                if moving and record.result.state not in MOTION_STATES:  # the controlled stop ramp
+                    assert record.result.state is not State.ESTOP, (tick, pdo)
+                    assert pdo.controlword == Controlword.ENABLE_OPERATION, (tick, record.result.state, pdo)
+                    assert abs(pdo.target_velocity) <= abs(previous_velocity), (tick, pdo, previous_velocity)
+                if record.result.state is State.ESTOP:
+                    assert pdo.target_velocity == 0 and pdo.controlword not in POWERING, (tick, pdo)
+                previous_velocity = pdo.target_velocity
         MOVED.append(any(p.target_velocity for _, p in h.rpdos(h.cfg.can.left_node_id, own=True)))
         previous = None
         for record in h.records:

@@ -187,9 +187,32 @@ def cli(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def test_check_config_ok_prints_one_line_with_the_zones() -> None:
+def test_check_config_ok_prints_one_line_with_the_zones_then_each_drives_dead_man() -> None:
     run = cli("check-config", str(default_config_path()))
-    assert (run.returncode, len(run.stdout.splitlines()), "protective" in run.stdout) == (0, 1, True)
+    summary, left, right = run.stdout.splitlines()
+    assert (run.returncode, "protective" in summary) == (0, True)
+    assert left.endswith(
+        "left drive (node 1): EDS config/cia402_drive.eds, dead-man consumer heartbeat of 250 ms"
+    )
+    assert right.startswith("  right drive (node 2):")
+
+
+def test_check_config_refuses_a_drive_without_dead_man_unless_declared(tmp_path: Path) -> None:
+    eds = tmp_path / "no_dead_man.eds"  # the project's EDS without consumer heartbeat
+    text = (default_config_path().parent / "cia402_drive.eds").read_text()
+    eds.write_text(text[: text.index("[1016]")] + text[text.index("[1018]") :])
+    drive = f"{{eds: {eds}, consumer_heartbeat_ms: 0}}"
+    path = tmp_path / "drives.yaml"
+    path.write_text(f"can:\n  left_drive: {drive}\n", encoding="utf-8")
+    run = cli("check-config", str(path))
+    assert run.returncode == 2
+    assert "can.left_drive: node 1: no dead-man: nothing on this drive stops it" in run.stderr
+    assert "external_stop_chain: true" in run.stderr
+    path.write_text(f"can:\n  left_drive: {drive[:-1]}, external_stop_chain: true}}\n", encoding="utf-8")
+    run = cli("check-config", str(path))
+    assert run.returncode == 0, run.stderr
+    assert "left drive (node 1): EDS" in run.stdout
+    assert "dead-man none; external stop chain declared (external_stop_chain: true)" in run.stdout
 
 
 def test_check_config_bad_lists_every_error_and_exits_2(tmp_path: Path) -> None:

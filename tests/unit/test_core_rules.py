@@ -210,6 +210,7 @@ def test_table_shape() -> None:
         "person_in_protective_zone", "person_in_warning_zone", "stale_evidence", "camera_stall",
         "perception_error", "bus_error", "drive_heartbeat_lost", "drive_fault", "estop_gesture", "startup",
         "remote_estop",
+        "drive_config",
     }
     assert (len(names), set(names)) == (len(set(names)), expected)
 

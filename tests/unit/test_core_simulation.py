@@ -113,7 +113,8 @@ BAD = [
                  id="pointing-without-direction"),
     pytest.param("duration: 5\nsteps:\n  - t: 1\n    fault: camera_stal\n",
                  "s.yaml:4: steps[0].fault: unknown fault 'camera_stal' (expected one of: camera_stall, "
-                 "perception_error, bus_error, drive_heartbeat_lost, drive_fault)", id="unknown-fault"),
+                 "perception_error, bus_error, drive_heartbeat_lost, drive_fault, "
+                 "drive_config)", id="unknown-fault"),
     pytest.param("duration: 5\nsteps:\n  - t: 2\n  - t: 1\n",
                  "s.yaml:4: steps[1].t: 1.0 is earlier than the step before (2.0)", id="out-of-order"),
     pytest.param("duration: 5\nsteps:\n  - t: 6\n",

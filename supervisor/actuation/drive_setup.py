@@ -1,0 +1,383 @@
+"""Boot-up configuration of the CiA 402 drives by SDO, from each drive's EDS (set-up path).
+
+Runs once, before the control loop starts, on its own python-can bus with canopen's SDO client
+(canopen's notifier thread lives only as long as the configuration; it never touches a tick).
+Per drive, in this order, every write read back:
+
+1. NMT enter pre-operational (PDO configuration is changed only there);
+2. identity: 0x1000 must be a CiA 402 device, 0x1018:01/02 the configured vendor id and product
+   code;
+3. modes of operation 0x6060 = profile velocity;
+4. the PDOs the loop uses (:data:`~supervisor.actuation.canopen_frames.PDO_LAYOUTS`): for each,
+   disable (COB-ID bit 31), transmission type, mapping count 0, the entries, the count, event
+   timer, enable;
+5. producer heartbeat 0x1017;
+6. where the drive has them: consumer heartbeat 0x1016 on the supervisor's NMT heartbeat,
+   abort connection option 0x6007 = quick stop, quick stop option 0x605A, quick stop
+   deceleration 0x6085, profile acceleration / deceleration 0x6083 / 0x6084, max profile
+   velocity 0x607F; and the RPDO event timer 0x1400:05 when the config asks for it.
+
+A write the config needs on an object the EDS lacks, an SDO abort, a timeout, a read-back that
+differs, or a drive with no dead-man of its own and no declared external stop chain refuses
+the drive: :class:`DriveConfigError`, one line naming the node, the object and the CiA 301 abort
+text. canopen's own ``PdoMap.save()`` is not used for step 4 because it reads nothing back and
+its abort does not say which object failed.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import TYPE_CHECKING
+
+from supervisor.actuation import canopen_frames as co
+from supervisor.actuation.kinematics import BaseGeometry
+from supervisor.config.can import CanConfig
+from supervisor.config.drives import DriveSetup
+from supervisor.errors import DriveConfigError
+
+if TYPE_CHECKING:
+    import can
+    import canopen
+    from canopen.objectdictionary import ObjectDictionary, ODVariable
+
+logger = logging.getLogger(__name__)
+
+CIA402_PROFILE = 402
+PDO_INVALID = 0x8000_0000
+TPDO_NO_RTR = 0x4000_0000
+ABORT_CONNECTION_QUICK_STOP = 3  # 0x6007: quick stop on a heartbeat / connection loss
+QUICK_STOP_STAY = 6  # 0x605A: quick stop ramp (0x6085), then stay in quick stop active
+TRANSMISSION_EVENT_DRIVEN = 0xFF
+MAX_VELOCITY_MARGIN = 1.1  # 0x607F sits this much above the fastest wheel speed the core commands
+
+#: the PDO parameter records per loop PDO: (communication, mapping)
+_PDO_RECORDS: dict[co.Pdo, tuple[int, int]] = {
+    co.Pdo.RPDO1: (0x1400, 0x1600),
+    co.Pdo.TPDO1: (0x1800, 0x1A00),
+    co.Pdo.TPDO2: (0x1801, 0x1A01),
+}
+_BITS = {"H": 16, "b": 8, "i": 32}
+
+
+class DeadManKind(StrEnum):
+    CONSUMER_HEARTBEAT = "consumer heartbeat"
+    RPDO_DEADLINE = "RPDO deadline"
+    NONE = "none"
+
+
+@dataclass(frozen=True, slots=True)
+class DeadMan:
+    """What stops a drive by itself when the supervisor dies."""
+
+    kind: DeadManKind
+    ms: int = 0
+
+    def describe(self) -> str:
+        return "none" if self.kind == DeadManKind.NONE else f"{self.kind.value} of {self.ms} ms"
+
+
+@dataclass(frozen=True, slots=True)
+class Write:
+    """One object the boot configuration writes (and reads back)."""
+
+    index: int
+    subindex: int
+    value: int
+    what: str
+    required: bool = True  # False: written only where the EDS has the object
+
+    def where(self) -> str:
+        return f"0x{self.index:04X}:{self.subindex:02X}"
+
+
+@dataclass(frozen=True, slots=True)
+class DriveConfigured:
+    """A drive configured at boot: what was written (read back) and how long it took."""
+
+    side: str
+    node_id: int
+    dead_man: DeadMan
+    external_stop_chain: bool
+    values: dict[str, int] = field(default_factory=dict)
+    boot_s: float = 0.0
+
+    def describe(self) -> str:
+        chain = ", external stop chain declared" if self.external_stop_chain else ""
+        return f"{self.side} drive (node {self.node_id}): dead-man {self.dead_man.describe()}{chain}"
+
+
+@dataclass(frozen=True, slots=True)
+class SetupReport:
+    """The outcome for both drives; ``refused`` is empty when the loop may power them."""
+
+    configured: tuple[DriveConfigured, ...]
+    refused: tuple[DriveConfigError, ...]
+
+    def as_dict(self) -> dict[str, object]:
+        out: dict[str, object] = {}
+        for d in self.configured:
+            out[d.side] = {
+                "node": d.node_id,
+                "dead_man": d.dead_man.describe(),
+                "external_stop_chain": d.external_stop_chain,
+                "boot_ms": round(d.boot_s * 1000.0, 1),
+                "values": d.values,
+            }
+        for err in self.refused:
+            out[f"refused_node_{err.node_id}"] = str(err)
+        return out
+
+
+def load_od(setup: DriveSetup, node_id: int) -> ObjectDictionary:
+    """The drive's object dictionary from its EDS.
+
+    Raises:
+        DriveConfigError: the EDS is missing or unreadable.
+    """
+    import canopen  # noqa: PLC0415
+
+    path = setup.eds_path()
+    try:
+        return canopen.import_od(str(path), node_id)
+    except (OSError, ValueError, KeyError) as exc:
+        raise DriveConfigError(node_id, f"cannot read EDS {path}: {exc}") from exc
+
+
+def _has(od: ObjectDictionary, index: int, subindex: int) -> bool:
+    if index not in od:
+        return False
+    obj = od[index]
+    return subindex == 0 if not hasattr(obj, "subindices") else subindex in obj.subindices
+
+
+def dead_man(setup: DriveSetup, od: ObjectDictionary) -> DeadMan:
+    """The drive's dead-man as configured (consumer heartbeat first, then the RPDO deadline)."""
+    if setup.consumer_heartbeat_ms > 0 and _has(od, 0x1016, 1):
+        return DeadMan(DeadManKind.CONSUMER_HEARTBEAT, setup.consumer_heartbeat_ms)
+    if setup.rpdo_deadline_ms > 0 and _has(od, 0x1400, 5):
+        return DeadMan(DeadManKind.RPDO_DEADLINE, setup.rpdo_deadline_ms)
+    return DeadMan(DeadManKind.NONE)
+
+
+def _counts(geometry: BaseGeometry, linear: float, angular: float) -> int:
+    """The larger |wheel value| (counts/s or counts/s²) for a body value (the map is linear)."""
+    left, right = geometry.wheel_velocities(linear, angular)
+    return max(abs(left), abs(right))
+
+
+def planned_writes(
+    cfg: CanConfig, setup: DriveSetup, node_id: int, max_speed: tuple[float, float]
+) -> list[Write]:
+    """Every write of step 3 onwards, in order (pure). ``max_speed``: the core's (m/s, rad/s)."""
+    geometry = BaseGeometry.from_config(cfg)
+    limits = cfg.limits
+    writes = [Write(0x6060, 0, co.PROFILE_VELOCITY_MODE, "modes of operation")]
+    for pdo, (comm, mapping) in _PDO_RECORDS.items():
+        cob_id = co.pdo_cob_id(pdo, node_id)
+        extra = TPDO_NO_RTR if pdo != co.Pdo.RPDO1 else 0
+        name = pdo.value.upper()
+        writes.append(Write(comm, 1, cob_id | extra | PDO_INVALID, f"{name} disable"))
+        writes.append(Write(comm, 2, TRANSMISSION_EVENT_DRIVEN, f"{name} transmission type"))
+        writes.append(Write(mapping, 0, 0, f"{name} mapping count"))
+        layout = co.PDO_LAYOUTS[pdo]
+        for sub, (index, subindex, code) in enumerate(layout, start=1):
+            entry = index << 16 | subindex << 8 | _BITS[code]
+            writes.append(Write(mapping, sub, entry, f"{name} mapping entry {sub}"))
+        writes.append(Write(mapping, 0, len(layout), f"{name} mapping count"))
+        if pdo == co.Pdo.RPDO1:
+            if setup.rpdo_deadline_ms > 0:
+                writes.append(Write(comm, 5, setup.rpdo_deadline_ms, "RPDO1 event timer (receive deadline)"))
+        else:
+            writes.append(Write(comm, 5, setup.tpdo_event_timer_ms, f"{name} event timer"))
+        writes.append(Write(comm, 1, cob_id | extra, f"{name} enable"))
+    writes.append(Write(0x1017, 0, setup.producer_heartbeat_ms, "producer heartbeat time"))
+    if setup.consumer_heartbeat_ms > 0:
+        value = cfg.supervisor_node_id << 16 | setup.consumer_heartbeat_ms
+        writes.append(Write(0x1016, 1, value, "consumer heartbeat time"))
+    max_wheel = math.ceil(_counts(geometry, *max_speed) * MAX_VELOCITY_MARGIN)
+    accel = _counts(geometry, limits.max_linear_acceleration_mps2, limits.max_angular_acceleration_radps2)
+    optional = [
+        (0x6007, ABORT_CONNECTION_QUICK_STOP, "abort connection option code"),
+        (0x605A, QUICK_STOP_STAY, "quick stop option code"),
+        (0x6085, _counts(geometry, limits.quick_stop_deceleration_mps2, 0.0), "quick stop deceleration"),
+        (0x6083, accel, "profile acceleration"),
+        (0x6084, _counts(geometry, limits.stop_deceleration_mps2, 0.0), "profile deceleration"),
+        (0x607F, max_wheel, "max profile velocity"),
+    ]
+    writes += [Write(index, 0, value, what, required=False) for index, value, what in optional]
+    return writes
+
+
+def static_errors(cfg: CanConfig, setup: DriveSetup, node_id: int, od: ObjectDictionary) -> list[str]:
+    """What refuses this drive before any bus traffic: required objects the EDS lacks, no dead-man."""
+    errors = []
+    for write in planned_writes(cfg, setup, node_id, (1.0, 1.0)):
+        if write.required and not _has(od, write.index, write.subindex):
+            errors.append(f"{write.where()} {write.what}: required, but not in the EDS {setup.eds_path()}")
+    for index, what in ((0x1000, "device type"), (0x1018, "identity")):
+        if index not in od:
+            errors.append(f"0x{index:04X} {what}: required, but not in the EDS {setup.eds_path()}")
+    if dead_man(setup, od).kind == DeadManKind.NONE and not setup.external_stop_chain:
+        errors.append(
+            "no dead-man: nothing on this drive stops it when the supervisor dies (no consumer "
+            "heartbeat 0x1016, no RPDO deadline); wire a stop chain (e.g. safe torque off on a "
+            "hardware e-stop) and declare it with external_stop_chain: true"
+        )
+    return errors
+
+
+def describe_abort(exc: Exception) -> str:
+    """``SDO abort 0x06020000 (Object does not exist)`` or the timeout / communication text."""
+    from canopen.sdo.exceptions import SdoAbortedError  # noqa: PLC0415
+
+    if isinstance(exc, SdoAbortedError):
+        text = SdoAbortedError.CODES.get(exc.code, "unknown abort code")
+        return f"SDO abort 0x{exc.code:08X} ({text})"
+    return f"SDO failed: {exc}"
+
+
+class _Sdo:
+    """Read/write one drive's objects through canopen's SDO client, with errors that name them."""
+
+    def __init__(self, node: canopen.RemoteNode, od: ObjectDictionary) -> None:
+        self._node = node
+        self._od = od
+
+    def _var(self, index: int, subindex: int) -> ODVariable:
+        from canopen.objectdictionary import ODVariable  # noqa: PLC0415
+
+        obj = self._od[index]
+        return obj if isinstance(obj, ODVariable) else obj[subindex]
+
+    @property
+    def node_id(self) -> int:
+        return int(self._node.id or 0)
+
+    def read(self, index: int, subindex: int, what: str) -> int:
+        from canopen.sdo.exceptions import SdoError  # noqa: PLC0415
+
+        try:
+            raw = self._node.sdo.upload(index, subindex)
+        except SdoError as exc:
+            raise DriveConfigError(
+                self.node_id, f"reading 0x{index:04X}:{subindex:02X} {what}: {describe_abort(exc)}"
+            ) from exc
+        value = self._var(index, subindex).decode_raw(raw)
+        if not isinstance(value, int):
+            raise DriveConfigError(self.node_id, f"0x{index:04X}:{subindex:02X} {what}: not an integer")
+        return value
+
+    def write(self, w: Write) -> int:
+        from canopen.sdo.exceptions import SdoError  # noqa: PLC0415
+
+        var = self._var(w.index, w.subindex)
+        try:
+            self._node.sdo.download(w.index, w.subindex, var.encode_raw(w.value))
+        except SdoError as exc:
+            raise DriveConfigError(
+                self.node_id, f"writing {w.where()} {w.what} = {w.value}: {describe_abort(exc)}"
+            ) from exc
+        back = self.read(w.index, w.subindex, w.what)
+        if back != w.value:
+            raise DriveConfigError(
+                self.node_id, f"{w.where()} {w.what}: wrote {w.value}, read back {back}"
+            )
+        return back
+
+
+def configure_drive(
+    network: canopen.Network,
+    cfg: CanConfig,
+    *,
+    side: str,
+    node_id: int,
+    setup: DriveSetup,
+    max_speed: tuple[float, float],
+) -> DriveConfigured:
+    """Configure one drive (the module docstring's steps).
+
+    Raises:
+        DriveConfigError: the drive is refused.
+    """
+    start = time.monotonic()
+    od = load_od(setup, node_id)
+    errors = static_errors(cfg, setup, node_id, od)
+    if errors:
+        raise DriveConfigError(node_id, errors[0])
+    node = network.add_node(node_id, od)
+    node.sdo.RESPONSE_TIMEOUT = cfg.sdo_timeout_s
+    node.sdo.MAX_RETRIES = 2
+    sdo = _Sdo(node, od)
+    try:
+        network.send_message(co.NMT_COB_ID, co.encode_nmt(co.NmtCommand.ENTER_PRE_OPERATIONAL, node_id).data)
+        device_type = sdo.read(0x1000, 0, "device type")
+        if device_type & 0xFFFF != CIA402_PROFILE:
+            raise DriveConfigError(node_id, f"0x1000:00 device type 0x{device_type:08X} is not CiA 402")
+        identity = ((1, "vendor id", setup.vendor_id), (2, "product code", setup.product_code))
+        for subindex, what, expected in identity:
+            found = sdo.read(0x1018, subindex, what)
+            if found != expected:
+                wanted = f"the config expects 0x{expected:08X}"
+                raise DriveConfigError(node_id, f"0x1018:{subindex:02X} {what} 0x{found:08X}, {wanted}")
+        values: dict[str, int] = {}
+        for write in planned_writes(cfg, setup, node_id, max_speed):
+            if not write.required and not _has(od, write.index, write.subindex):
+                continue
+            values[f"{write.where()} {write.what}"] = sdo.write(write)
+    finally:
+        network.nodes.pop(node_id, None)
+    return DriveConfigured(
+        side, node_id, dead_man(setup, od), setup.external_stop_chain, values, time.monotonic() - start
+    )
+
+
+def configure_drives(
+    cfg: CanConfig,
+    max_speed: tuple[float, float],
+    open_bus: Callable[[], can.BusABC],
+) -> SetupReport:
+    """Configure both drives on a bus of their own (``open_bus``, shut down afterwards).
+
+    Never raises for a drive's answer: a refusal is in ``SetupReport.refused``. A bus that
+    cannot be opened propagates (the caller's start-up error).
+    """
+    import canopen  # noqa: PLC0415
+
+    network = canopen.Network(open_bus())
+    network.NOTIFIER_CYCLE = 0.1  # so that disconnect() does not wait a second for the thread
+    network.connect()
+    configured: list[DriveConfigured] = []
+    refused: list[DriveConfigError] = []
+    try:
+        for side, node_id, setup in (
+            ("left", cfg.left_node_id, cfg.left_drive),
+            ("right", cfg.right_node_id, cfg.right_drive),
+        ):
+            try:
+                done = configure_drive(
+                    network, cfg, side=side, node_id=node_id, setup=setup, max_speed=max_speed
+                )
+            except DriveConfigError as exc:
+                logger.error("drive_config: %s drive refused: %s", side, exc)
+                refused.append(exc)
+                continue
+            configured.append(done)
+            logger.info(
+                "drive_config: %s configured by SDO in %.0f ms (%d objects written and read back)",
+                done.describe(), done.boot_s * 1000.0, len(done.values),
+            )  # fmt: skip
+            if done.dead_man.kind == DeadManKind.NONE:
+                logger.warning(
+                    "drive_config: %s drive (node %d) has no dead-man of its own; powered only because "
+                    "the config declares external_stop_chain: true (something outside this software "
+                    "must stop it when the supervisor dies)",
+                    side, node_id,
+                )  # fmt: skip
+    finally:
+        network.disconnect()
+    return SetupReport(tuple(configured), tuple(refused))

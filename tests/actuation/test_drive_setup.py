@@ -1,0 +1,169 @@
+"""Boot configuration by SDO against the canopen LocalNode simulator on python-can's virtual bus.
+
+The same code runs against the real SocketCAN bus and separate drive processes in
+``tests/vcan/test_drive_boot_on_vcan.py``; here it is fast enough to cover every refusal.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from collections.abc import Iterator
+from pathlib import Path
+
+import can
+import pytest
+
+from hil.devices import (
+    ADI_BAREBONES_EDS,
+    ADI_FIRMWARE_EDS,
+    ADI_PRODUCT_CODE,
+    ADI_VENDOR_ID,
+    device_eds,
+)
+from hil.drive_sim import DriveSim, DriveSimOptions, Profile
+from hil.in_process import sdo_bus
+from supervisor.actuation import canopen_frames as co
+from supervisor.actuation.drive_setup import (
+    DeadManKind,
+    SetupReport,
+    configure_drives,
+    load_od,
+    static_errors,
+)
+from supervisor.config.can import CanConfig
+from supervisor.config.drives import PROJECT_EDS
+
+MAX_SPEED = (0.5, 1.5)
+_channels = itertools.count()
+
+
+def _config(channel: str, **drive: object) -> CanConfig:
+    return CanConfig.model_validate(
+        {"interface": "virtual", "channel": channel, "left_drive": drive, "right_drive": drive}
+    )
+
+
+class Bench:
+    """Two simulated drives on a virtual channel; :meth:`boot` runs the supervisor's configuration."""
+
+    def __init__(self, **sim: object) -> None:
+        self.channel = f"boot-{os.getpid()}-{next(_channels)}"
+        cfg = CanConfig(interface="virtual", channel=self.channel)
+        self.sims = [
+            DriveSim(
+                can.Bus(interface="virtual", channel=self.channel),
+                DriveSimOptions(node_id=n, **sim),  # type: ignore[arg-type]
+                sdo_bus=sdo_bus(cfg, n),
+            )
+            for n in (cfg.left_node_id, cfg.right_node_id)
+        ]
+
+    def boot(self, **drive: object) -> SetupReport:
+        cfg = _config(self.channel, **drive)
+        return configure_drives(cfg, MAX_SPEED, lambda: can.Bus(interface="virtual", channel=self.channel))
+
+    def close(self) -> None:
+        for sim in self.sims:
+            sim.close()
+
+
+@pytest.fixture
+def bench(request: pytest.FixtureRequest) -> Iterator[Bench]:
+    b = Bench(**getattr(request, "param", {}))
+    yield b
+    b.close()
+
+
+def test_project_drive_is_configured_and_every_value_lands_in_its_dictionary(bench: Bench) -> None:
+    report = bench.boot()
+    assert not report.refused
+    left, right = report.configured
+    assert (left.side, left.node_id, right.node_id) == ("left", 1, 2)
+    assert left.dead_man.kind is DeadManKind.CONSUMER_HEARTBEAT and left.dead_man.ms == 250
+    sim = bench.sims[0]
+    assert sim.get(0x6060) == co.PROFILE_VELOCITY_MODE
+    assert sim.get(0x1016, 1) == 127 << 16 | 250  # watches the supervisor's NMT heartbeat
+    assert sim.get(0x6007) == 3 and sim.get(0x605A) == 6
+    assert sim.get(0x6085) > sim.get(0x6084) > 0 and sim.get(0x6083) > 0 and sim.get(0x607F) > 0
+    # the PDOs the loop uses, enabled, in the loop's layout
+    for pdo, (comm, mapping) in {co.Pdo.RPDO1: (0x1400, 0x1600), co.Pdo.TPDO1: (0x1800, 0x1A00),
+                                 co.Pdo.TPDO2: (0x1801, 0x1A01)}.items():  # fmt: skip
+        assert sim.get(comm, 1) & 0x800007FF == co.pdo_cob_id(pdo, 1)
+        layout = co.PDO_LAYOUTS[pdo]
+        assert [sim.get(mapping, s) >> 8 for s in range(1, sim.get(mapping, 0) + 1)] == [
+            index << 8 | sub for index, sub, _ in layout
+        ]
+    assert left.values["0x1017:00 producer heartbeat time"] == 100
+
+
+@pytest.mark.parametrize("name", [ADI_FIRMWARE_EDS, ADI_BAREBONES_EDS])
+def test_adi_drive_is_configured_from_its_eds_and_has_no_dead_man(name: str) -> None:
+    eds = device_eds(name)
+    if isinstance(eds, str):
+        pytest.skip(eds)
+    bench = Bench(profile=Profile.ADI_AGV, eds=eds)
+    try:
+        adi = {"eds": str(eds), "vendor_id": ADI_VENDOR_ID, "product_code": ADI_PRODUCT_CODE,
+               "consumer_heartbeat_ms": 0}  # fmt: skip
+        refused = bench.boot(**adi)
+        assert len(refused.refused) == 2 and "no dead-man" in str(refused.refused[0])
+        assert "external_stop_chain: true" in str(refused.refused[0])
+        report = bench.boot(**adi, external_stop_chain=True)
+        assert not report.refused
+        assert [d.dead_man.describe() for d in report.configured] == ["none", "none"]
+        sim = bench.sims[1]
+        # its defaults (RPDO1 = controlword only) are replaced by the loop's mapping
+        assert sim.get(0x1600, 0) == 3 and sim.get(0x1600, 3) == 0x60FF0020
+        assert sim.get(0x1A00, 3) == 0x606C0020 and sim.get(0x1A01, 1) == 0x60640020
+        absent = ("0x6007", "0x605A", "0x6085", "0x1016")  # not in its dictionary: not written
+        assert not any(k.startswith(absent) for k in report.configured[0].values)
+        assert report.configured[0].values["0x6084:00 profile deceleration"] > 0
+    finally:
+        bench.close()
+
+
+def test_wrong_identity_is_refused_naming_node_object_and_values(bench: Bench) -> None:
+    report = bench.boot(product_code=0x1234)
+    assert not report.configured
+    assert str(report.refused[0]) == (
+        "node 1: 0x1018:02 product code 0x00000402, the config expects 0x00001234"
+    )
+
+
+@pytest.mark.parametrize("bench", [{"abort_writes": {0x6083: 0x08000022}}], indirect=True)
+def test_sdo_abort_is_refused_with_the_cia301_text(bench: Bench) -> None:
+    report = bench.boot()
+    assert str(report.refused[0]) == (
+        "node 1: writing 0x6083:00 profile acceleration = 73339: SDO abort 0x08000022 (Data can not be "
+        "transferred or stored to the application because of the present device state)"
+    )
+
+
+@pytest.mark.parametrize("bench", [{"drop_objects": (0x60FF,)}], indirect=True)
+def test_an_object_the_drive_lacks_is_refused(bench: Bench) -> None:
+    report = bench.boot()  # the EDS says 0x60FF exists; this drive does not have it
+    assert "node 1: writing 0x1600:03 RPDO1 mapping entry 3" in str(report.refused[0])
+    assert "SDO abort 0x06040041 (Object cannot be mapped to the PDO)" in str(report.refused[0])
+
+
+def test_a_required_object_missing_from_the_eds_is_refused_before_any_traffic(tmp_path: Path) -> None:
+    text = PROJECT_EDS.read_text()
+    start = text.index("[1016]")
+    end = text.index("[1018]")
+    eds = tmp_path / "no_consumer_heartbeat.eds"
+    eds.write_text(text[:start] + text[end:])
+    cfg = _config("unused", eds=str(eds))
+    errors = static_errors(cfg, cfg.left_drive, 1, load_od(cfg.left_drive, 1))
+    assert errors[0].startswith("0x1016:01 consumer heartbeat time: required, but not in the EDS")
+    assert "no dead-man" in errors[1]  # and without it this drive has none
+
+
+def test_no_answer_is_refused_after_the_sdo_timeout() -> None:
+    channel = f"silent-{os.getpid()}"
+    cfg = CanConfig.model_validate({"interface": "virtual", "channel": channel, "sdo_timeout_s": 0.05})
+    report = configure_drives(cfg, MAX_SPEED, lambda: can.Bus(interface="virtual", channel=channel))
+    assert [str(e) for e in report.refused] == [
+        "node 1: reading 0x1000:00 device type: SDO failed: No SDO response received",
+        "node 2: reading 0x1000:00 device type: SDO failed: No SDO response received",
+    ]
