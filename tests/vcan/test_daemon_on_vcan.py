@@ -121,14 +121,13 @@ def test_scenario_drives_the_expected_frame_sequence(rig: Rig) -> None:
         rpdos = rig.rpdos(node)
         words = [r.value.controlword for r in rpdos]
         # frame by frame, repeats collapsed: disabled while latched and idle, the power-up
-        # sequence only when motion is allowed, quick stop then disable, disabled while latched,
-        # and on SIGTERM the shutdown quick stop
+        # sequence only when motion is allowed, the controlled stop (still enabled, ramping down)
+        # then disable, disabled while latched, and on SIGTERM the shutdown quick stop
         expected = [
             Controlword.DISABLE_VOLTAGE,
             Controlword.SHUTDOWN,
             Controlword.SWITCH_ON,
             Controlword.ENABLE_OPERATION,
-            Controlword.QUICK_STOP,
             Controlword.DISABLE_VOLTAGE,
         ]
         got = _runs(words)
@@ -136,19 +135,17 @@ def test_scenario_drives_the_expected_frame_sequence(rig: Rig) -> None:
         moving = [r for r in rpdos if r.value.target_velocity != 0]
         assert moving, f"node {node}: no target velocity was ever sent"
         assert {r.value.controlword for r in moving} == {Controlword.ENABLE_OPERATION}
-        assert {r.value.target_velocity for r in moving} == {forward[index]}, f"node {node}"
+        speeds = [r.value.target_velocity for r in moving]  # ramped up to the twist's speed and down
+        assert max(speeds, key=abs) == forward[index], f"node {node}"
         assert all(r.t < first_estop_t for r in moving), "motion after the e-stop"
-        # the drive confirmed: enabled before it got a velocity, then quick stop, then disabled
+        # the drive confirmed: enabled before it got a velocity, then disabled (no quick stop)
         tpdo_states = _runs([s.value[0] for s in rig.tpdo1s(node)])
         assert _is_subsequence(
-            [
-                DriveState.SWITCH_ON_DISABLED,
-                DriveState.OPERATION_ENABLED,
-                DriveState.QUICK_STOP_ACTIVE,
-                DriveState.SWITCH_ON_DISABLED,
-            ],
+            [DriveState.SWITCH_ON_DISABLED, DriveState.OPERATION_ENABLED, DriveState.SWITCH_ON_DISABLED],
             tpdo_states,
         ), f"node {node}: {tpdo_states}"
+        after_enabled = tpdo_states[tpdo_states.index(DriveState.OPERATION_ENABLED) + 1]
+        assert after_enabled == DriveState.SWITCH_ON_DISABLED, f"node {node}: {tpdo_states}"
         first_enabled_t = next(s.t for s in rig.tpdo1s(node) if s.value[0] == DriveState.OPERATION_ENABLED)
         assert moving[0].t > first_enabled_t, "velocity sent before the drive reported operation enabled"
     # motion only while the supervisor said so
@@ -178,20 +175,25 @@ def test_sigkill_of_the_daemon_stops_both_drives_by_themselves(rig: Rig) -> None
 
     def stopped(node: int) -> object:
         after = rig.tpdo1s(node, since=killed_at)
-        return next(
-            (s for s in after if s.value[0] == DriveState.FAULT and s.value[1].velocity_actual == 0), None
+        return next(  # consumer heartbeat lost: 0x6007 = quick stop, 0x605A = 6 stays there
+            (
+                s
+                for s in after
+                if s.value[0] == DriveState.QUICK_STOP_ACTIVE and s.value[1].velocity_actual == 0
+            ),
+            None,
         )
 
     for node in rig.nodes:
         wait_until(
             partial(stopped, node),
             10 * DRIVE_TIMEOUT_S + STATE_TIMEOUT_S,
-            f"drive {node} stopped in fault",
+            f"drive {node} stopped by its consumer heartbeat",
         )
         after = rig.tpdo1s(node, since=killed_at)
         left_enabled = next(s for s in after if s.value[0] != DriveState.OPERATION_ENABLED)
-        # a controlled stop (quick stop, then fault), within 10x its own timeout (TCG VM)
-        assert left_enabled.value[0] in (DriveState.QUICK_STOP_ACTIVE, DriveState.FAULT_REACTION_ACTIVE)
+        # a quick stop of its own, within 10x its consumer heartbeat time (TCG VM)
+        assert left_enabled.value[0] == DriveState.QUICK_STOP_ACTIVE
         assert left_enabled.t - killed_at < 10 * DRIVE_TIMEOUT_S
         assert drives[node].alive, drives[node].tail()
     assert not rig.rpdos(rig.nodes[0], since=killed_at + 0.5), "someone still commands the drive"

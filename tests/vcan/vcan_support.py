@@ -228,7 +228,8 @@ def python_argv(*args: str) -> list[str]:
 # Everything inside the VM is ~15x slower than on the host: the rig's timeouts are about 10x the
 # defaults so that only a real failure (not a slow tick) trips them. The tests check frames and
 # their order, never how fast they came.
-DRIVE_TIMEOUT_S = 2.0  # drive simulators stop by themselves after this without RPDO/heartbeat
+DRIVE_TIMEOUT_S = 2.0  # the drives' consumer heartbeat (0x1016, set at boot): they stop after this
+_RIG_DRIVE = {"consumer_heartbeat_ms": int(DRIVE_TIMEOUT_S * 1000)}
 RIG_CONFIG: dict[str, object] = {
     "control": {"rate_hz": 20.0, "evidence_stale_timeout_s": 3.0, "hand_lost_timeout_s": 0.5},
     "can": {
@@ -241,6 +242,9 @@ RIG_CONFIG: dict[str, object] = {
         "enable_timeout_s": 5.0,
         "fault_reset_retry_s": 1.0,
         "nmt_start_retry_s": 1.0,
+        "sdo_timeout_s": 5.0,  # a drive process answers SDO in its firmware cycle, slowly in the VM
+        "left_drive": _RIG_DRIVE,
+        "right_drive": _RIG_DRIVE,
     },
     "daemon": {"metrics": {"enabled": False}, "watchdog": {"enabled": False}},
     # the separation distance's reaction time includes one control period (checked at load)
@@ -297,7 +301,7 @@ class Rig:
     def drive_argv(self, node: int, *extra: str) -> list[str]:
         return python_argv(
             "-m", "hil.drive_sim", "--interface", self.target.interface, "--channel", self.target.channel,
-            "--node", str(node), "--timeout", str(DRIVE_TIMEOUT_S), "--period", str(DRIVE_PERIOD_S), *extra,
+            "--node", str(node), "--period", str(DRIVE_PERIOD_S), *extra,
         )  # fmt: skip
 
     def start_drives(self, extra: dict[int, Sequence[str]] | None = None) -> dict[int, Proc]:
