@@ -38,7 +38,7 @@ class StallingClock(FakeClock):
 
 
 def test_the_first_tick_after_a_stall_runs_on_the_real_time_and_counts_the_overrun() -> None:
-    h = build_harness(StaticSource())
+    h = build_harness(StaticSource(), boot=True)  # the boot sets the drives' consumer heartbeat
     h.step_sims = False  # the drives run on the real time (the clock), not on the loop's tick time
 
     def step_drives(t: float) -> None:
@@ -69,7 +69,7 @@ def test_the_first_tick_after_a_stall_runs_on_the_real_time_and_counts_the_overr
         assert h.loop.overruns >= int(STALL_S / period) - 1  # the ticks the stall swallowed, counted
         # the drives' queued heartbeats are judged at the real time: not "3 s old"
         assert not any(Fault.DRIVE_HEARTBEAT_LOST in r.inputs.faults for r in after)
-        # their watchdogs faulted them during the stall; the fault is reported for
+        # their consumer heartbeat tripped during the stall (EMCY 0x8130); the fault is reported for
         # fault_reset_retry_s before the first fault reset acknowledges it
         seen = next(r for r in after if Fault.DRIVE_FAULT in r.inputs.faults)
         assert seen.index == first
