@@ -167,3 +167,14 @@ def test_no_answer_is_refused_after_the_sdo_timeout() -> None:
         "node 1: reading 0x1000:00 device type: SDO failed: No SDO response received",
         "node 2: reading 0x1000:00 device type: SDO failed: No SDO response received",
     ]
+
+
+def test_status_shows_each_drives_dead_man_and_a_refusal(bench: Bench) -> None:
+    from supervisor.cli.status import render
+
+    report = bench.boot()
+    lines = render({"drive_setup": report.as_dict()})
+    assert "dead-man: left (node 1): consumer heartbeat of 250 ms, boot " in "\n".join(lines)
+    refused = bench.boot(product_code=1)
+    text = "\n".join(render({"drive_setup": refused.as_dict()}))
+    assert "REFUSED node 1: 0x1018:02 product code 0x00000402, the config expects 0x00000001" in text
