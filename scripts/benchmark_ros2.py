@@ -23,10 +23,10 @@ from pathlib import Path
 
 import can
 
-from hil.drive_sim import DriveSim, DriveSimOptions
+from hil.in_process import simulated_drives
 from supervisor.actuation.drive_bus import DriveBus
 from supervisor.actuation.supervisor_frames import load_codec
-from supervisor.cli.demo import DEFAULT_SCENARIO, SimStepper
+from supervisor.cli.demo import DEFAULT_SCENARIO
 from supervisor.cli.run import with_can_overrides
 from supervisor.config.loader import load_config
 from supervisor.config.ros2 import Ros2Config
@@ -47,13 +47,10 @@ def one_round(publisher: bool, seconds: float, domain: int, channel: str) -> lis
                       multicast=False, peers=("127.0.0.1",))  # fmt: skip
     cfg = cfg.model_copy(update={"ros2": ros2})
     codec = load_codec(cfg.can)
-    sims = [
-        DriveSim(can.Bus(interface="virtual", channel=channel),
-                 DriveSimOptions(node_id=n, supervisor_heartbeat_id=cfg.can.heartbeat_frame_id), codec=codec)
-        for n in (cfg.can.left_node_id, cfg.can.right_node_id)
-    ]  # fmt: skip
+    sims = simulated_drives(cfg.can)
     drives = DriveBus(cfg.can, can.Bus(interface="virtual", channel=channel), codec)
-    loop = ControlLoop(cfg, source, drives, observers=[SimStepper(sims)], stop_when_source_finished=False)
+    drives.configure_drives((cfg.control.max_linear_mps, cfg.control.max_angular_radps))
+    loop = ControlLoop(cfg, source, drives, observers=[sims], stop_when_source_finished=False)
     bridge = None
     if publisher:
         bridge = Ros2Bridge(cfg)
@@ -78,8 +75,7 @@ def one_round(publisher: bool, seconds: float, domain: int, channel: str) -> lis
             bridge.stop()
             print(f"  publisher: {bridge.stats()}")
         loop.close()
-        for sim in sims:
-            sim.bus.shutdown()
+        sims.close()
     return durations[5:]  # the first ticks pay for imports and first allocations
 
 

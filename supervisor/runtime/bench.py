@@ -386,7 +386,7 @@ def run_full_loop(
     base_rss = rss_mib() if base_rss is None else base_rss
     import can  # noqa: PLC0415 - heavy, only this configuration needs it
 
-    from hil.drive_sim import DriveSim, DriveSimOptions  # noqa: PLC0415
+    from hil.in_process import simulated_drives  # noqa: PLC0415
     from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
     from supervisor.actuation.supervisor_frames import load_codec  # noqa: PLC0415
     from supervisor.runtime.camera_source import CameraEvidenceSource  # noqa: PLC0415
@@ -408,23 +408,16 @@ def run_full_loop(
     evidence = CameraEvidenceSource(
         open_source(), pipeline, cfg.perception.camera_timeout_s, on_result=on_result
     )
-    sims = [
-        DriveSim(
-            can.Bus(interface="virtual", channel=channel),
-            DriveSimOptions(node_id=node, supervisor_heartbeat_id=cfg.can.heartbeat_frame_id),
-            codec=codec,
-        )
-        for node in (cfg.can.left_node_id, cfg.can.right_node_id)
-    ]
+    sims = simulated_drives(cfg.can)
     timer = _CanTimer(collector)
 
     class _StepSims:
         def on_tick(self, record: TickRecord) -> None:
-            for sim in sims:
-                sim.step(record.now)
+            sims.step(record.now)
             timer.on_tick(record)
 
     drives = DriveBus(cfg.can, can.Bus(interface="virtual", channel=channel), codec, taps=[timer])
+    drives.configure_drives((cfg.control.max_linear_mps, cfg.control.max_angular_radps))  # as run does
     loop = ControlLoop(cfg, evidence, drives, observers=[_StepSims()], stop_when_source_finished=False)
     runner = threading.Thread(target=lambda: loop.run(install_signal_handlers=False), name="bench-loop")
     series: list[dict[str, float]] = []
@@ -453,8 +446,7 @@ def run_full_loop(
         rss = rss_mib()
     finally:
         loop.close()
-        for sim in sims:
-            sim.bus.shutdown()
+        sims.close()
     stats = evidence.stats()
     usage.frames = stats.processed
     return _row("loop", collector, usage, base_rss + rss - before, dropped=stats.dropped,
