@@ -13,7 +13,7 @@ from pathlib import Path
 
 from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
-from supervisor.config.yaml_lines import display_path
+from supervisor.config.yaml_lines import Loc, display_path, format_loc, load_yaml_with_lines
 from supervisor.errors import ConfigError, SourceError
 from supervisor.vocabulary import Action, Gesture
 
@@ -51,27 +51,30 @@ def summary(cfg: SupervisorConfig) -> str:
     )
 
 
-def drive_lines(cfg: SupervisorConfig) -> tuple[list[str], list[str]]:
-    """Per drive: its EDS and dead-man (what stops it when the supervisor dies), and what refuses it."""
+def drive_lines(cfg: SupervisorConfig) -> tuple[list[str], list[tuple[Loc, str]]]:
+    """Per drive: its EDS and dead-man (what stops it when the supervisor dies), and what refuses
+    it (YAML path, message)."""
     # reads the EDS files (canopen): imported here so the CLI starts fast
     from supervisor.actuation.drive_setup import dead_man, load_od, static_errors  # noqa: PLC0415
     from supervisor.errors import DriveConfigError  # noqa: PLC0415
 
-    lines, errors = [], []
+    lines: list[str] = []
+    errors: list[tuple[Loc, str]] = []
     can = cfg.can
     drives = (("left", can.left_node_id, can.left_drive), ("right", can.right_node_id, can.right_drive))
     for side, node_id, setup in drives:
         try:
             od = load_od(setup, node_id)
         except DriveConfigError as exc:
-            errors.append(f"can.{side}_drive.eds: {exc}")
+            errors.append((("can", f"{side}_drive", "eds"), str(exc)))
             continue
         chain = "; external stop chain declared (external_stop_chain: true)" * setup.external_stop_chain
         lines.append(
             f"{side} drive (node {node_id}): EDS {display_path(setup.eds_path())}, "
             f"dead-man {dead_man(setup, od).describe()}{chain}"
         )
-        errors += [f"can.{side}_drive: node {node_id}: {e}" for e in static_errors(can, setup, node_id, od)]
+        where: Loc = ("can", f"{side}_drive")
+        errors += [(where, f"node {node_id}: {e}") for e in static_errors(can, setup, node_id, od)]
     return lines, errors
 
 
@@ -85,8 +88,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     drives, refusals = drive_lines(cfg)
     if refusals:  # the daemon would start latched on drive_config with this file
-        for line in refusals:
-            print(f"{display_path(args.file)}: {line}", file=sys.stderr)
+        key_lines = load_yaml_with_lines(args.file).lines
+        for loc, message in refusals:  # at the deepest key of the path the file has
+            at = next((key_lines[loc[:n]] for n in range(len(loc), 0, -1) if loc[:n] in key_lines), 1)
+            print(f"{display_path(args.file)}:{at}: {format_loc(loc)}: {message}", file=sys.stderr)
         print(f"{display_path(args.file)}: {len(refusals)} error(s)", file=sys.stderr)
         return 2
     print(f"{display_path(args.file)}: OK: {summary(cfg)}")

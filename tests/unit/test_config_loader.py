@@ -206,7 +206,7 @@ def test_check_config_refuses_a_drive_without_dead_man_unless_declared(tmp_path:
     path.write_text(f"can:\n  left_drive: {drive}\n", encoding="utf-8")
     run = cli("check-config", str(path))
     assert run.returncode == 2
-    assert "can.left_drive: node 1: no dead-man: nothing on this drive stops it" in run.stderr
+    assert "drives.yaml:2: can.left_drive: node 1: no dead-man: nothing on this drive stops it" in run.stderr
     assert "external_stop_chain: true" in run.stderr
     path.write_text(f"can:\n  left_drive: {drive[:-1]}, external_stop_chain: true}}\n", encoding="utf-8")
     run = cli("check-config", str(path))
