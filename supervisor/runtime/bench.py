@@ -380,7 +380,8 @@ def run_full_loop(
     """``loop``: grabber → perception thread → control loop → virtual CAN bus with simulated drives.
 
     With ``interval_s`` (the soak), ``series`` has one entry per interval: elapsed seconds, frames
-    processed and dropped so far, capture→evidence p99 over the interval, RSS, threads. RSS of
+    processed and dropped so far, capture→evidence p99 and CPU ms per frame over the interval,
+    the machine's load average, RSS, threads. RSS of
     the row: ``base_rss`` (default: now) plus what the loop added.
     """
     base_rss = rss_mib() if base_rss is None else base_rss
@@ -427,6 +428,7 @@ def run_full_loop(
             runner.start()
             start = time.monotonic()
             next_mark, marked = interval_s, 0
+            cpu_mark, processed_mark = time.process_time(), 0
             while (elapsed := time.monotonic() - start) < seconds and runner.is_alive():
                 progress("loop", elapsed / seconds)
                 time.sleep(0.1)
@@ -436,9 +438,14 @@ def run_full_loop(
                         recent, marked = collector.latency[marked:], len(collector.latency)
                     stats = evidence.stats()
                     p99 = Percentiles.of(recent)
+                    # CPU per frame tells a slower pipeline from a busier machine (the load)
+                    cpu_now, frames_now = time.process_time(), stats.processed - processed_mark
+                    cpu_per_frame = (cpu_now - cpu_mark) / frames_now * 1000 if frames_now else math.nan
+                    cpu_mark, processed_mark = cpu_now, stats.processed
                     series.append({
                         "t_s": round(elapsed, 1), "processed": stats.processed, "dropped": stats.dropped,
                         "evidence_p99_ms": round(p99.p99_ms, 1) if p99 else math.nan,
+                        "cpu_ms_per_frame": round(cpu_per_frame, 1), "load_1m": round(os.getloadavg()[0], 1),
                         "rss_mib": round(rss_mib(), 1), "threads": threading.active_count(),
                     })
             loop.request_stop("bench finished")
