@@ -220,7 +220,6 @@ def run(args: argparse.Namespace) -> int:
     logging.basicConfig(
         level=logging.INFO if args.verbose else logging.ERROR, format="%(levelname)s %(name)s: %(message)s"
     )
-    logging.getLogger("transitions").setLevel(logging.WARNING)
     channel = f"gesture-demo-{os.getpid()}"
     cfg = with_can_overrides(cfg, interface="virtual", channel=channel)
     if args.ros2:

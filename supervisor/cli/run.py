@@ -122,7 +122,6 @@ def _configure_logging(cfg: SupervisorConfig, level: str | None) -> None:
     if level:
         log_cfg = type(log_cfg).model_validate({**log_cfg.model_dump(), "level": level.upper()})
     configure_logging(log_cfg)
-    logging.getLogger("transitions").setLevel(logging.WARNING)  # it logs every callback at INFO
 
 
 def run(args: argparse.Namespace) -> int:

@@ -6,11 +6,12 @@ needs rolling back. Timers (hold, hand lost, max duration) are computed by the c
 injected ``now``, never with ``Timeout`` states (those use threads).
 
 Every (state, trigger) pair is either a row of :data:`TRANSITIONS` or listed in :data:`REFUSED`;
-``tests/unit/test_fsm_table.py`` checks that the two cover all pairs exactly once.
+``tests/unit/test_core_fsm_table.py`` checks that the two cover all pairs exactly once.
 """
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -127,9 +128,14 @@ def allowed_triggers(state: State) -> frozenset[Trigger]:
 def build_machine(model: FsmModel) -> Machine:
     """A ``transitions`` machine for ``model``, booting in ``estop``.
 
+    ``transitions`` logs every trigger and callback at INFO from inside ``step()``; the core logs
+    nothing per tick, so its logger is raised to WARNING here, where the machine is built (the
+    edges log what matters: the loop logs each transition once).
+
     Raises:
         ValueError: the table names an unknown state (a programming error).
     """
+    logging.getLogger("transitions").setLevel(logging.WARNING)
     return Machine(
         model=model,
         states=[s.value for s in State],
