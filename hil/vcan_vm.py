@@ -14,7 +14,8 @@ Usage (through the ``hil/vcan-vm`` wrapper)::
 
 Exit status of ``run``: the command's own status; 124 on timeout; 125 when the guest failed
 (kernel panic, init failure, QEMU error) with the tail of the guest console on stderr;
-130/143 when interrupted. Facts behind every choice: ``../shared/notes/vcan-vm.md``.
+130/143 when interrupted. Facts behind every choice: ``/work/shared/notes/vcan-vm.md``
+(``../shared/`` beside the checkout).
 
 Only the standard library is used (this runs before any venv exists on a CI machine).
 """

@@ -108,8 +108,8 @@ class CommandAction(StrEnum):
 
     NAVIGATE = "navigate"  # follow (linear, angular)
     HOME = "home"  # follow (linear, angular) computed by the homing controller
-    STOP = "stop"  # zero velocity, controlled stop (drives quick-stop / hold zero)
-    ESTOP = "estop"  # zero velocity, quick stop, drives disabled; latched
+    STOP = "stop"  # zero velocity: drives quick-stop, then are disabled (idle, or a STOP latch)
+    ESTOP = "estop"  # the same at the drives, for a latched e-stop
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,8 +197,6 @@ class MotionCommand:
     def is_motion(self) -> bool:
         return self.linear != 0.0 or self.angular != 0.0
 
-
-STOP_COMMAND = MotionCommand(CommandAction.STOP)
 
 
 @dataclass(frozen=True, slots=True)

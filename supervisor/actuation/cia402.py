@@ -44,9 +44,7 @@ STATUSWORD_MASKS: dict[DriveState, tuple[int, int]] = {
     DriveState.FAULT: (0x4F, 0x08),
 }
 
-SW_FAULT = 0x0008
 SW_VOLTAGE_ENABLED = 0x0010
-SW_WARNING = 0x0080
 SW_REMOTE = 0x0200
 SW_TARGET_REACHED = 0x0400
 
@@ -138,9 +136,6 @@ _POWER_DOWN_NEXT: dict[DriveState, DriveState] = {
     _S.READY_TO_SWITCH_ON: _S.SWITCH_ON_DISABLED,
     _S.FAULT: _S.SWITCH_ON_DISABLED,
 }
-
-#: states in which the power stage drives the motor
-POWERED_STATES = frozenset({_S.OPERATION_ENABLED, _S.QUICK_STOP_ACTIVE, _S.FAULT_REACTION_ACTIVE})
 
 
 def decode_statusword(statusword: int) -> DriveState | None:

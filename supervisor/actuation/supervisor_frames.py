@@ -52,11 +52,8 @@ class Cause(IntEnum):
         try:
             return cls[cause.upper()]
         except KeyError:
-            return _CAUSE_ALIASES.get(cause, cls.OTHER)
+            return cls.OTHER
 
-
-# core cause names that mean one of the table's causes
-_CAUSE_ALIASES = {"estop": Cause.ESTOP_GESTURE, "gesture_estop": Cause.ESTOP_GESTURE}
 
 STATE_CODES: dict[State, int] = {
     State.IDLE: 0,

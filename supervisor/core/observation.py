@@ -45,9 +45,6 @@ class Held:
     def action(self) -> Action:
         return self.binding.action
 
-    def held_for(self, now: float) -> float:
-        return now - self.since
-
     def hold_elapsed(self, now: float) -> bool:
         return elapsed(self.since, now, self.binding.hold_s)
 

@@ -24,8 +24,8 @@ class Severity(IntEnum):
 
     NONE = 0
     SLOW = 1  # scale every twist down (warning zone)
-    STOP = 2  # latched stop, zero velocity, drives hold (person in the protective zone)
-    ESTOP = 3  # latched emergency stop: quick stop, drives disabled
+    STOP = 2  # latched stop: zero velocity, drives quick-stop then disable (person in the protective zone)
+    ESTOP = 3  # latched emergency stop: the same at the drives; only an operator's reset clears it
 
     @property
     def latches(self) -> bool:

@@ -232,10 +232,6 @@ class PerceptionPipeline:
         stops = stop_gestures_of(gestures) if gestures is not None else frozenset()
         return cls(perception, proximity, hand_model=hand, pose_model=pose, mode=mode, stop_gestures=stops)
 
-    @property
-    def operator_track(self) -> int | None:
-        return self._operator.operator
-
     def pose_worker_stats(self) -> WorkerStats | None:
         """Counters of the pose thread (``None`` when pose runs inline or is disabled)."""
         return None if self._pose_worker is None else self._pose_worker.stats()

@@ -198,7 +198,7 @@ def test_an_unwritable_journal_is_reported_counted_and_the_daemon_runs_on(
     assert status["journal"]["healthy"] is False and "cannot open" in status["journal"]["last_error"]
     assert status["state"] == "estop" and daemon.alive
     assert "gesture_supervisor_journal_healthy 0.0" in metrics
-    assert "journal failing" in cli("status", "--socket", str(daemon.socket)).stdout or True
+    assert "journal:  FAILING" in cli("status", "--socket", str(daemon.socket)).stdout
     assert daemon.log_text().count("journal failure") == 1  # reported once, not per record
 
 
