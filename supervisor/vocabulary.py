@@ -143,6 +143,29 @@ class Pose2D:
     def distance_to(self, other: Pose2D) -> float:
         return math.hypot(self.x - other.x, self.y - other.y)
 
+    def moved(self, distance: float, turn: float) -> Pose2D:
+        """The pose after ``distance`` metres along an arc that turns the heading by ``turn`` rad.
+
+        Exact for a differential base whose wheels keep their speeds over the step; the one pose
+        integrator of the project (wheel odometry, the ideal base of ``simulate``).
+        """
+        theta = self.theta + turn
+        if abs(turn) < 1e-9:
+            x, y = self.x + distance * math.cos(self.theta), self.y + distance * math.sin(self.theta)
+            return Pose2D(x, y, wrap_angle(theta))
+        radius = distance / turn
+        return Pose2D(
+            self.x + radius * (math.sin(theta) - math.sin(self.theta)),
+            self.y - radius * (math.cos(theta) - math.cos(self.theta)),
+            wrap_angle(theta),
+        )
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` in (-pi, pi]."""
+    wrapped = math.atan2(math.sin(angle), math.cos(angle))
+    return math.pi if wrapped == -math.pi else wrapped
+
 
 @dataclass(frozen=True, slots=True)
 class EvidenceSample:

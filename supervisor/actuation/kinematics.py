@@ -78,7 +78,7 @@ class Odometry:
         return self._pose if self._last is not None else None
 
     def update(self, left_counts: int, right_counts: int) -> Pose2D:
-        """Advance the pose to these motor positions (midpoint integration of the arc)."""
+        """Advance the pose to these motor positions (the arc the two wheel distances describe)."""
         if self._last is None:
             self._last = (left_counts, right_counts)
             return self._pose
@@ -86,11 +86,5 @@ class Odometry:
         d_left = g.wheel_distance(_int32_delta(left_counts, self._last[0]), right=False)
         d_right = g.wheel_distance(_int32_delta(right_counts, self._last[1]), right=True)
         self._last = (left_counts, right_counts)
-        ds = (d_left + d_right) / 2.0
-        dtheta = (d_right - d_left) / g.track_width_m
-        heading = self._pose.theta + dtheta / 2.0
-        theta = math.atan2(math.sin(self._pose.theta + dtheta), math.cos(self._pose.theta + dtheta))
-        self._pose = Pose2D(
-            self._pose.x + ds * math.cos(heading), self._pose.y + ds * math.sin(heading), theta
-        )
+        self._pose = self._pose.moved((d_left + d_right) / 2.0, (d_right - d_left) / g.track_width_m)
         return self._pose

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from supervisor.config.control import HomeConfig
-from supervisor.vocabulary import Pose2D
+from supervisor.vocabulary import Pose2D, wrap_angle
 
 
 @dataclass(frozen=True, slots=True)
@@ -21,12 +21,6 @@ class HomeStep:
     linear: float
     angular: float
     reached: bool
-
-
-def wrap_angle(angle: float) -> float:
-    """``angle`` in (-pi, pi]."""
-    wrapped = math.atan2(math.sin(angle), math.cos(angle))
-    return math.pi if wrapped == -math.pi else wrapped
 
 
 def clamp(value: float, limit: float) -> float:

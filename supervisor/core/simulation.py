@@ -264,18 +264,7 @@ def _segments(steps: list[StepSpec]) -> tuple[Segment, ...]:
 
 def integrate(pose: Pose2D, linear: float, angular: float, dt: float) -> Pose2D:
     """Ideal differential base: follow (linear, angular) exactly for ``dt`` seconds."""
-    if dt <= 0.0:
-        return pose
-    theta = pose.theta + angular * dt
-    if abs(angular) < 1e-9:
-        step = linear * dt
-        return Pose2D(pose.x + step * math.cos(pose.theta), pose.y + step * math.sin(pose.theta), theta)
-    radius = linear / angular
-    return Pose2D(
-        pose.x + radius * (math.sin(theta) - math.sin(pose.theta)),
-        pose.y - radius * (math.cos(theta) - math.cos(pose.theta)),
-        math.atan2(math.sin(theta), math.cos(theta)),
-    )
+    return pose.moved(linear * dt, angular * dt) if dt > 0.0 else pose
 
 
 def run_scenario(scenario: Scenario, config: SupervisorConfig) -> Iterator[dict[str, object]]:

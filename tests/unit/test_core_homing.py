@@ -7,9 +7,9 @@ import math
 import pytest
 
 from supervisor.config.control import HomeConfig
-from supervisor.core.homing import home_step, wrap_angle
+from supervisor.core.homing import home_step
 from supervisor.core.simulation import integrate
-from supervisor.vocabulary import Pose2D
+from supervisor.vocabulary import Pose2D, wrap_angle
 
 CFG = HomeConfig()
 
