@@ -168,25 +168,8 @@ def wrap_angle(angle: float) -> float:
 
 
 @dataclass(frozen=True, slots=True)
-class EvidenceSample:
-    """Newest perception evidence: what was seen at capture time ``evidence_t``.
-
-    What an evidence source (scenario, evidence log, camera pipeline) hands the control loop once
-    per tick; the loop adds drive feedback and builds the :class:`TickInputs`.
-    """
-
-    evidence_t: float | None
-    hand: HandEvidence | None = None
-    persons: tuple[PersonEvidence, ...] = ()
-    persons_t: float | None = None  # capture time of the persons' frame; None: evidence_t
-    faults: frozenset[Fault] = frozenset()
-    reset_requested: bool = False  # scenario sources can script an operator reset
-    finished: bool = False  # a finite source (file, scenario) has nothing more to give
-
-
-@dataclass(frozen=True, slots=True)
-class TickInputs:
-    """Everything the core knows at one tick.
+class Evidence:
+    """What the edges saw and were asked at one moment: the fields a sample and a tick share.
 
     ``evidence_t`` is the capture time of the newest perception result (hand and persons); the
     core compares it with ``now`` to detect stale evidence, and ``None`` (nothing seen yet) counts
@@ -200,7 +183,24 @@ class TickInputs:
     persons: tuple[PersonEvidence, ...] = ()
     persons_t: float | None = None
     faults: frozenset[Fault] = frozenset()
-    reset_requested: bool = False
+    reset_requested: bool = False  # an operator's reset (socket, panel, or scripted by a scenario)
+
+
+@dataclass(frozen=True, slots=True)
+class EvidenceSample(Evidence):
+    """Newest perception evidence, as an evidence source (scenario, evidence log, camera pipeline)
+    hands it to the control loop once per tick; the loop adds drive feedback and builds the
+    :class:`TickInputs`.
+    """
+
+    finished: bool = False  # a finite source (file, scenario) has nothing more to give
+
+
+@dataclass(frozen=True, slots=True)
+class TickInputs(Evidence):
+    """Everything the core knows at one tick: the evidence (the drives' faults joined to its
+    faults), the odometry and a remote e-stop request."""
+
     odometry: Pose2D | None = None
     remote_estop: bool = False  # an e-stop request from the network (ROS 2 estop topic) this tick
 
