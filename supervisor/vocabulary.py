@@ -161,6 +161,19 @@ class Pose2D:
         )
 
 
+# Timers compare differences of float times; periods that are multiples of the tick must fire on
+# that tick although sums of float ticks (1/30 s, 0.02 s steps) fall a hair short.
+TIME_EPS = 1e-9
+
+
+def elapsed(since: float, now: float, duration: float) -> bool:
+    """True once ``duration`` seconds have passed since ``since`` (up to float rounding).
+
+    The one tolerant timer of the project (core holds and timeouts, drive and bus periods).
+    """
+    return now - since >= duration - TIME_EPS
+
+
 def wrap_angle(angle: float) -> float:
     """``angle`` in (-pi, pi]."""
     wrapped = math.atan2(math.sin(angle), math.cos(angle))

@@ -40,7 +40,7 @@ import can
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.accel_limit import AccelerationLimiter
 from supervisor.actuation.cia402 import Controlword, DriveState
-from supervisor.actuation.drive_control import DriveController, DriveSnapshot, due
+from supervisor.actuation.drive_control import DriveController, DriveSnapshot
 from supervisor.actuation.drive_setup import SetupReport, configure_drives
 from supervisor.actuation.kinematics import BaseGeometry, Odometry
 from supervisor.actuation.reset_panel import ResetRequestFilter, ResetVerdict
@@ -53,7 +53,7 @@ from supervisor.actuation.supervisor_frames import (
 )
 from supervisor.config.can import BusLogFormat, CanConfig
 from supervisor.errors import BusOpenError
-from supervisor.vocabulary import CommandAction, Fault, Pose2D, State, StepResult
+from supervisor.vocabulary import CommandAction, Fault, Pose2D, State, StepResult, elapsed
 
 logger = logging.getLogger(__name__)
 
@@ -261,8 +261,8 @@ class DriveBus:
             if verdict == ResetVerdict.ACCEPTED:
                 logger.info("reset request accepted from panel id 0x%03X", cob_id)
                 self._reset_pending = True
-            elif verdict not in (ResetVerdict.RELEASED, ResetVerdict.HELD) and due(
-                now, self._refusal_logged.get(verdict, float("-inf")), 1.0
+            elif verdict not in (ResetVerdict.RELEASED, ResetVerdict.HELD) and elapsed(
+                self._refusal_logged.get(verdict, float("-inf")), now, 1.0
             ):  # a forger or a broken panel must not flood the log: once a second per reason
                 self._refusal_logged[verdict] = now
                 logger.warning(
@@ -327,7 +327,7 @@ class DriveBus:
         cause = Cause.from_text(result.causes[0]) if result.causes else Cause.NONE
         entering_estop = latched and self._last_state != State.ESTOP
         self._last_state = state
-        if latched and (entering_estop or due(now, self._last_estop_t, self._cfg.estop_repeat_period_s)):
+        if latched and (entering_estop or elapsed(self._last_estop_t, now, self._cfg.estop_repeat_period_s)):
             self._send_estop(cause, now)
         want_motion = state in _MOTION_STATES and command.action in _MOTION_ACTIONS
         enabled = all(d.drive_state == DriveState.OPERATION_ENABLED for d in (self.left, self.right))
@@ -345,7 +345,7 @@ class DriveBus:
             if plan.nmt_start:
                 self._send(co.encode_nmt(co.NmtCommand.START, drive.node_id))
             self._send(co.encode_rpdo1(drive.node_id, co.Rpdo1(int(plan.controlword), plan.target_velocity)))
-        if due(now, self._last_heartbeat_t, self._cfg.supervisor_heartbeat_period_s):
+        if elapsed(self._last_heartbeat_t, now, self._cfg.supervisor_heartbeat_period_s):
             self._last_heartbeat_t = now
             self._send(
                 self._codec.encode_heartbeat(
@@ -361,7 +361,7 @@ class DriveBus:
                 )
             )
             self._heartbeat_counter = (self._heartbeat_counter + 1) % 256
-        if due(now, self._last_nmt_heartbeat_t, self._cfg.nmt_heartbeat_period_s):
+        if elapsed(self._last_nmt_heartbeat_t, now, self._cfg.nmt_heartbeat_period_s):
             self._last_nmt_heartbeat_t = now
             self._send(co.encode_heartbeat(self._cfg.supervisor_node_id, co.NmtState.OPERATIONAL))
 

@@ -47,16 +47,10 @@ from dataclasses import dataclass
 from supervisor.actuation.canopen_frames import PROFILE_VELOCITY_MODE, Emcy, NmtState, Tpdo1, Tpdo2
 from supervisor.actuation.cia402 import Controlword, DriveState, controlword_towards, decode_statusword
 from supervisor.config.can import CanConfig
-from supervisor.vocabulary import Fault
+from supervisor.vocabulary import Fault, elapsed
 
 _NEVER = float("-inf")
 _POWERED = frozenset({DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE})
-_TICK_EPS = 1e-6  # periods are multiples of the tick; sums of float ticks fall a hair short
-
-
-def due(now: float, last: float, period: float) -> bool:
-    """True when ``period`` has elapsed since ``last`` (tolerant of float tick arithmetic)."""
-    return now - last >= period - _TICK_EPS
 
 
 @dataclass(frozen=True, slots=True)
@@ -201,8 +195,8 @@ class DriveController:
         ``ramping``: the acceleration limiter's demand is not zero yet (a controlled stop keeps
         the drive enabled until it is, and the drive has reached standstill).
         """
-        nmt_start = self._nmt_state != NmtState.OPERATIONAL and due(
-            now, self._nmt_start_t, self._cfg.nmt_start_retry_s
+        nmt_start = self._nmt_state != NmtState.OPERATIONAL and elapsed(
+            self._nmt_start_t, now, self._cfg.nmt_start_retry_s
         )
         if nmt_start:
             self._nmt_start_t = now
@@ -286,9 +280,9 @@ class DriveController:
         if (
             latched
             and self._faulted_since is not None
-            and due(now, self._faulted_since, cfg.fault_reset_retry_s)
+            and elapsed(self._faulted_since, now, cfg.fault_reset_retry_s)
             and self._last_controlword != Controlword.FAULT_RESET
-            and due(now, self._fault_reset_t, cfg.fault_reset_retry_s)
+            and elapsed(self._fault_reset_t, now, cfg.fault_reset_retry_s)
             and now - self._heartbeat_t <= cfg.drive_heartbeat_timeout_s
         ):
             self._fault_reset_t = now

@@ -34,7 +34,6 @@ from supervisor.core.observation import (
     HoldTracker,
     Observation,
     ZoneMemory,
-    elapsed,
     nearest_distance,
     zone_flags,
 )
@@ -52,6 +51,7 @@ from supervisor.vocabulary import (
     State,
     StepResult,
     TickInputs,
+    elapsed,
 )
 
 

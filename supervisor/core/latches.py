@@ -11,8 +11,8 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from supervisor.core.fsm import Trigger
-from supervisor.core.observation import elapsed
 from supervisor.core.rules import RULES_BY_NAME, STARTUP, ClearClass, Rule, most_severe
+from supervisor.vocabulary import elapsed
 
 Emit = Callable[..., None]  # emit(kind, **data): one core event
 

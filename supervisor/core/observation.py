@@ -16,20 +16,11 @@ from dataclasses import dataclass
 
 from supervisor.config.gestures import GestureBinding, GesturesConfig
 from supervisor.core.zones import ZoneDistances, speed_scale
-from supervisor.vocabulary import Action, Direction, Fault, Gesture, HandEvidence, PersonEvidence
+from supervisor.vocabulary import Action, Direction, Fault, Gesture, HandEvidence, PersonEvidence, elapsed
 
 # A zone is left only this far beyond its edge, so a person standing on the edge (with measurement
 # noise) does not raise and clear the rule at frame rate.
 ZONE_HYSTERESIS_M = 0.05
-
-# Timers compare differences of float times; this absorbs rounding (1/30 s steps do not sum exactly).
-TIME_EPS = 1e-9
-
-
-def elapsed(since: float, now: float, duration: float) -> bool:
-    """True once ``duration`` seconds have passed since ``since`` (up to float rounding)."""
-    return now - since >= duration - TIME_EPS
-
 
 @dataclass(frozen=True, slots=True)
 class Held:
