@@ -92,8 +92,12 @@ class State(StrEnum):
     ESTOP = "estop"
 
 
-class Action(StrEnum):
-    """What a gesture may be mapped to in the gesture map."""
+class GestureAction(StrEnum):
+    """What a gesture may be mapped to in the gesture map (``gestures.<name>.action``).
+
+    Not to be confused with :class:`CommandAction` (what the drives are told this tick) or the
+    failsafe rules' ``Severity`` (how hard a rule stops).
+    """
 
     ESTOP = "estop"  # latched emergency stop
     STOP = "stop"  # controlled stop back to idle
@@ -104,7 +108,7 @@ class Action(StrEnum):
 
 
 class CommandAction(StrEnum):
-    """What the actuation layer is told to do this tick."""
+    """What the actuation layer is told to do this tick (``MotionCommand.action``)."""
 
     NAVIGATE = "navigate"  # follow (linear, angular)
     HOME = "home"  # follow (linear, angular) computed by the homing controller

@@ -15,7 +15,7 @@ from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.config.yaml_lines import Loc, display_path, format_loc, load_yaml_with_lines
 from supervisor.errors import ConfigError, SourceError
-from supervisor.vocabulary import Action, Gesture
+from supervisor.vocabulary import Gesture, GestureAction
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -38,7 +38,7 @@ def summary(cfg: SupervisorConfig) -> str:
     mapped = [
         f"{g.value}={b.action.value}"
         for g in Gesture
-        if (b := cfg.gestures.binding(g)) is not None and b.action is not Action.NONE
+        if (b := cfg.gestures.binding(g)) is not None and b.action is not GestureAction.NONE
     ]
     enabled = sum(1 for twist in cfg.gestures.pointing.directions.values() if twist != "disabled")
     zones = separation_distances(cfg.proximity)

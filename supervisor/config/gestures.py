@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 from pydantic import Discriminator, Field, Tag, model_validator
 
 from supervisor.config.base import StrictModel
-from supervisor.vocabulary import Action, Direction, Gesture
+from supervisor.vocabulary import Direction, Gesture, GestureAction
 
 # An e-stop gesture takes effect as soon as the evidence is consistent: at most this hold time.
 MAX_ESTOP_HOLD_S = 0.15
@@ -60,7 +60,7 @@ def _default_directions() -> dict[Direction, Twist | Literal["disabled"]]:
 class GestureBinding(StrictModel):
     """What one gesture does and how sure and how long it must be seen first."""
 
-    action: Action = Field(default=Action.NONE, description="What the gesture does.")
+    action: GestureAction = Field(default=GestureAction.NONE, description="What the gesture does.")
     hold_s: float = Field(
         default=1.0, ge=0.0, le=10.0,
         description="The gesture must be held this long (at or above min_confidence) to act.",
@@ -71,7 +71,7 @@ class GestureBinding(StrictModel):
 
     @model_validator(mode="after")
     def _estop_is_prompt(self) -> GestureBinding:
-        if self.action is Action.ESTOP and self.hold_s > MAX_ESTOP_HOLD_S:
+        if self.action is GestureAction.ESTOP and self.hold_s > MAX_ESTOP_HOLD_S:
             raise ValueError(
                 f"an estop gesture must act within {MAX_ESTOP_HOLD_S} s: hold_s is {self.hold_s}"
             )
@@ -83,7 +83,7 @@ class PlainBinding(GestureBinding):
 
     @model_validator(mode="after")
     def _cannot_navigate(self) -> PlainBinding:
-        if self.action is Action.NAVIGATE:
+        if self.action is GestureAction.NAVIGATE:
             raise ValueError("action 'navigate' needs pointing directions: only 'pointing' can navigate")
         return self
 
@@ -117,23 +117,25 @@ class GesturesConfig(StrictModel):
     """``gestures:`` section: one binding per recognised gesture."""
 
     open_palm: PlainBinding = Field(
-        default_factory=lambda: PlainBinding(action=Action.ESTOP, hold_s=0.0, min_confidence=0.6),
+        default_factory=lambda: PlainBinding(action=GestureAction.ESTOP, hold_s=0.0, min_confidence=0.6),
         description="Open palm: latched emergency stop, no hold.",
     )
     fist: PlainBinding = Field(
-        default_factory=lambda: PlainBinding(action=Action.HOME, hold_s=1.0, min_confidence=0.7),
+        default_factory=lambda: PlainBinding(action=GestureAction.HOME, hold_s=1.0, min_confidence=0.7),
         description="Fist: return to the start pose.",
     )
     pointing: PointingBinding = Field(
-        default_factory=lambda: PointingBinding(action=Action.NAVIGATE, hold_s=1.0, min_confidence=0.7),
+        default_factory=lambda: PointingBinding(
+            action=GestureAction.NAVIGATE, hold_s=1.0, min_confidence=0.7
+        ),
         description="Pointing: navigate with the twist of the pointed direction.",
     )
     thumbs_up: PlainBinding = Field(
-        default_factory=lambda: PlainBinding(action=Action.RESET, hold_s=2.0, min_confidence=0.8),
+        default_factory=lambda: PlainBinding(action=GestureAction.RESET, hold_s=2.0, min_confidence=0.8),
         description="Thumbs up: request to clear a latched e-stop.",
     )
     peace: PlainBinding = Field(
-        default_factory=lambda: PlainBinding(action=Action.NONE, hold_s=1.0, min_confidence=0.7),
+        default_factory=lambda: PlainBinding(action=GestureAction.NONE, hold_s=1.0, min_confidence=0.7),
         description="Peace sign: recognised, does nothing by default.",
     )
 

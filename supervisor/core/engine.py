@@ -41,11 +41,11 @@ from supervisor.core.reset_request import ResetRequests
 from supervisor.core.rules import PROXIMITY_STOP, STARTUP, Rule, evaluate
 from supervisor.core.zones import ZoneDistances, separation_distances
 from supervisor.vocabulary import (
-    Action,
     CommandAction,
     Direction,
     Event,
     Gesture,
+    GestureAction,
     MotionCommand,
     Pose2D,
     State,
@@ -160,7 +160,7 @@ class SupervisorCore:
         if command_data is not None:
             self._emit("command", **command_data)
         causes = self.latched_causes + tuple(
-            r.name for r in active if not r.action.latches and r.name not in self._latches.latched
+            r.name for r in active if not r.severity.latches and r.name not in self._latches.latched
         )
         return StepResult(self.state, command, tuple(self._events), obs.speed_scale, causes)
 
@@ -194,7 +194,7 @@ class SupervisorCore:
 
     def _estop_tick(self, active: tuple[Rule, ...], reset: str | None) -> None:
         if reset is not None:
-            blockers = [r.name for r in active if r.action.latches]
+            blockers = [r.name for r in active if r.severity.latches]
             if blockers:
                 self._emit("reset", source=reset, accepted=False, reason="active: " + ", ".join(blockers))
                 return
@@ -229,9 +229,9 @@ class SupervisorCore:
             self._home_tick(held, now, odometry)
 
     def _navigable(self, held: Held) -> bool:
-        if held.action is Action.HOME:
+        if held.action is GestureAction.HOME:
             return True
-        return held.action is Action.NAVIGATE and self._pointing_twist(held) is not None
+        return held.action is GestureAction.NAVIGATE and self._pointing_twist(held) is not None
 
     def _pointing_twist(self, held: Held) -> Twist | None:
         binding = held.binding
@@ -248,7 +248,7 @@ class SupervisorCore:
             self._fire(Trigger.HOLD_ELAPSED)
 
     def _stop_gesture(self, held: Held | None, now: float) -> bool:
-        return held is not None and held.action is Action.STOP and held.hold_elapsed(now)
+        return held is not None and held.action is GestureAction.STOP and held.hold_elapsed(now)
 
     def _executing_tick(self, held: Held | None, now: float, seen_at: float) -> None:
         ctl = self.config.control
@@ -289,7 +289,7 @@ class SupervisorCore:
         if state is State.ESTOP:
             worst = self._latches.worst()
             cause = worst.name if worst is not None else PROXIMITY_STOP.name
-            action = worst.action.command if worst is not None else CommandAction.STOP
+            action = worst.severity.command if worst is not None else CommandAction.STOP
             return MotionCommand(action, speed_scale=scale, cause=cause)
         if state in (State.EXECUTING, State.HOME):
             ctl = self.config.control

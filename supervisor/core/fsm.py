@@ -17,7 +17,7 @@ from enum import StrEnum
 
 from transitions import Machine
 
-from supervisor.vocabulary import Action, State
+from supervisor.vocabulary import GestureAction, State
 
 
 class Trigger(StrEnum):
@@ -111,13 +111,13 @@ class FsmModel:
     state: str
 
     def __init__(self) -> None:
-        self.candidate_action: Action | None = None
+        self.candidate_action: GestureAction | None = None
 
     def confirms_navigate(self) -> bool:
-        return self.candidate_action is Action.NAVIGATE
+        return self.candidate_action is GestureAction.NAVIGATE
 
     def confirms_home(self) -> bool:
-        return self.candidate_action is Action.HOME
+        return self.candidate_action is GestureAction.HOME
 
 
 def allowed_triggers(state: State) -> frozenset[Trigger]:

@@ -33,7 +33,7 @@ class Latches:
         """Causes holding the latch, most severe first (table order between equals)."""
         order = list(RULES_BY_NAME)
         return tuple(
-            sorted(self.latched, key=lambda name: (-RULES_BY_NAME[name].action, order.index(name)))
+            sorted(self.latched, key=lambda name: (-RULES_BY_NAME[name].severity, order.index(name)))
         )
 
     def worst(self) -> Rule | None:
@@ -45,7 +45,7 @@ class Latches:
         names = frozenset(r.name for r in active)
         for rule in active:
             if rule.name not in self.active:
-                emit("fault", cause=rule.name, severity=rule.action.name.lower())
+                emit("fault", cause=rule.name, severity=rule.severity.name.lower())
         for name in sorted(self.active - names, key=list(RULES_BY_NAME).index):
             emit("fault_cleared", cause=name)
         self.active = names
@@ -54,7 +54,7 @@ class Latches:
         """Latch the stopping rules; drop auto-clear latches inactive for ``auto_after`` seconds."""
         names = {r.name for r in active}
         for rule in active:
-            if rule.action.latches:
+            if rule.severity.latches:
                 self.latched.setdefault(rule.name, now)
                 self._inactive_since.pop(rule.name, None)
         for name in list(self.latched):

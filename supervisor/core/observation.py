@@ -16,7 +16,15 @@ from dataclasses import dataclass
 
 from supervisor.config.gestures import GestureBinding, GesturesConfig
 from supervisor.core.zones import ZoneDistances, speed_scale
-from supervisor.vocabulary import Action, Direction, Fault, Gesture, HandEvidence, PersonEvidence, elapsed
+from supervisor.vocabulary import (
+    Direction,
+    Fault,
+    Gesture,
+    GestureAction,
+    HandEvidence,
+    PersonEvidence,
+    elapsed,
+)
 
 # A zone is left only this far beyond its edge, so a person standing on the edge (with measurement
 # noise) does not raise and clear the rule at frame rate.
@@ -33,7 +41,7 @@ class Held:
     confidence: float
 
     @property
-    def action(self) -> Action:
+    def action(self) -> GestureAction:
         return self.binding.action
 
     def hold_elapsed(self, now: float) -> bool:
@@ -123,7 +131,7 @@ class Observation:
     @property
     def estop_gesture(self) -> bool:
         held = self.held
-        return held is not None and held.action is Action.ESTOP and held.hold_elapsed(self.now)
+        return held is not None and held.action is GestureAction.ESTOP and held.hold_elapsed(self.now)
 
 
 def nearest_distance(persons: tuple[PersonEvidence, ...]) -> float | None:

@@ -7,7 +7,7 @@ released and held anew.
 from __future__ import annotations
 
 from supervisor.core.observation import Held
-from supervisor.vocabulary import Action
+from supervisor.vocabulary import GestureAction
 
 
 class ResetRequests:
@@ -23,7 +23,7 @@ class ResetRequests:
         self._input = reset_requested
         if edge:
             return "request"
-        if held is None or held.action is not Action.RESET or not held.hold_elapsed(now):
+        if held is None or held.action is not GestureAction.RESET or not held.hold_elapsed(now):
             return None
         if self._gesture_since == held.since:  # one request per hold
             return None

@@ -58,7 +58,14 @@ from supervisor.proximity.tracker import DistanceTracker, PersonObservation, Tra
 from supervisor.smoothing.evidence_filter import EvidenceFilter, FilteredGesture
 from supervisor.smoothing.landmark_filter import LandmarkSmoother
 from supervisor.smoothing.tracking import CentroidTracker, OperatorSelector
-from supervisor.vocabulary import Action, Direction, EvidenceSample, Gesture, HandEvidence, PersonEvidence
+from supervisor.vocabulary import (
+    Direction,
+    EvidenceSample,
+    Gesture,
+    GestureAction,
+    HandEvidence,
+    PersonEvidence,
+)
 
 Box = tuple[float, float, float, float]
 _log = logging.getLogger(__name__)
@@ -464,7 +471,7 @@ class PerceptionPipeline:
 def stop_gestures_of(gestures: GesturesConfig) -> frozenset[Gesture]:
     """The gestures bound to ``estop`` in the gesture map."""
     return frozenset(
-        g for g in Gesture if (b := gestures.binding(g)) is not None and b.action is Action.ESTOP
+        g for g in Gesture if (b := gestures.binding(g)) is not None and b.action is GestureAction.ESTOP
     )
 
 

@@ -15,11 +15,11 @@ from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.engine import SupervisorCore
 from supervisor.vocabulary import (
-    Action,
     CommandAction,
     Direction,
     Fault,
     Gesture,
+    GestureAction,
     HandEvidence,
     PersonEvidence,
     Pose2D,
@@ -202,7 +202,7 @@ def test_same_inputs_same_outputs(timeline: list[Segment]) -> None:
 def test_unmapped_gesture_map_is_what_the_test_assumes() -> None:
     g = CONFIG.gestures
     assert (g.peace.action, g.thumbs_up.action, g.open_palm.action) == (
-        Action.NONE, Action.RESET, Action.ESTOP)
+        GestureAction.NONE, GestureAction.RESET, GestureAction.ESTOP)
     disabled = [d for d in Direction if g.pointing.twist_for(d) is None]
     assert disabled == [Direction.SE, Direction.S, Direction.SW]
     assert g.pointing.min_confidence == 0.7

@@ -11,7 +11,7 @@ import pytest
 from supervisor.config.loader import default_config_path, load_config
 from supervisor.config.yaml_lines import load_yaml_with_lines
 from supervisor.errors import ConfigError
-from supervisor.vocabulary import Action
+from supervisor.vocabulary import GestureAction
 
 
 def errors_of(tmp_path: Path, text: str, name: str = "c.yaml") -> list[str]:
@@ -161,7 +161,7 @@ def test_lines_are_recorded_per_key(tmp_path: Path) -> None:
 
 def test_overrides_merge_and_name_their_own_file(tmp_path: Path) -> None:
     good = load_config(overrides={"gestures": {"fist": {"action": "stop"}}})
-    assert (good.gestures.fist.action, good.gestures.fist.hold_s) == (Action.STOP, 1.0)
+    assert (good.gestures.fist.action, good.gestures.fist.hold_s) == (GestureAction.STOP, 1.0)
     with pytest.raises(ConfigError) as info:
         load_config(overrides={"control": {"rate_hz": -1}},
                     overrides_origins={("control", "rate_hz"): ("scenario.yaml", 7)})

@@ -227,8 +227,8 @@ def test_clear_classes() -> None:
 
 
 def test_only_the_warning_zone_does_not_latch() -> None:
-    assert [r.name for r in RULES if not r.action.latches] == ["person_in_warning_zone"]
-    assert RULES_BY_NAME["person_in_warning_zone"].action is Severity.SLOW
+    assert [r.name for r in RULES if not r.severity.latches] == ["person_in_warning_zone"]
+    assert RULES_BY_NAME["person_in_warning_zone"].severity is Severity.SLOW
 
 
 def test_standing_on_the_warning_edge_does_not_flap() -> None:
