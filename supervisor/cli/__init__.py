@@ -17,6 +17,7 @@ from collections.abc import Sequence
 COMMANDS: dict[str, str] = {
     "check-config": "check_config",
     "simulate": "simulate",
+    "explain": "explain",
     "status": "status",
     "reset": "reset",
     "reload": "reload",
