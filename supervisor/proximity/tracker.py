@@ -2,9 +2,9 @@
 
 Every person in view is tracked, not only the operator: the nearest one decides the zone.
 Detections are matched to tracks by image position (greedy, nearest bounding-box centre first,
-in units of the box height). A missed detection lets the track coast on its prediction with
-growing uncertainty until ``tracking.max_coast_s``; a coasting track never drifts farther away
-than where it was last seen.
+in units of the box height; :func:`~supervisor.smoothing.tracking.greedy_match`). A missed
+detection lets the track coast on its prediction with growing uncertainty until
+``tracking.max_coast_s``; a coasting track never drifts farther away than where it was last seen.
 
 Gating is deliberately asymmetric, because the two errors are not equally bad: a measurement
 much *nearer* than the track re-starts the filter at once (someone really may have stepped in,
@@ -23,6 +23,7 @@ from filterpy.kalman import KalmanFilter
 
 from supervisor.config.proximity import TrackingConfig
 from supervisor.proximity.distance import DistanceEstimate
+from supervisor.smoothing.tracking import greedy_match
 from supervisor.vocabulary import PersonEvidence
 
 _INITIAL_SPEED_SIGMA = 1.0  # m/s: a new person may be walking
@@ -167,19 +168,14 @@ class DistanceTracker:
             raise ValueError(f"tracker time went backwards to {now}")
         for track in self._tracks:
             track.predict(now)
-        pairs = sorted(
-            (jump, ti, oi)
+        candidates = sorted(
+            (_image_jump(track.bbox, obs.bbox), ti, oi)
             for ti, track in enumerate(self._tracks)
             for oi, obs in enumerate(observations)
-            if (jump := _image_jump(track.bbox, obs.bbox)) <= self.cfg.max_image_jump
         )
-        used_tracks: set[int] = set()
         used_obs: set[int] = set()
-        for _, ti, oi in pairs:
-            if ti in used_tracks or oi in used_obs:
-                continue
+        for ti, oi in greedy_match(candidates, self.cfg.max_image_jump):
             self._tracks[ti].update(observations[oi], now)
-            used_tracks.add(ti)
             used_obs.add(oi)
         for oi, obs in enumerate(observations):
             if oi not in used_obs:

@@ -17,10 +17,37 @@ frame to frame: detections are matched greedily to the nearest live track centro
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Hashable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
+
+A = TypeVar("A", bound=Hashable)
+B = TypeVar("B", bound=Hashable)
+
+
+def greedy_match(candidates: Iterable[tuple[float, A, B]], max_cost: float) -> list[tuple[A, B]]:
+    """Nearest-first greedy matching: the one matcher of hands, persons and their tracks.
+
+    Args:
+        candidates: ``(cost, a, b)`` for every pair that may match; pairs of equal cost are
+            taken in the order given, so the caller decides which side's order wins a tie.
+        max_cost: pairs costing more never match.
+
+    Returns:
+        The chosen ``(a, b)`` pairs, cheapest first; each ``a`` and each ``b`` at most once.
+    """
+    chosen: list[tuple[A, B]] = []
+    used_a: set[A] = set()
+    used_b: set[B] = set()
+    for cost, a, b in sorted(candidates, key=lambda c: c[0]):
+        if cost > max_cost or a in used_a or b in used_b:
+            continue
+        chosen.append((a, b))
+        used_a.add(a)
+        used_b.add(b)
+    return chosen
 
 
 @dataclass(slots=True)
@@ -49,18 +76,12 @@ class CentroidTracker:
         stale = [i for i, tr in self._tracks.items() if t - tr.last_t > self._dropout or t < tr.last_t]
         for track_id in stale:
             del self._tracks[track_id]
-        pairs = sorted(
+        candidates = sorted(
             (float(np.hypot(c[0] - tr.centroid[0], c[1] - tr.centroid[1])), d, tr.track_id)
             for d, c in enumerate(centroids)
             for tr in self._tracks.values()
         )
-        assigned: dict[int, int] = {}
-        used: set[int] = set()
-        for distance, d, track_id in pairs:
-            if distance > self._max_distance or d in assigned or track_id in used:
-                continue
-            assigned[d] = track_id
-            used.add(track_id)
+        assigned = dict(greedy_match(candidates, self._max_distance))
         ids: list[int] = []
         for d, c in enumerate(centroids):
             if d in assigned:
