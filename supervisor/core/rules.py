@@ -49,6 +49,7 @@ class Flag(StrEnum):
     """The boolean facts of an :class:`~supervisor.core.observation.Observation` a rule may test."""
 
     ESTOP_GESTURE = "estop_gesture"  # a gesture mapped to estop is held for its hold time
+    REMOTE_ESTOP = "remote_estop"  # an e-stop request from the network this tick
     EVIDENCE_FRESH = "evidence_fresh"
     IN_PROTECTIVE_ZONE = "in_protective_zone"
     IN_WARNING_ZONE = "in_warning_zone"
@@ -105,7 +106,7 @@ def _not(flag: Flag) -> Condition:
 RULES: tuple[Rule, ...] = (
     Rule("estop_gesture", _is(Flag.ESTOP_GESTURE), Severity.ESTOP, ClearClass.ON_RESET,
          "A gesture mapped to estop is held for its hold time."),
-    Rule("remote_estop", lambda o: o.remote_estop, Severity.ESTOP, ClearClass.ON_RESET,
+    Rule("remote_estop", _is(Flag.REMOTE_ESTOP), Severity.ESTOP, ClearClass.ON_RESET,
          "An e-stop request from the network (ROS 2 <namespace>/estop, std_msgs/Bool true)."),
     Rule("drive_fault", _fault(Fault.DRIVE_FAULT), Severity.ESTOP, ClearClass.ON_RESET,
          "A drive reports a fault (EMCY or statusword fault bit)."),

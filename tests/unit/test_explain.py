@@ -35,7 +35,8 @@ def test_the_state_diagram_has_one_arrow_per_transition_row() -> None:
 def test_the_rule_table_has_one_row_per_rule_in_table_order() -> None:
     rows = render("rules").splitlines()[2:]
     assert [row.split("`")[1] for row in rows] == [rule.name for rule in RULES]
-    assert "| `stale_evidence` | not evidence_fresh | estop | on_reset |" in rows[6]
+    stale = rows[[rule.name for rule in RULES].index("stale_evidence")]
+    assert stale.startswith("| `stale_evidence` | not evidence_fresh | estop | on_reset |")
 
 
 def test_update_rewrites_a_stale_block_and_keeps_the_rest(tmp_path: Path) -> None:
