@@ -10,7 +10,7 @@ from supervisor.vocabulary import CommandAction, State
 
 def test_the_row_is_a_latched_estop_cleared_only_by_reset() -> None:
     rule = RULES_BY_NAME["remote_estop"]
-    assert (rule.action, rule.clear) == (Severity.ESTOP, ClearClass.ON_RESET)
+    assert (rule.severity, rule.clear) == (Severity.ESTOP, ClearClass.ON_RESET)
 
 
 def test_remote_estop_stops_motion_in_the_tick_it_arrives() -> None:
