@@ -35,8 +35,13 @@ from supervisor.actuation.drive_bus import DriveBus  # noqa: E402
 from supervisor.actuation.kinematics import BaseGeometry  # noqa: E402
 from supervisor.config.loader import load_config  # noqa: E402
 from supervisor.runtime.control_loop import ControlLoop  # noqa: E402
-from supervisor.runtime.evidence import EvidenceSample  # noqa: E402
-from supervisor.vocabulary import Direction, Gesture, HandEvidence, State  # noqa: E402
+from supervisor.vocabulary import (  # noqa: E402
+    Direction,
+    EvidenceSample,
+    Gesture,
+    HandEvidence,
+    State,
+)
 
 POINT = HandEvidence(Gesture.POINTING, 0.95, direction=Direction.N)
 
