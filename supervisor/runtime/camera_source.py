@@ -49,6 +49,8 @@ class CameraStats:
     errors: int  # frames the pipeline failed on
     last_timings_s: dict[str, float]  # per-stage seconds of the newest processed frame
     last_latency_s: float | None  # capture -> sample published, newest frame
+    # wall time in the pipeline for the newest frame (the stages overlap: pose runs on its thread)
+    last_perception_s: float | None = None
 
 
 class CameraEvidenceSource:
@@ -77,6 +79,7 @@ class CameraEvidenceSource:
         self._errors = 0
         self._timings: dict[str, float] = {}
         self._latency: float | None = None
+        self._perception_s: float | None = None
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="perception", daemon=True)
         self._started = False
@@ -125,6 +128,7 @@ class CameraEvidenceSource:
                         break
                 if frame is None:
                     continue
+                started = self._clock()
                 try:
                     result = self._pipeline.process(frame, hold=self._hold)
                 except Exception as exc:  # a model failure is a fault, never a crash of the loop
@@ -141,6 +145,7 @@ class CameraEvidenceSource:
                     self._processed += 1
                     self._timings = result.timings_s
                     self._latency = published - frame.t_capture
+                    self._perception_s = published - started
                 if self._on_result is not None:
                     self._on_result(result, published)
         except BaseException as exc:  # the thread must not die silently: poll() reports it
@@ -175,6 +180,7 @@ class CameraEvidenceSource:
                 errors=self._errors,
                 last_timings_s=dict(self._timings),
                 last_latency_s=self._latency,
+                last_perception_s=self._perception_s,
             )
 
     def close(self) -> None:

@@ -96,6 +96,7 @@ class TickMetrics:
         latency = getattr(stats, "last_latency_s", None)
         if latency is not None:
             m.latency.labels(stage="capture_to_perception").observe(latency)
-        timings = getattr(stats, "last_timings_s", None) or {}
-        if new_frame and timings:
-            m.latency.labels(stage="perception").observe(sum(timings.values()))
+        if new_frame:  # the wall time: the stages overlap (pose runs on its own thread)
+            perception = getattr(stats, "last_perception_s", None)
+            if perception is not None:
+                m.latency.labels(stage="perception").observe(perception)

@@ -141,6 +141,8 @@ def test_camera_source_reports_the_video_end_as_camera_stall(
     assert stats.processed + stats.dropped <= 45
     # the pose runs on its own thread: a frame has its wait for it, and its time when it was new
     assert {"hand", "pose_wait", "smoothing", "classification"} <= set(stats.last_timings_s)
+    assert stats.last_perception_s is not None and stats.last_latency_s is not None
+    assert 0 < stats.last_perception_s <= stats.last_latency_s  # part of capture -> published
 
 
 def test_a_failing_stage_becomes_a_model_error_not_a_crash(
