@@ -90,10 +90,10 @@ def test_scenario_drives_the_expected_frame_sequence(rig: Rig) -> None:
             *RESET,
             {"t": 3.0, **POINT_N},  # held 1 s -> executing, forward at 0.3 m/s (default map)
             {"t": 7.0, **NO_HAND},  # hand lost -> controlled stop back to idle
-            {"t": 9.0, **OPEN_PALM},  # -> e-stop, latched
-            {"t": 9.6, **NO_HAND},
+            {"t": 11.0, **OPEN_PALM},  # -> e-stop, latched (4 s after: the controlled stop has ended,
+            {"t": 11.6, **NO_HAND},  # even when a loaded VM stalls the loop on the way)
         ],
-        duration=11.0,
+        duration=13.0,
     )
     daemon = rig.start_daemon(scenario)
     latched = rig.wait_heartbeat(
@@ -254,7 +254,7 @@ def test_link_down_latches_bus_error_and_stays_latched_after_link_up(rig: Rig) -
     except PermissionError:
         pytest.skip("setting the link down needs CAP_NET_ADMIN (root; the VM runs the suite as root)")
     try:
-        time.sleep(3.0)  # an outage longer than the drives' watchdog: they stop by themselves
+        time.sleep(3.0)  # an outage of 3 s: the daemon must notice it and stay latched
         # the daemon keeps running, latched, and says why on its control socket (no bus needed)
         status = wait_until(
             lambda: _status_while(

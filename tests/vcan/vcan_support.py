@@ -228,7 +228,10 @@ def python_argv(*args: str) -> list[str]:
 # Everything inside the VM is ~15x slower than on the host: the rig's timeouts are about 10x the
 # defaults so that only a real failure (not a slow tick) trips them. The tests check frames and
 # their order, never how fast they came.
-DRIVE_TIMEOUT_S = 2.0  # the drives' consumer heartbeat (0x1016, set at boot): they stop after this
+# the drives' consumer heartbeat (0x1016, set at boot): they stop after this without our NMT
+# heartbeat. A loaded VM stalls the daemon for over 2 s at times (seen: a 2 s watchdog tripped
+# while the daemon lived), hence 4 s.
+DRIVE_TIMEOUT_S = 4.0
 _RIG_DRIVE = {"consumer_heartbeat_ms": int(DRIVE_TIMEOUT_S * 1000)}
 RIG_CONFIG: dict[str, object] = {
     "control": {"rate_hz": 20.0, "evidence_stale_timeout_s": 3.0, "hand_lost_timeout_s": 0.5},
