@@ -148,7 +148,9 @@ def main() -> int:
             if not frames:
                 print(f"{name} {path}: nothing decoded", file=sys.stderr)
                 return 2
-            pcfg = cfg.perception
+            # one stage after the other, so that their times add up (bench measures them concurrent)
+            pose = cfg.perception.pose.model_copy(update={"concurrent": False})
+            pcfg = cfg.perception.model_copy(update={"pose": pose})
             with PerceptionPipeline.from_config(pcfg, cfg.proximity, RunMode.VIDEO, cfg.gestures) as pipeline:
                 samples = _run(pipeline, SupervisorCore(cfg), frames)
             samples = {k: v[args.warmup:] for k, v in samples.items()}
