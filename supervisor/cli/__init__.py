@@ -33,6 +33,7 @@ COMMANDS: dict[str, str] = {
     "models": "models",
     "detect": "detect",
     "bench": "bench",
+    "evaluate": "evaluate",
     "replay": "replay",
     "run": "run",
     "demo": "demo",

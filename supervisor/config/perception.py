@@ -76,6 +76,11 @@ class HandsConfig(_LandmarkerThresholds):
     """MediaPipe HandLandmarker options."""
 
     num_hands: int = Field(default=2, ge=1, le=2, description="Most hands detected per frame.")
+    second_look: bool = Field(
+        default=True,
+        description="When the pose shows more wrists than hands were found, look again in a crop "
+        "around each such wrist, rotated forearm-up (needs the pose model).",
+    )
 
 
 class PoseConfig(_LandmarkerThresholds):

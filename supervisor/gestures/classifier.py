@@ -1,7 +1,12 @@
 """Rotation-invariant hand-shape classifier: landmarks in, gesture and a meaningful confidence out.
 
-How it decides (every threshold is hand-set, interpretable and listed in :class:`ClassifierParams`;
-the features are described in :mod:`supervisor.gestures.features`):
+The safety policy decides the shape of every rule (README "Recognition policy"): a missed stop is
+the worst error, a hand wrongly read as a motion gesture (pointing, fist, thumbs up) the next, a
+false stop only an annoyance. So the stop hand is defined broadly and the motion gestures
+narrowly.
+
+How it decides (every threshold is interpretable and listed in :class:`ClassifierParams`; the
+features are described in :mod:`supervisor.gestures.features`):
 
 1. Each finger gets a fuzzy *membership* in "extended" and in "folded" from its curl (the sum of
    its joint flexion angles in 3D): logistic steps below ``finger_extended_below_deg`` and above
@@ -10,38 +15,50 @@ the features are described in :mod:`supervisor.gestures.features`):
 2. The thumb likewise, from its *reach* (how far its tip sticks out beyond the index MCP across
    the palm, plus how far it is from the nearest finger joint): a folded thumb lies on the
    fingers or the palm, an extended one is out and free.
-3. "Thumb up" compares the thumb's direction in the image (pixels) with image up: within
-   ``thumb_up_tolerance_deg`` of vertical. This is the one shape decision that depends on image
-   orientation, on purpose: a thumbs-up turned upside down is a thumbs-down, which is
-   ``unknown``; so is a thumb held sideways.
-4. Every gesture is a template of required states (open palm: all five extended; fist: all
-   folded; thumbs up: fingers folded, thumb extended and up; pointing: index extended, the other
-   fingers and the thumb folded, and the index not aimed at the camera (its image length at least
-   ``index_in_plane_ratio`` palm lengths, else it has no image direction); peace: index and
-   middle extended, ring, pinky and thumb folded). A template's score is the product of the
-   memberships it requires.
-5. The best template wins when its score is at least ``min_score``; otherwise the hand is
-   ``unknown`` (OK sign, three or four fingers, call-me, I-love-you, thumbs down, pinch, ...).
-   Each extended/folded pair sums to at most 1 and any two templates differ in at least one
-   finger, so at most one template can score above 0.5: with ``min_score >= 0.5`` the decision
-   never depends on a tie.
-6. A hand whose palm is shorter than ``min_palm_px`` pixels in the image is ``unknown``: the
+3. **Stop** (open palm) is four extended fingers with the thumb anywhere but *across the palm*:
+   spread, or held alongside the index (fingers together, as most people make a stop sign and
+   as signs draw it), palm or back of the hand, upright, tilted or hanging. Only a thumb folded
+   across the palm (a "four", thumb tip beyond the index MCP towards the pinky by more than
+   ``thumb_across_below`` palm lengths) is not a stop.
+4. **Fist** is every finger folded and the thumb folded *onto the fingers* (its tip within
+   ``fist_thumb_gap_max`` palm lengths of a finger joint): a thumb sticking out down or sideways
+   (thumbs down) or a hand that is not closed (pinch, a hand round a cup) is not a fist.
+5. **Thumbs up** compares the thumb's direction in the image with image up (within
+   ``thumb_up_tolerance_deg``) *and* the knuckle line (pinky MCP → index MCP) with image up
+   (within ``knuckle_up_tolerance_deg``): the folded fingers stack upright under the thumb. This
+   is the one shape decision that depends on image orientation, on purpose: a thumbs-up turned
+   upside down is a thumbs-down, and a thumb held sideways ("hitchhiker") turns the knuckles
+   sideways too; both are ``unknown``.
+6. **Pointing** is the index extended, the other fingers and the thumb folded, and the index not
+   aimed at the camera (its image length at least ``index_in_plane_ratio`` palm lengths, else it
+   has no image direction). **Peace**: index and middle extended, ring, pinky and thumb folded.
+7. A template's score is the product of the memberships it requires. The best template wins when
+   its score is at least ``min_score``; otherwise the hand is ``unknown`` (OK sign, three,
+   call-me, I-love-you, thumbs down, pinch, ...). Each extended/folded pair sums to at most 1
+   and any two templates differ in at least one finger, so at most one template can score above
+   0.5: with ``min_score >= 0.5`` the decision never depends on a tie.
+8. A hand on a face (a fingertip, the thumb tip or its centre inside a
+   :class:`~supervisor.gestures.face.FaceZone` from the pose) is never a motion gesture: "shush",
+   a finger on the chin, a fist against the cheek are ``unknown``. Stop is not vetoed.
+9. A hand whose palm is shorter than ``min_palm_px`` pixels in the image is ``unknown``: the
    landmark model's answer for a hand that small is not reliable.
 
-Confidence is the winning template's score: near 1 only when *every* finger is clearly in its
-required state, falling towards ``min_score`` as any finger nears a border. For ``unknown`` it
-is ``1 - best score`` (how clearly the hand is none of the five). Left and right hands are
-treated alike: nothing depends on handedness, and every feature is unchanged by mirroring.
+Confidence is the winning template's score: near 1 only when *every* requirement is clearly met,
+falling towards ``min_score`` as any nears a border. For ``unknown`` it is ``1 - best score``
+(how clearly the hand is none of the five). Left and right hands are treated alike: nothing
+depends on handedness, and every feature is unchanged by mirroring.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from supervisor.gestures.direction import angular_distance_deg
+from supervisor.gestures.face import FaceZone, touches_face
 from supervisor.gestures.features import HandFeatures, compute_features
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
 from supervisor.vocabulary import Direction, Gesture
@@ -49,14 +66,18 @@ from supervisor.vocabulary import Direction, Gesture
 _EXTENDED = True
 _FOLDED = False
 
+_ANY = None  # the open palm's thumb: see ``thumb_not_across``
+
 # Required (index, middle, ring, pinky, thumb) states per gesture.
-_TEMPLATES: dict[Gesture, tuple[bool, bool, bool, bool, bool]] = {
-    Gesture.OPEN_PALM: (_EXTENDED, _EXTENDED, _EXTENDED, _EXTENDED, _EXTENDED),
+_TEMPLATES: dict[Gesture, tuple[bool, bool, bool, bool, bool | None]] = {
+    Gesture.OPEN_PALM: (_EXTENDED, _EXTENDED, _EXTENDED, _EXTENDED, _ANY),
     Gesture.FIST: (_FOLDED, _FOLDED, _FOLDED, _FOLDED, _FOLDED),
     Gesture.THUMBS_UP: (_FOLDED, _FOLDED, _FOLDED, _FOLDED, _EXTENDED),
     Gesture.POINTING: (_EXTENDED, _FOLDED, _FOLDED, _FOLDED, _FOLDED),
     Gesture.PEACE: (_EXTENDED, _EXTENDED, _FOLDED, _FOLDED, _FOLDED),
 }
+#: Gestures that move or reset the robot: refused on a hand touching a face.
+MOTION_GESTURES = frozenset({Gesture.POINTING, Gesture.FIST, Gesture.THUMBS_UP})
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,8 +102,14 @@ class ClassifierParams:
     thumb_reach_extended: float = 0.70  # thumb_out + thumb_gap, palm lengths
     thumb_reach_folded: float = 0.65
     thumb_reach_width: float = 0.02
+    thumb_across_below: float = -0.1  # open palm: thumb_out below this is across the palm
+    thumb_across_width: float = 0.02
+    fist_thumb_gap_max: float = 0.4  # fist: thumb tip this close to a finger joint, palm lengths
+    fist_thumb_gap_width: float = 0.02
     thumb_up_tolerance_deg: float = 50.0  # from image vertical
     thumb_up_width_deg: float = 6.0
+    knuckle_up_tolerance_deg: float = 40.0  # thumbs up: knuckle line from image vertical
+    knuckle_up_width_deg: float = 4.0
     index_in_plane_ratio: float = 0.4  # pointing: index image length / palm image length
     index_in_plane_width: float = 0.06
     min_palm_px: float = 20.0  # smaller hands are unknown
@@ -92,7 +119,8 @@ class ClassifierParams:
         if not 0.5 <= self.min_score <= 1.0:
             raise ValueError(f"ClassifierParams.min_score: expected 0.5..1, got {self.min_score}")
         widths = ("curl_width_deg", "thumb_reach_width", "thumb_up_width_deg",
-                  "index_in_plane_width")
+                  "index_in_plane_width", "thumb_across_width", "fist_thumb_gap_width",
+                  "knuckle_up_width_deg")
         for name in widths:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"ClassifierParams.{name}: expected > 0")
@@ -109,12 +137,14 @@ DEFAULT_PARAMS = ClassifierParams()
 
 @dataclass(frozen=True, slots=True)
 class Memberships:
-    """Fuzzy states of index, middle, ring, pinky and thumb, and of the two image directions."""
+    """Fuzzy states of index, middle, ring, pinky and thumb, and of the image directions."""
 
     extended: tuple[float, float, float, float, float]
     folded: tuple[float, float, float, float, float]
-    thumb_up: float
+    thumb_up: float  # thumb and knuckle line both upright in the image
     index_in_plane: float
+    thumb_not_across: float  # open palm: the thumb is not folded across the palm
+    thumb_on_fingers: float  # fist: the thumb tip rests on the folded fingers
 
 
 @dataclass(frozen=True, slots=True)
@@ -159,6 +189,8 @@ def memberships(features: HandFeatures, params: ClassifierParams = DEFAULT_PARAM
     folded.append(_logistic((params.thumb_reach_folded - reach) / reach_w))
     off_vertical = angular_distance_deg(features.thumb_angle_deg, 90.0)
     thumb_up = _logistic((params.thumb_up_tolerance_deg - off_vertical) / params.thumb_up_width_deg)
+    knuckles_off = angular_distance_deg(features.knuckle_angle_deg, 90.0)
+    thumb_up *= _logistic((params.knuckle_up_tolerance_deg - knuckles_off) / params.knuckle_up_width_deg)
     in_plane = _logistic(
         (features.index_length_ratio - params.index_in_plane_ratio) / params.index_in_plane_width
     )
@@ -167,27 +199,41 @@ def memberships(features: HandFeatures, params: ClassifierParams = DEFAULT_PARAM
         folded=(folded[0], folded[1], folded[2], folded[3], folded[4]),
         thumb_up=thumb_up,
         index_in_plane=in_plane,
+        thumb_not_across=_logistic(
+            (shape.thumb_out - params.thumb_across_below) / params.thumb_across_width
+        ),
+        thumb_on_fingers=_logistic(
+            (params.fist_thumb_gap_max - shape.thumb_gap) / params.fist_thumb_gap_width
+        ),
     )
 
 
 def classify_features(
-    features: HandFeatures, params: ClassifierParams = DEFAULT_PARAMS
+    features: HandFeatures, params: ClassifierParams = DEFAULT_PARAMS, *, on_face: bool = False
 ) -> GestureResult:
-    """Classify measured features (see the module docstring for the rule)."""
+    """Classify measured features (see the module docstring for the rule).
+
+    ``on_face``: the hand touches a face in the frame; motion gestures are refused.
+    """
     member = memberships(features, params)
     scores: list[tuple[Gesture, float]] = []
     for gesture, template in _TEMPLATES.items():
         score = 1.0
         for required, ext, fold in zip(template, member.extended, member.folded, strict=True):
-            score *= ext if required else fold
-        if gesture is Gesture.THUMBS_UP:
+            if required is not _ANY:
+                score *= ext if required else fold
+        if gesture is Gesture.OPEN_PALM:
+            score *= member.thumb_not_across
+        elif gesture is Gesture.FIST:
+            score *= member.thumb_on_fingers
+        elif gesture is Gesture.THUMBS_UP:
             score *= member.thumb_up
         elif gesture is Gesture.POINTING:
             score *= member.index_in_plane
         scores.append((gesture, score))
     best, best_score = max(scores, key=lambda item: item[1])
     gesture, confidence = best, best_score
-    if best_score < params.min_score:
+    if best_score < params.min_score or (on_face and best in MOTION_GESTURES):
         gesture, confidence = Gesture.UNKNOWN, 1.0 - best_score
     pointing = gesture is Gesture.POINTING
     angle = features.index_angle_deg if pointing else None
@@ -202,26 +248,37 @@ def classify_features(
     )
 
 
+def measure_hand(landmarks: HandLandmarks, params: ClassifierParams = DEFAULT_PARAMS) -> HandFeatures | None:
+    """The hand's features, or ``None`` when it is too small to judge or degenerate."""
+    px = landmarks.image_px
+    palm_px = float(np.linalg.norm(px[Landmark.MIDDLE_MCP] - px[Landmark.WRIST]))
+    if palm_px < params.min_palm_px:
+        return None
+    try:
+        return compute_features(landmarks)
+    except ValueError:
+        return None
+
+
 def classify_hand(
-    landmarks: HandLandmarks, params: ClassifierParams = DEFAULT_PARAMS
+    landmarks: HandLandmarks,
+    params: ClassifierParams = DEFAULT_PARAMS,
+    faces: Sequence[FaceZone] = (),
 ) -> GestureResult:
     """Classify one hand.
 
     Args:
         landmarks: one detected hand (image and world landmarks).
         params: thresholds; the defaults are the measured ones.
+        faces: the faces in the same frame (from the pose); a hand touching one is never a
+            motion gesture.
 
     Returns:
         The gesture, its confidence and, for pointing, the angle and the 8-sector direction. A
         hand too small to judge or with degenerate landmarks (no palm to measure against) is
         ``unknown`` with confidence 0 and no features: never an error, never a command.
     """
-    px = landmarks.image_px
-    palm_px = float(np.linalg.norm(px[Landmark.MIDDLE_MCP] - px[Landmark.WRIST]))
-    if palm_px < params.min_palm_px:
+    features = measure_hand(landmarks, params)
+    if features is None:
         return GestureResult(Gesture.UNKNOWN, 0.0)
-    try:
-        features = compute_features(landmarks)
-    except ValueError:
-        return GestureResult(Gesture.UNKNOWN, 0.0)
-    return classify_features(features, params)
+    return classify_features(features, params, on_face=touches_face(landmarks, faces))

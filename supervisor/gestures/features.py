@@ -83,6 +83,9 @@ class HandFeatures:
         index_angle_deg: direction of the index finger (MCP to tip) in the image, same convention.
         index_length_ratio: projected length of the index finger (MCP to tip) in the image
             divided by the projected palm length; small when the finger points at the camera.
+        knuckle_angle_deg: direction of the knuckle line (pinky MCP to index MCP) in the image,
+            same convention: 90 when the folded fingers are stacked upright under the thumb, as
+            in a thumbs up; a thumb held sideways turns it sideways too.
     """
 
     shape: ShapeGeometry
@@ -90,6 +93,7 @@ class HandFeatures:
     thumb_angle_deg: float
     index_angle_deg: float
     index_length_ratio: float
+    knuckle_angle_deg: float
 
 
 def _angle_between(a: FloatArray, b: FloatArray) -> float:
@@ -165,4 +169,5 @@ def compute_features(hand: HandLandmarks) -> HandFeatures:
         thumb_angle_deg=image_angle_deg(px[Landmark.THUMB_TIP] - px[Landmark.THUMB_MCP]),
         index_angle_deg=image_angle_deg(index_px),
         index_length_ratio=float(np.linalg.norm(index_px)) / max(palm_px, _MIN_LENGTH),
+        knuckle_angle_deg=image_angle_deg(px[Landmark.INDEX_MCP] - px[Landmark.PINKY_MCP]),
     )

@@ -13,7 +13,12 @@ after the hands for the pose of its own frame. A pose that cannot keep up is the
 every second (third, ...) frame, and the persons of the sample come from the newest frame it
 finished: ``persons_t`` is that frame's capture time, which the core judges for staleness like
 ``evidence_t``. Until the first pose result, ``persons_t`` is ``-inf`` (infinitely old, never
-"nobody there"). The operator's hand is chosen by
+"nobody there").
+
+Between the hand and pose results and tracking, when the pose of the *same* frame shows a wrist
+with no hand found near it, :mod:`~supervisor.perception.second_look` looks again in a crop
+around that wrist (only then); the faces of the newest pose go to the classifier, so a hand on a
+face is never a motion gesture (:mod:`supervisor.gestures.face`). The operator's hand is chosen by
 :class:`~supervisor.smoothing.tracking.OperatorSelector` (largest hand; kept while the loop says
 it is executing, ``hold=True``). One exception, for safety: a gesture mapped to ``estop`` (open
 palm by default) is passed on from any hand in view when the operator's hand shows none, so a
@@ -46,10 +51,12 @@ from supervisor.errors import ModelError
 from supervisor.gestures.classifier import GestureResult, classify_hand
 from supervisor.gestures.direction import DirectionTracker
 from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.perception.faces import face_zones
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
 from supervisor.perception.models import ModelKind, resolve_model
 from supervisor.perception.newest_frame_worker import NewestFrameWorker, WorkerStats
+from supervisor.perception.second_look import SecondLook
 from supervisor.proximity.camera import CameraGeometry
 from supervisor.proximity.distance import DistanceEstimate
 from supervisor.proximity.landmarks import PoseLandmarks
@@ -84,6 +91,7 @@ class HandObservation:
     direction_smoothed: Direction | None = None  # Direction after hysteresis (process only)
     angle_smoothed: float | None = None  # newest pointing angle of this track (process only)
     is_operator: bool = False
+    look: str = "first"  # "second": found by the second look around a pose wrist
 
     @property
     def bbox(self) -> Box:
@@ -197,11 +205,16 @@ class PerceptionPipeline:
         self._stop_gestures = stop_gestures
         self._hands = HandLandmarkerEdge(hand_model, perception.hands, mode)
         self._pose: PoseLandmarkerEdge | None = None
+        self._second_look: SecondLook | None = None
         try:
             if pose_model is not None and perception.pose.enabled:
                 self._pose = PoseLandmarkerEdge(pose_model, perception.pose, mode)
-        except BaseException:
+                if perception.hands.second_look:
+                    self._second_look = SecondLook(hand_model, perception.hands)
+        except BaseException:  # the second look loads last: nothing else to release
             self._hands.close()
+            if self._pose is not None:
+                self._pose.close()
             raise
         self._camera = CameraGeometry.from_config(proximity.camera)
         self._pose_worker: NewestFrameWorker[_PoseReadout] | None = None
@@ -239,14 +252,20 @@ class PerceptionPipeline:
         stops = stop_gestures_of(gestures) if gestures is not None else frozenset()
         return cls(perception, proximity, hand_model=hand, pose_model=pose, mode=mode, stop_gestures=stops)
 
+    @property
+    def has_second_look(self) -> bool:
+        return self._second_look is not None
+
     def pose_worker_stats(self) -> WorkerStats | None:
         """Counters of the pose thread (``None`` when pose runs inline or is disabled)."""
         return None if self._pose_worker is None else self._pose_worker.stats()
 
     def close(self) -> None:
-        """Stop the pose thread, release both landmarkers. Safe to call twice."""
+        """Stop the pose thread, release the landmarkers. Safe to call twice."""
         stopped = self._pose_worker is None or self._pose_worker.close()
         self._hands.close()
+        if self._second_look is not None:
+            self._second_look.close()
         if self._pose is not None and stopped:  # a pose call stuck in native code keeps its model
             self._pose.close()
 
@@ -304,6 +323,19 @@ class PerceptionPipeline:
         timings["distance"] = readout.distance_s
         return readout, t, index
 
+    def _look_again(
+        self, frame: Frame, hands: tuple[HandLandmarks, ...], persons: tuple[PersonReading, ...],
+        timings: dict[str, float],
+    ) -> tuple[tuple[HandLandmarks, ...], tuple[str, ...]]:
+        """All hands (the second look's appended) and which look found each."""
+        poses = [p.pose for p in persons]
+        looks = ("first",) * len(hands)
+        if self._second_look is not None:
+            with _timed(timings, "second_look"):
+                found = self._second_look.find(frame, hands, poses)
+            hands, looks = (*hands, *found), (*looks, *("second",) * len(found))
+        return hands, looks
+
     def observe(self, frame: Frame) -> PerceptionResult:
         """Raw per-frame view: every hand classified on its own, every person ranged on their own.
 
@@ -322,8 +354,13 @@ class PerceptionPipeline:
         if self._pose is not None and pose is None:
             raise ModelError(f"pose gave no result for frame {frame.index} within {WAIT_FOR_OWN_POSE_S} s")
         persons = () if pose is None else pose[0].persons
+        hands, looks = self._look_again(frame, hands, persons, timings)
+        faces = face_zones([p.pose for p in persons])
         with _timed(timings, "classification"):
-            observed = [HandObservation(h, classify_hand(h)) for h in hands]
+            observed = [
+                HandObservation(h, classify_hand(h, faces=faces), look=look)
+                for h, look in zip(hands, looks, strict=True)
+            ]
         # Operator rule without history: the largest hand first.
         observed.sort(key=lambda o: -o.landmarks.area_px())
         if observed:
@@ -358,6 +395,10 @@ class PerceptionPipeline:
         with _timed(timings, "hand"):
             hands = self._hands.detect(frame)
         pose = self._finish_pose(frame, ticket, pose_wait_s, timings)
+        # The second look needs this frame's wrists: a pose from an earlier frame (a lagging pose
+        # thread) is not used for it.
+        own = () if pose is None or pose[2] != frame.index else pose[0].persons
+        hands, looks = self._look_again(frame, hands, own, timings)
 
         with _timed(timings, "smoothing"):
             centroids = [_centroid(h) for h in hands]
@@ -365,9 +406,11 @@ class PerceptionPipeline:
             for closed in self._hand_ids.closed:
                 self._tracks.pop(closed, None)
             smoothed: dict[int, HandLandmarks] = {}
-            for track_id, hand in zip(ids, hands, strict=True):
+            look_of: dict[int, str] = {}
+            for track_id, hand, look in zip(ids, hands, looks, strict=True):
                 track = self._tracks.get(track_id) or self._new_track(track_id)
                 smoothed[track_id] = track.smoother.update(hand, t)
+                look_of[track_id] = look
             if pose is not None:  # a new pose result: track it at its own frame's time
                 readout, t_pose, _ = pose
                 self._persons, self._persons_t = readout.persons, t_pose
@@ -376,9 +419,10 @@ class PerceptionPipeline:
                 self._person_evidence = self._evidence_of_persons(self._tracked, self._persons)
 
         with _timed(timings, "classification"):
+            faces = face_zones([p.pose for p in self._persons])
             observations: dict[int, HandObservation] = {}
             for track_id, landmarks in smoothed.items():
-                result = classify_hand(landmarks)
+                result = classify_hand(landmarks, faces=faces)
                 track = self._tracks[track_id]
                 filtered = track.evidence.update(result.gesture, result.confidence, t)
                 if result.angle_deg is not None:
@@ -389,7 +433,8 @@ class PerceptionPipeline:
                     track.angle_deg = None
                 # else: one frame without an angle inside a pointing: keep the last direction
                 track.last = observations[track_id] = HandObservation(
-                    landmarks, result, track_id, filtered, track.direction.current, track.angle_deg
+                    landmarks, result, track_id, filtered, track.direction.current, track.angle_deg,
+                    look=look_of[track_id],
                 )
             # A live track whose hand was missed this frame coasts on its evidence filter, so a
             # single missed detection neither stops nor restarts anything.

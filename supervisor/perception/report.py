@@ -1,7 +1,8 @@
 """JSON-ready views of perception results (``detect`` output, ``replay`` annotations).
 
 Field names follow the ``detect`` contract: a hand is
-``{"gesture", "confidence", "direction", "angle_deg", "handedness", "score", "bbox"}``, a person
+``{"gesture", "confidence", "direction", "angle_deg", "handedness", "score", "bbox", "look"}``
+(``look``: ``"first"``, or ``"second"`` when the second look around a pose wrist found it), a person
 ``{"distance_m", "uncertainty_m", "zone", "score", "bbox"}`` (bbox ``[x, y, w, h]`` in pixels).
 """
 
@@ -29,6 +30,7 @@ def hand_dict(hand: HandObservation) -> dict[str, object]:
         "handedness": hand.landmarks.handedness,
         "score": _r(hand.landmarks.handedness_score),
         "bbox": _box(hand.bbox),
+        "look": hand.look,
     }
     if hand.track_id is not None:
         out["track_id"] = hand.track_id

@@ -1,0 +1,193 @@
+"""``gesture-supervisor evaluate MANIFEST.csv... [--json] [--plot confusion.png]``: score labelled photos.
+
+Every photo listed in the manifest(s) (format: README "Evaluating on your own photos") goes
+through the real perception pipeline (hand and pose landmarkers, the second look, the
+classifier), as ``detect`` runs it on stills. Printed: the three rates the safety policy weighs
+(missed stop, false motion, false stop) per source and pooled, per-class recall, the confusion
+matrix, the worst files, and what the second look added. ``--rotate-pointing`` also scores every
+pointing photo rotated in 45° steps (expected sector = labelled direction + rotation).
+``--loso`` chooses the classifier's fitted borders on all sources but one, scores the one left
+out, for each source, and pools: the figure that counts for photos nobody tuned on.
+
+Exit codes: 0 after printing; 2 bad input (manifest, config, missing model or photo); 1 MediaPipe
+failed while running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from supervisor.cli._perception import add_config_argument, load_cli_config
+
+if TYPE_CHECKING:
+    from supervisor.config.schema import SupervisorConfig
+    from supervisor.evaluation.runner import Sighting
+    from supervisor.perception.pipeline import PerceptionPipeline
+
+
+def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    parser = sub.add_parser("evaluate", help="score labelled photos: the three rates, recall, confusion")
+    parser.add_argument("manifests", nargs="+", type=Path, metavar="MANIFEST.csv",
+                        help="labelled photos (file,label[,direction][,source][,notes])")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--plot", type=Path, metavar="PNG",
+                        help="write the confusion matrix and per-source rates")
+    parser.add_argument("--rotate-pointing", action="store_true",
+                        help="also score every pointing photo rotated in 45° steps")
+    parser.add_argument("--loso", action="store_true",
+                        help="leave-one-source-out: fit borders on the other sources, score the one left out")
+    parser.add_argument("--cache", type=Path, metavar="DIR",
+                        help="keep what the pipeline saw in DIR, so re-scoring is fast")
+    parser.add_argument("--worst", type=int, default=20, metavar="N", help="worst files listed (default 20)")
+    add_config_argument(parser)
+    parser.set_defaults(func=run)
+
+
+def _pipeline_factory(cfg: SupervisorConfig) -> tuple[Callable[[], PerceptionPipeline], str]:
+    """A pipeline maker (IMAGE mode, as ``detect`` runs stills) and a key naming its models.
+
+    Raises:
+        ModelError: a model file is missing (the message says how to get it).
+    """
+    from supervisor.perception.landmarkers import RunMode  # noqa: PLC0415
+    from supervisor.perception.models import ModelKind, resolve_model  # noqa: PLC0415
+    from supervisor.perception.pipeline import PerceptionPipeline  # noqa: PLC0415
+
+    models = cfg.perception.models
+    hand = resolve_model(ModelKind.HAND, models).path
+    pose = resolve_model(ModelKind.POSE, models).path if cfg.perception.pose.enabled else None
+
+    def factory() -> PerceptionPipeline:
+        return PerceptionPipeline(cfg.perception, cfg.proximity, hand_model=hand, pose_model=pose,
+                                  mode=RunMode.IMAGE)
+
+    key = f"{hand}:{hand.stat().st_size}|{pose}|second_look={cfg.perception.hands.second_look}"
+    return factory, key
+
+
+def second_look_summary(sightings: list[Sighting]) -> dict[str, object]:
+    """Detection before / after the second look, and its cost per frame it ran on."""
+    from supervisor.evaluation.scoring import NEGATIVE  # noqa: PLC0415
+
+    def found(rows: list[Sighting], with_second: bool) -> int:
+        return sum(bool(s.hands if with_second else s.hands[: s.first_look_hands]) for s in rows)
+
+    upright = [s for s in sightings if s.rotation_deg == 0 and s.sample.label != NEGATIVE]
+    rotated = [s for s in sightings if s.sample.label == "pointing" and s.sample.direction is not None]
+    ran = [s.second_look_s * 1000.0 for s in sightings if s.second_look_ran]
+    ms = sorted(ran)
+    return {
+        "command_photos": len(upright),
+        "command_found_before": found(upright, False),
+        "command_found_after": found(upright, True),
+        "pointing_views": len(rotated),
+        "pointing_found_before": found(rotated, False),
+        "pointing_found_after": found(rotated, True),
+        "frames": len(sightings),
+        "frames_triggered": len(ran),
+        "hands_added": sum(len(s.hands) - s.first_look_hands for s in sightings),
+        "ms_per_triggered_frame_p50": round(statistics.median(ms), 1) if ms else None,
+        "ms_per_triggered_frame_p90": round(ms[int(0.9 * (len(ms) - 1))], 1) if ms else None,
+    }
+
+
+def _second_look_text(summary: dict[str, object]) -> str:
+    s = summary
+    cost = (f"{s['ms_per_triggered_frame_p50']} ms p50, {s['ms_per_triggered_frame_p90']} ms p90"
+            if s["frames_triggered"] else "never ran")
+    lines = [
+        f"second look: ran on {s['frames_triggered']}/{s['frames']} frames, added {s['hands_added']} hands; "
+        f"cost per frame it ran on {cost}",
+        f"  command-gesture photos with a hand found: {s['command_found_before']} -> "
+        f"{s['command_found_after']} of {s['command_photos']}",
+    ]
+    if s["pointing_views"]:
+        lines.append(f"  pointing views with a hand found: {s['pointing_found_before']} -> "
+                     f"{s['pointing_found_after']} of {s['pointing_views']}")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from supervisor.evaluation import loso, runner, scoring, text  # noqa: PLC0415
+    from supervisor.evaluation.manifest import ManifestError, load_manifest  # noqa: PLC0415
+    from supervisor.gestures.classifier import DEFAULT_PARAMS  # noqa: PLC0415
+    from supervisor.errors import ModelError, ModelLoadError, SourceError  # noqa: PLC0415
+
+    cfg = load_cli_config(args, "evaluate")
+    if cfg is None:
+        return 2
+    try:
+        skipped: list[str] = []
+        photos = [(s, m.parent / s.file) for m in args.manifests for s in load_manifest(m, skipped)]
+        factory, key = _pipeline_factory(cfg)
+    except (ManifestError, ModelError) as exc:
+        print(f"evaluate: {exc}", file=sys.stderr)
+        return 2
+    if skipped:
+        print(f"evaluate: skipped {len(skipped)} rows with other labels (first: {skipped[0]})",
+              file=sys.stderr)
+    try:
+        sightings = runner.look_at_photos(
+            photos, factory,
+            rotate_pointing=args.rotate_pointing,
+            cache=runner.SightingCache(args.cache, key),
+            progress=runner.Progress(len(photos)),
+        )
+    except SourceError as exc:
+        print(f"evaluate: {exc}", file=sys.stderr)
+        return 2
+    except ModelError as exc:
+        print(f"evaluate: {exc}", file=sys.stderr)
+        return 2 if isinstance(exc, ModelLoadError) else 1
+
+    cases = runner.cases_of(sightings)
+    outcomes = runner.classify(cases, DEFAULT_PARAMS)
+    report = scoring.report([o for o in outcomes if o.rotation_deg == 0],
+                            [o for o in outcomes if args.rotate_pointing and o.sample.direction is not None])
+    summary = second_look_summary(sightings)
+    out: dict[str, object] = {"manifests": [str(m) for m in args.manifests], **report.as_dict(),
+                              "second_look": summary}
+    held_out = None
+    if args.loso:
+        held = loso.leave_one_source_out(cases)
+        held_out = scoring.report([o for o in held.outcomes if o.rotation_deg == 0],
+                                  [o for o in held.outcomes if args.rotate_pointing and o.sample.direction])
+        out["loso"] = {
+            **held_out.as_dict(),
+            "chosen_borders": {s: loso.borders_of(p) for s, p in held.chosen.items()},
+            "all_sources_borders": loso.borders_of(loso.fit_borders(cases)),
+            "shipped_borders": loso.borders_of(DEFAULT_PARAMS),
+        }
+    if args.plot is not None:
+        from supervisor.evaluation.plot import write_plot  # noqa: PLC0415
+
+        try:
+            write_plot(held_out or report, args.plot,
+                       "leave-one-source-out (held out)" if held_out else "gesture recognition")
+        except OSError as exc:
+            print(f"evaluate: --plot {args.plot}: {exc}", file=sys.stderr)
+            return 2
+    if args.json:
+        print(json.dumps(out, indent=1))
+        return 0
+    print(text.format_report(report, args.worst))
+    print()
+    print(_second_look_text(summary))
+    if held_out is not None:
+        loso_out = out["loso"]
+        assert isinstance(loso_out, dict)
+        print()
+        print(text.rates_table(held_out, "LEAVE-ONE-SOURCE-OUT (borders chosen on the other sources; the "
+                                         "figure that counts):"))
+        print(text.recall_line(held_out.overall))
+        if held_out.rotated:
+            print(f"rotated pointing, right sector: {held_out.sector_rate:.1%}")
+        print(f"borders chosen on all sources: {loso_out['all_sources_borders']}")
+        print(f"borders shipped:               {loso_out['shipped_borders']}")
+    return 0

@@ -1,0 +1,240 @@
+"""Run labelled photos through the real perception pipeline and classify what it saw.
+
+Detection (MediaPipe: hands, pose, the second look) is the expensive part and does not depend on
+the classifier's thresholds, so it is kept apart: :func:`look_at_photos` turns each photo (and
+each rotated copy of a pointing photo) into a :class:`Sighting` through
+:meth:`PerceptionPipeline.observe`, the same call ``detect`` makes; :func:`classify` turns
+sightings into scored outcomes with any :class:`ClassifierParams`, which is what the
+leave-one-source-out fit needs. ``--cache DIR`` keeps sightings between runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import pickle
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from supervisor.vocabulary import Gesture
+from supervisor.evaluation.scoring import NO_HAND, Outcome, Sample
+from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams, classify_features, measure_hand
+from supervisor.gestures.face import FaceZone, touches_face
+from supervisor.gestures.features import HandFeatures
+from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.perception.faces import face_zones
+from supervisor.perception.frames import Frame, read_image
+from supervisor.perception.pipeline import PerceptionPipeline
+from supervisor.perception.second_look import SecondLookParams, crops_needed
+
+Image = npt.NDArray[np.uint8]
+ROTATIONS_DEG = tuple(range(0, 360, 45))
+_CACHE_VERSION = "1"
+
+
+@dataclass(frozen=True, slots=True)
+class Sighting:
+    """What the pipeline saw in one photo at one rotation."""
+
+    sample: Sample
+    rotation_deg: int
+    hands: tuple[HandLandmarks, ...]
+    looks: tuple[str, ...]  # "first" / "second" per hand
+    faces: tuple[FaceZone, ...]
+    first_look_hands: int
+    second_look_ran: bool
+    second_look_s: float  # time spent in the second look (0 when it did not run)
+
+    def operator(self) -> tuple[HandLandmarks, str] | None:
+        """The largest hand (the pipeline's operator rule without history) and its look."""
+        if not self.hands:
+            return None
+        index = max(range(len(self.hands)), key=lambda i: self.hands[i].area_px())
+        return self.hands[index], self.looks[index]
+
+    def first_look_only(self) -> Sighting:
+        """This sighting as it would be without the second look."""
+        n = self.first_look_hands
+        return Sighting(self.sample, self.rotation_deg, self.hands[:n], self.looks[:n], self.faces, n,
+                        False, 0.0)
+
+
+def rotate_expanded(image: Image, angle_deg: float) -> Image:
+    """Rotate ``image`` counter-clockwise by ``angle_deg`` on a canvas that keeps all of it."""
+    if angle_deg % 360 == 0:
+        return image
+    height, width = image.shape[:2]
+    matrix = cv2.getRotationMatrix2D((width / 2.0, height / 2.0), angle_deg, 1.0)
+    cos, sin = abs(matrix[0, 0]), abs(matrix[0, 1])
+    new_w = int(np.ceil(height * sin + width * cos))
+    new_h = int(np.ceil(height * cos + width * sin))
+    matrix[0, 2] += new_w / 2.0 - width / 2.0
+    matrix[1, 2] += new_h / 2.0 - height / 2.0
+    rotated = cv2.warpAffine(image, matrix, (new_w, new_h), flags=cv2.INTER_LINEAR,
+                             borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
+    return np.asarray(rotated, dtype=np.uint8)
+
+
+class Progress:
+    """A one-line progress bar on a terminal; a line every 10 % otherwise (CI logs)."""
+
+    def __init__(self, total: int, stream: TextIO | None = None, width: int = 30) -> None:
+        self._total = max(1, total)
+        self._stream = stream if stream is not None else sys.stderr
+        self._tty = self._stream.isatty()
+        self._width = width
+        self._done = 0
+        self._last_decile = -1
+
+    def step(self, label: str = "") -> None:
+        self._done += 1
+        fraction = self._done / self._total
+        if self._tty:
+            filled = int(fraction * self._width)
+            bar = "#" * filled + "." * (self._width - filled)
+            self._stream.write(f"\r[{bar}] {self._done}/{self._total} {label[-40:]:40}")
+            if self._done >= self._total:
+                self._stream.write("\n")
+        elif (decile := int(fraction * 10)) != self._last_decile:
+            self._last_decile = decile
+            self._stream.write(f"evaluate: {self._done}/{self._total} photos\n")
+        self._stream.flush()
+
+
+class SightingCache:
+    """Sightings on disk, keyed by photo (path, size, mtime), rotation and the pipeline's models."""
+
+    def __init__(self, folder: Path | None, models_key: str) -> None:
+        self._folder = folder
+        self._models = models_key
+        if folder is not None:
+            folder.mkdir(parents=True, exist_ok=True)
+
+    def _path(self, photo: Path, rotation: int) -> Path | None:
+        if self._folder is None:
+            return None
+        stat = photo.stat()
+        photo_key = f"{photo.resolve()}|{stat.st_size}|{stat.st_mtime_ns}"
+        key = f"{_CACHE_VERSION}|{self._models}|{photo_key}|{rotation}"
+        return self._folder / (hashlib.sha256(key.encode()).hexdigest()[:24] + ".pkl")
+
+    def get(self, photo: Path, rotation: int) -> Sighting | None:
+        path = self._path(photo, rotation)
+        if path is None or not path.is_file():
+            return None
+        sighting = pickle.loads(path.read_bytes())  # our own files, written by put()
+        return sighting if isinstance(sighting, Sighting) else None
+
+    def put(self, photo: Path, sighting: Sighting) -> None:
+        path = self._path(photo, sighting.rotation_deg)
+        if path is not None:
+            path.write_bytes(pickle.dumps(sighting))
+
+
+def look_at_photos(
+    samples: Sequence[tuple[Sample, Path]],
+    pipeline_factory: Callable[[], PerceptionPipeline],
+    *,
+    rotate_pointing: bool = False,
+    cache: SightingCache | None = None,
+    progress: Progress | None = None,
+) -> list[Sighting]:
+    """Every photo (``(sample, path)``) through the pipeline; pointing photos also rotated.
+
+    The pipeline is created only if some photo is not in the cache (and closed at the end).
+
+    Raises:
+        ModelError: MediaPipe failed; SourceError: a photo cannot be read.
+    """
+    pipeline: PerceptionPipeline | None = None
+    sightings = []
+    try:
+        for sample, path in samples:
+            rotations = ROTATIONS_DEG if rotate_pointing and sample.label == Gesture.POINTING.value else (0,)
+            image: Image | None = None
+            for rotation in rotations:
+                sighting = cache.get(path, rotation) if cache is not None else None
+                if sighting is None or sighting.sample != sample:
+                    if pipeline is None:
+                        pipeline = pipeline_factory()
+                    if image is None:
+                        image = read_image(path)
+                    sighting = _look(pipeline, sample, rotate_expanded(image, rotation), rotation)
+                    if cache is not None:
+                        cache.put(path, sighting)
+                sightings.append(sighting)
+            if progress is not None:
+                progress.step(sample.file)
+    finally:
+        if pipeline is not None:
+            pipeline.close()
+    return sightings
+
+
+def _look(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation: int) -> Sighting:
+    result = pipeline.observe(Frame(image, 0.0, 0))
+    hands = tuple(h.landmarks for h in result.hands)
+    looks = tuple(h.look for h in result.hands)
+    order = sorted(range(len(hands)), key=lambda i: looks[i] != "first")  # first-look hands first
+    spent = result.timings_s.get("second_look", 0.0)
+    poses = [p.pose for p in result.persons]
+    first = tuple(h.landmarks for h in result.hands if h.look == "first")
+    return Sighting(
+        sample=sample,
+        rotation_deg=rotation,
+        hands=tuple(hands[i] for i in order),
+        looks=tuple(looks[i] for i in order),
+        faces=face_zones(poses),
+        first_look_hands=len(first),
+        second_look_ran=pipeline.has_second_look and bool(crops_needed(first, poses, SecondLookParams())),
+        second_look_s=spent,
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class Case:
+    """A sighting reduced to what the classifier's thresholds act on (features computed once)."""
+
+    sample: Sample
+    rotation_deg: int
+    features: HandFeatures | None  # None: no hand, or a hand too small/degenerate to measure
+    on_face: bool
+    detected: bool
+    look: str | None
+
+
+def cases_of(sightings: Iterable[Sighting], params: ClassifierParams = DEFAULT_PARAMS) -> list[Case]:
+    """Measure the operator hand of every sighting once."""
+    cases = []
+    for s in sightings:
+        found = s.operator()
+        if found is None:
+            cases.append(Case(s.sample, s.rotation_deg, None, False, False, None))
+            continue
+        hand, look = found
+        features = measure_hand(hand, params)
+        cases.append(Case(s.sample, s.rotation_deg, features, touches_face(hand, s.faces), True, look))
+    return cases
+
+
+def classify(cases: Iterable[Case], params: ClassifierParams = DEFAULT_PARAMS) -> list[Outcome]:
+    """Score every case with ``params`` (the same decision as ``classify_hand``)."""
+    outcomes = []
+    for c in cases:
+        if not c.detected:
+            outcomes.append(Outcome(c.sample, NO_HAND, rotation_deg=c.rotation_deg))
+            continue
+        if c.features is None:
+            unknown = Gesture.UNKNOWN.value
+            outcomes.append(Outcome(c.sample, unknown, rotation_deg=c.rotation_deg, look=c.look))
+            continue
+        result = classify_features(c.features, params, on_face=c.on_face)
+        outcomes.append(Outcome(c.sample, result.gesture.value, result.direction, result.confidence,
+                                c.rotation_deg, c.look))
+    return outcomes
