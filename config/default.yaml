@@ -13,6 +13,19 @@
 #                   reset: request to clear a latched e-stop;  none: recognised, does nothing
 #   hold_s          how long the gesture must be held at or above min_confidence to act
 #   min_confidence  evidence below this confidence counts as no gesture
+#
+# Recognition policy (README "Recognition policy"; enforced by supervisor/gestures/classifier.py
+# and measured by `gesture-supervisor evaluate`): errors do not cost the same.
+#   1. a missed stop is the worst: the stop hand (open_palm) is four extended fingers with the
+#      thumb spread OR alongside (fingers together), palm or back, upright, tilted or hanging;
+#      only a thumb folded across the palm (a "four") is not a stop;
+#   2. false motion next: a hand read as pointing (navigate), fist (home) or thumbs up (reset)
+#      that is none of them. These are narrow: a fist needs the thumb on the fingers (thumbs
+#      down, pinch: no); thumbs up needs thumb and knuckles upright (sideways thumb: no); an
+#      index aimed at the lens has no direction; no motion gesture from a hand on a face
+#      (shush, finger on the chin), found from the pose's face landmarks;
+#   3. a false stop (another flat hand read as stop) is an annoyance, accepted at a modest rate.
+# Keep open_palm bound to estop: a bystander's stop is honoured from any hand in view.
 gestures:
   open_palm:
     action: estop
@@ -141,6 +154,8 @@ perception:
     min_presence_confidence: 0.5
     min_tracking_confidence: 0.5
     num_hands: 2                   # 1..2
+    second_look: true              # pose shows more wrists than hands found: look again in a
+                                   #   crop around each such wrist, turned forearm-up (needs pose)
   pose:                            # MediaPipe PoseLandmarker (person distance)
     min_detection_confidence: 0.5
     min_presence_confidence: 0.5

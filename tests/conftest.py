@@ -46,3 +46,10 @@ def data_dir() -> Path:
     env = "GESTURE_SUPERVISOR_DATA"
     path = _require(_configured_path(env, _SHARED / "data"), "labelled data set", env)
     return _require(path if (path / "MANIFEST.csv").exists() else None, "MANIFEST.csv", env)
+
+
+@pytest.fixture(scope="session")
+def data_extra_dir() -> Path:
+    env = "GESTURE_SUPERVISOR_DATA_EXTRA"
+    path = _require(_configured_path(env, _SHARED / "data-extra"), "second labelled data set", env)
+    return _require(path if (path / "MANIFEST.csv").exists() else None, "MANIFEST.csv", env)

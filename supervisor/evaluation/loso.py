@@ -33,13 +33,18 @@ from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams
 
 #: Borders chosen from data, with the candidates tried (everything else is geometry).
 FITTED_BORDERS: dict[str, tuple[float, ...]] = {
-    "thumb_across_below": (-0.3, -0.25, -0.2, -0.15, -0.1, -0.05, 0.0),
+    "thumb_across_below": (-0.5, -0.45, -0.4, -0.35, -0.3, -0.25, -0.2, -0.15, -0.1, -0.05, 0.0),
     "fist_thumb_gap_max": (0.35, 0.4, 0.45, 0.48, 0.5, 0.55, 0.6, 0.7),
     "knuckle_up_tolerance_deg": (25.0, 30.0, 35.0, 40.0, 45.0, 50.0, 60.0),
     "thumb_up_tolerance_deg": (30.0, 35.0, 40.0, 45.0, 50.0, 55.0),
     "index_in_plane_ratio": (0.25, 0.3, 0.35, 0.4, 0.45, 0.5),
 }
 WEIGHTS = {"missed_stop": 10.0, "false_motion": 5.0, "false_stop": 1.0, "other": 1.0}
+#: The stop bias, explicit: the stop border (how far across the palm the thumb may lie) is then
+#: loosened as far as the training negatives allow while their false-stop rate stays within this
+#: budget (half the 8 % the policy tolerates) and nothing else gets worse.
+FALSE_STOP_BUDGET = 0.04
+STOP_BORDER = "thumb_across_below"
 
 
 def cost(outcomes: Sequence[Outcome]) -> float:
@@ -82,6 +87,23 @@ def fit_borders(cases: Sequence[Case], start: ClassifierParams = DEFAULT_PARAMS,
                 return cost(classify(measured, trial)), abs(value - default)
 
             params = replace(params, **{name: min(candidates, key=score)})
+    return _loosen_stop(measured, params)
+
+
+def _loosen_stop(cases: Sequence[Case], params: ClassifierParams) -> ClassifierParams:
+    """The loosest stop border within :data:`FALSE_STOP_BUDGET` that costs nothing else."""
+    negatives = sum(c.sample.label == NEGATIVE and c.rotation_deg == 0 for c in cases) or 1
+
+    def other_cost_and_false_stop_rate(value: float) -> tuple[float, float]:
+        outcomes = classify(cases, replace(params, **{STOP_BORDER: value}))
+        false_stops = [o for o in outcomes if o.sample.label == NEGATIVE and o.predicted == STOP]
+        return cost(outcomes) - WEIGHTS["false_stop"] * len(false_stops), len(false_stops) / negatives
+
+    base_cost, _ = other_cost_and_false_stop_rate(getattr(params, STOP_BORDER))
+    for value in sorted(FITTED_BORDERS[STOP_BORDER]):  # loosest first
+        other, false_stop_rate = other_cost_and_false_stop_rate(value)
+        if other <= base_cost and false_stop_rate <= FALSE_STOP_BUDGET:
+            return replace(params, **{STOP_BORDER: value})
     return params
 
 

@@ -144,10 +144,12 @@ def look_at_photos(
     rotate_pointing: bool = False,
     cache: SightingCache | None = None,
     progress: Progress | None = None,
+    close: bool = True,
 ) -> list[Sighting]:
     """Every photo (``(sample, path)``) through the pipeline; pointing photos also rotated.
 
-    The pipeline is created only if some photo is not in the cache (and closed at the end).
+    The pipeline is created only if some photo is not in the cache, and closed at the end unless
+    ``close`` is false (the caller owns it).
 
     Raises:
         ModelError: MediaPipe failed; SourceError: a photo cannot be read.
@@ -165,19 +167,20 @@ def look_at_photos(
                         pipeline = pipeline_factory()
                     if image is None:
                         image = read_image(path)
-                    sighting = _look(pipeline, sample, rotate_expanded(image, rotation), rotation)
+                    sighting = look_at(pipeline, sample, rotate_expanded(image, rotation), rotation)
                     if cache is not None:
                         cache.put(path, sighting)
                 sightings.append(sighting)
             if progress is not None:
                 progress.step(sample.file)
     finally:
-        if pipeline is not None:
+        if pipeline is not None and close:
             pipeline.close()
     return sightings
 
 
-def _look(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation: int) -> Sighting:
+def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation: int = 0) -> Sighting:
+    """What ``pipeline`` sees in one (already rotated) image."""
     result = pipeline.observe(Frame(image, 0.0, 0))
     hands = tuple(h.landmarks for h in result.hands)
     looks = tuple(h.look for h in result.hands)

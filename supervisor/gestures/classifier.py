@@ -94,6 +94,12 @@ class ClassifierParams:
     extended finger curls more than 63° and no curled one less than 122°, and the thumb reach
     of the five gestures leaves a gap between 0.64 (folded) and 0.74 (extended), apart from
     detector failures. The borders sit in those gaps.
+
+    Five borders are instead chosen from data by the policy's cost (``thumb_across_below``,
+    ``fist_thumb_gap_max``, ``knuckle_up_tolerance_deg``, ``thumb_up_tolerance_deg``,
+    ``index_in_plane_ratio``; :mod:`supervisor.evaluation.loso`, with the stop border then
+    loosened within a false-stop budget): the defaults are that choice on both development sets,
+    reproduced by ``gesture-supervisor evaluate ... --loso`` and checked by a test.
     """
 
     finger_extended_below_deg: float = 90.0  # curl below this: extended
@@ -102,7 +108,7 @@ class ClassifierParams:
     thumb_reach_extended: float = 0.70  # thumb_out + thumb_gap, palm lengths
     thumb_reach_folded: float = 0.65
     thumb_reach_width: float = 0.02
-    thumb_across_below: float = -0.1  # open palm: thumb_out below this is across the palm
+    thumb_across_below: float = -0.2  # open palm: thumb_out below this is across the palm
     thumb_across_width: float = 0.02
     fist_thumb_gap_max: float = 0.4  # fist: thumb tip this close to a finger joint, palm lengths
     fist_thumb_gap_width: float = 0.02

@@ -5,7 +5,8 @@ exactly like pointing or a fist to a hand-shape classifier. The pose model sees 
 :class:`FaceZone` is the mouth and the width of the face, in pixels. A hand *touches* a face
 (:func:`touches_face`) when
 
-- it is at about the face's depth: its palm is 0.4-1.1 face widths long in the image (a hand
+- it is at about the face's depth: its palm (wrist to middle MCP, in 3D so that a palm seen
+  edge-on keeps its length) is 0.4-1.1 face widths long in the image (a hand
   held well in front of the face, nearer the camera, looks larger; a spurious "face" the pose
   model finds in a close-up of a hand is far too small), and
 - its index tip lies within ``tip_face_widths`` of the mouth (shush, a finger on the lips or
@@ -80,8 +81,8 @@ def touches_face(
     centre_face_widths: float = 0.5,
 ) -> bool:
     """Whether ``hand`` is on one of the faces (see the module docstring)."""
-    px = hand.image_px
-    palm = float(np.linalg.norm(px[Landmark.MIDDLE_MCP] - px[Landmark.WRIST]))
+    px, px3 = hand.image_px, hand.image_px3
+    palm = float(np.linalg.norm(px3[Landmark.MIDDLE_MCP] - px3[Landmark.WRIST]))
     for zone in zones:
         if not PALM_PER_FACE[0] <= palm / zone.width_px <= PALM_PER_FACE[1]:
             continue

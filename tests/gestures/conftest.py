@@ -1,101 +1,90 @@
 """Shared, session-scoped MediaPipe work for the gesture tests.
 
-One real HandLandmarker (the project's edge, IMAGE mode, two hands) serves the whole session, and
-every dev image is detected once: the accuracy, rotation, invariance and unknown-shape tests all
-read the same detections. The measurement code is ``scripts/evaluate_gestures.py`` itself
-(imported from its file), so the tests check exactly what the script prints.
+One real perception pipeline (hand and pose landmarkers, the second look; IMAGE mode, as
+``detect`` and ``evaluate`` run stills) looks once at every photo of both development sets
+(``../shared/data`` and ``../shared/data-extra``) and at every pointing photo rotated in 45°
+steps; the policy, rotation, invariance and hard-negative tests all read the same sightings.
+The code measured is ``supervisor.evaluation`` itself, the code behind ``gesture-supervisor
+evaluate``, so the tests check exactly what the command prints. About 1,100 frames: roughly a
+minute and a half on an idle 2-core machine.
 """
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from collections.abc import Iterator
 from pathlib import Path
-from types import ModuleType
-from typing import Any
 
 import pytest
 
+from supervisor.config.perception import PerceptionConfig
+from supervisor.config.proximity import ProximityConfig
+from supervisor.evaluation.manifest import load_manifest
+from supervisor.evaluation.runner import Sighting, look_at, look_at_photos, rotate_expanded
+from supervisor.evaluation.scoring import Sample
 from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.perception.frames import read_image
+from supervisor.perception.landmarkers import RunMode
+from supervisor.perception.pipeline import PerceptionPipeline
 
-REPO = Path(__file__).resolve().parents[2]
-SCRIPT = REPO / "scripts" / "evaluate_gestures.py"
-
-Detections = list[tuple[Any, int, list[HandLandmarks]]]
-
-
-def _load_script() -> ModuleType:
-    spec = importlib.util.spec_from_file_location("evaluate_gestures", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["evaluate_gestures"] = module
-    spec.loader.exec_module(module)
-    return module
+Photos = list[tuple[Sample, Path]]
 
 
 @pytest.fixture(scope="session")
-def evaluation() -> ModuleType:
-    """``scripts/evaluate_gestures.py`` as a module."""
-    return _load_script()
-
-
-@pytest.fixture(scope="session")
-def detector(hand_model_path: Path, evaluation: ModuleType) -> Iterator[Any]:
-    """One real HandLandmarker for the session (closed at the end)."""
-    detect, close = evaluation.open_detector(hand_model_path)
+def pipeline(hand_model_path: Path, pose_model_path: Path) -> Iterator[PerceptionPipeline]:
+    """One real pipeline for the session (closed at the end)."""
+    pipe = PerceptionPipeline(PerceptionConfig(), ProximityConfig(), hand_model=hand_model_path,
+                              pose_model=pose_model_path, mode=RunMode.IMAGE)
     try:
-        yield detect
+        yield pipe
     finally:
-        close()
+        pipe.close()
 
 
-def _detect(
-    evaluation: ModuleType, data_dir: Path, detector: Any, samples: list[Any], rotations: tuple[int, ...]
-) -> Detections:
-    result: Detections = evaluation.detect_samples(
-        samples, data_dir, lambda: detector, None, rotations  # no disk cache: detect for real
-    )
-    return result
+def _photos(folder: Path) -> Photos:
+    return [(s, folder / s.file) for s in load_manifest(folder / "MANIFEST.csv")]
 
 
 @pytest.fixture(scope="session")
-def samples(evaluation: ModuleType, data_dir: Path) -> list[Any]:
-    """Every gesture row of MANIFEST.csv."""
-    result: list[Any] = evaluation.load_samples(data_dir)
-    return result
+def dev_photos(data_dir: Path) -> Photos:
+    """The gesture photos of ../shared/data (262)."""
+    return _photos(data_dir)
 
 
 @pytest.fixture(scope="session")
-def dev_detections(evaluation: ModuleType, data_dir: Path, detector: Any, samples: list[Any]) -> Detections:
-    """Every dev gesture image, detected once (262 images)."""
-    return _detect(evaluation, data_dir, detector, samples, (0,))
+def extra_photos(data_extra_dir: Path) -> Photos:
+    """The gesture photos of ../shared/data-extra (237)."""
+    return _photos(data_extra_dir)
 
 
 @pytest.fixture(scope="session")
-def rotated_pointing(
-    evaluation: ModuleType, data_dir: Path, detector: Any, samples: list[Any]
-) -> Detections:
-    """The dev pointing photos rotated CCW by 0, 45, ..., 315 degrees (49 x 8 detections)."""
-    pointing = [s for s in samples if s.label == "pointing"]
-    return _detect(evaluation, data_dir, detector, pointing, evaluation.ROTATIONS_DEG)
+def sightings(pipeline: PerceptionPipeline, dev_photos: Photos, extra_photos: Photos) -> list[Sighting]:
+    """Both sets through the real pipeline, pointing photos also rotated (no cache: for real)."""
+    return look_at_photos([*dev_photos, *extra_photos], lambda: pipeline, rotate_pointing=True,
+                          close=False)
 
 
 @pytest.fixture(scope="session")
-def rotated_thumbs_up(
-    evaluation: ModuleType, data_dir: Path, detector: Any, samples: list[Any]
-) -> Detections:
-    """The dev thumbs-up photos turned sideways (90, 270) and upside down (180)."""
-    thumbs = [s for s in samples if s.label == "thumbs_up"]
-    return _detect(evaluation, data_dir, detector, thumbs, (90, 180, 270))
+def upright(sightings: list[Sighting]) -> list[Sighting]:
+    return [s for s in sightings if s.rotation_deg == 0]
 
 
 @pytest.fixture(scope="session")
-def operator_hands(evaluation: ModuleType, dev_detections: Detections) -> list[tuple[Any, HandLandmarks]]:
-    """(sample, operator hand) of every dev image where a hand was found."""
+def operator_hands(upright: list[Sighting]) -> list[tuple[Sample, HandLandmarks]]:
+    """(sample, operator hand) of every upright photo of both sets where a hand was found."""
     found = []
-    for sample, _, hands in dev_detections:
-        hand = evaluation.operator_hand(hands)
-        if hand is not None:
-            found.append((sample, hand))
+    for s in upright:
+        operator = s.operator()
+        if operator is not None:
+            found.append((s.sample, operator[0]))
+    return found
+
+
+@pytest.fixture(scope="session")
+def rotated_thumbs_up(pipeline: PerceptionPipeline, dev_photos: Photos) -> list[Sighting]:
+    """The dev thumbs-up photos turned sideways (90, 270) and upside down (180)."""
+    found = []
+    for sample, path in dev_photos:
+        if sample.label == "thumbs_up":
+            image = read_image(path)
+            found += [look_at(pipeline, sample, rotate_expanded(image, r), r) for r in (90, 180, 270)]
     return found

@@ -12,7 +12,8 @@ import pytest
 
 from perception.helpers import assert_clean_failure, first_image, no_hand_image, run_cli
 
-HAND_FIELDS = {"gesture", "confidence", "direction", "angle_deg", "handedness", "score", "bbox"}
+# The contract's fields, plus "look" (added by the second look: "first" or "second").
+HAND_FIELDS = {"gesture", "confidence", "direction", "angle_deg", "handedness", "score", "bbox", "look"}
 PERSON_FIELDS = {"distance_m", "uncertainty_m", "zone", "score", "bbox"}
 
 
@@ -26,6 +27,7 @@ def test_detect_json_on_images(model_env: dict[str, str], data_dir: Path) -> Non
     assert [r["file"] for r in records] == [str(pointing), str(empty)]
     hand = records[0]["hands"][0]
     assert set(hand) == HAND_FIELDS
+    assert hand["look"] in {"first", "second"}
     assert hand["gesture"] in {"pointing", "open_palm", "fist", "thumbs_up", "peace", "unknown"}
     assert len(hand["bbox"]) == 4 and 0.0 <= hand["confidence"] <= 1.0
     assert records[1]["hands"] == []

@@ -149,7 +149,7 @@ def test_a_failing_stage_becomes_a_model_error_not_a_crash(
     hand_model_path: Path, data_dir: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     # Injected fault (the only fake here): a bug in a pure stage after real MediaPipe ran.
-    def broken(_: object) -> None:
+    def broken(*_: object, **__: object) -> None:
         raise ValueError("injected classifier bug")
 
     monkeypatch.setattr("supervisor.perception.pipeline.classify_hand", broken)
@@ -161,7 +161,7 @@ def test_a_failing_stage_becomes_a_model_error_not_a_crash(
 def test_camera_source_turns_a_failing_pipeline_into_perception_error(
     hand_model_path: Path, data_dir: Path, make_video: Callable[..., Path], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    def broken(_: object) -> None:
+    def broken(*_: object, **__: object) -> None:
         raise ValueError("injected classifier bug")
 
     monkeypatch.setattr("supervisor.perception.pipeline.classify_hand", broken)
