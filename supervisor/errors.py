@@ -8,6 +8,7 @@
      │                               log cannot be opened or read (the message names it)
      ├── ModelError                  a MediaPipe model is missing, has the wrong SHA-256, or fails
      │    └── ModelLoadError         MediaPipe rejects the file when loading it (bad input)
+     ├── ManifestError               a labelled-photo MANIFEST.csv is unusable (FILE:LINE: column: what)
      ├── BusError                    the CAN bus edge
      │    ├── BusOpenError           the configured interface/channel cannot be opened
      │    └── DriveConfigError       a drive refused by its boot configuration (identity, SDO
@@ -57,6 +58,10 @@ class ModelError(SupervisorError):
 
 class ModelLoadError(ModelError):
     """MediaPipe rejects a model file when loading it (corrupt, or the wrong kind of bundle)."""
+
+
+class ManifestError(SupervisorError):
+    """A labelled-photo ``MANIFEST.csv`` (``evaluate``) is unusable: the message names file and line."""
 
 
 class BusError(SupervisorError):

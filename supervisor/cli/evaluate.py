@@ -114,10 +114,10 @@ def _second_look_text(summary: dict[str, object]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from supervisor.errors import ManifestError, ModelError, ModelLoadError, SourceError  # noqa: PLC0415
     from supervisor.evaluation import loso, runner, scoring, text  # noqa: PLC0415
-    from supervisor.evaluation.manifest import ManifestError, load_manifest  # noqa: PLC0415
+    from supervisor.evaluation.manifest import load_manifest  # noqa: PLC0415
     from supervisor.gestures.classifier import DEFAULT_PARAMS  # noqa: PLC0415
-    from supervisor.errors import ModelError, ModelLoadError, SourceError  # noqa: PLC0415
 
     cfg = load_cli_config(args, "evaluate")
     if cfg is None:

@@ -23,8 +23,9 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from supervisor.vocabulary import Direction
+from supervisor.errors import ManifestError
 from supervisor.evaluation.scoring import LABELS, Sample
+from supervisor.vocabulary import Direction
 
 IMAGE_SUFFIXES = frozenset({".jpg", ".jpeg", ".png", ".bmp", ".webp"})
 
@@ -33,10 +34,6 @@ _WORDS = {
     "up_left": Direction.NW, "up_right": Direction.NE,
     "down_left": Direction.SW, "down_right": Direction.SE,
 }
-
-
-class ManifestError(ValueError):
-    """A manifest that cannot be used; the message names the file and line."""
 
 
 def _direction(text: str, where: str) -> Direction | None:

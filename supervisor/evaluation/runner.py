@@ -22,7 +22,6 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from supervisor.vocabulary import Gesture
 from supervisor.evaluation.scoring import NO_HAND, Outcome, Sample
 from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams, classify_features, measure_hand
 from supervisor.gestures.face import FaceZone, touches_face
@@ -32,6 +31,7 @@ from supervisor.perception.faces import face_zones
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.pipeline import PerceptionPipeline
 from supervisor.perception.second_look import SecondLookParams, crops_needed
+from supervisor.vocabulary import Gesture
 
 Image = npt.NDArray[np.uint8]
 ROTATIONS_DEG = tuple(range(0, 360, 45))

@@ -11,11 +11,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from supervisor.vocabulary import Direction
 from supervisor.evaluation.runner import Sighting, cases_of, classify
 from supervisor.evaluation.scoring import Outcome, Report, Sample, report
 from supervisor.gestures.classifier import classify_hand
 from supervisor.gestures.direction import angular_distance_deg
+from supervisor.vocabulary import Direction
 
 pytestmark = [pytest.mark.models, pytest.mark.data]
 

@@ -14,12 +14,12 @@ from typing import Any
 import numpy as np
 import pytest
 
-from supervisor.vocabulary import Gesture
 from supervisor.evaluation.runner import Sighting
 from supervisor.evaluation.scoring import Sample
 from supervisor.gestures.classifier import MOTION_GESTURES, classify_hand
 from supervisor.gestures.face import FaceZone
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
+from supervisor.vocabulary import Gesture
 
 pytestmark = [pytest.mark.models, pytest.mark.data]
 
