@@ -78,6 +78,8 @@ Box = tuple[float, float, float, float]
 _log = logging.getLogger(__name__)
 # Offline callers (observe, replay, bench) wait for each frame's own pose; this only ends a hang.
 WAIT_FOR_OWN_POSE_S = 30.0
+#: In a stream, after a second look that found nothing, the next waits this long (capture time).
+SECOND_LOOK_BACKOFF_S = 0.25
 
 
 @dataclass(frozen=True, slots=True)
@@ -210,7 +212,8 @@ class PerceptionPipeline:
             if pose_model is not None and perception.pose.enabled:
                 self._pose = PoseLandmarkerEdge(pose_model, perception.pose, mode)
                 if perception.hands.second_look:
-                    self._second_look = SecondLook(hand_model, perception.hands)
+                    backoff = SECOND_LOOK_BACKOFF_S if mode is RunMode.VIDEO else 0.0
+                    self._second_look = SecondLook(hand_model, perception.hands, backoff_s=backoff)
         except BaseException:  # the second look loads last: nothing else to release
             self._hands.close()
             if self._pose is not None:

@@ -20,7 +20,6 @@ that need it (measured in the README).
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -195,10 +194,20 @@ def second_look(
 
 
 class SecondLook:
-    """The second look as a pipeline stage: its own hand landmarker (IMAGE mode, one hand per crop)."""
+    """The second look as a pipeline stage: its own hand landmarker (IMAGE mode, one hand per crop).
+
+    In a stream, a wrist whose hand stays out of sight (an arm hanging at the side, a hand in a
+    pocket) would pay for a crop on every frame; after a look that found nothing, the next one
+    waits ``backoff_s`` of capture time (0 for stills, where every image stands alone).
+    """
 
     def __init__(
-        self, hand_model: Path, hands: HandsConfig, params: SecondLookParams = SecondLookParams()
+        self,
+        hand_model: Path,
+        hands: HandsConfig,
+        params: SecondLookParams = SecondLookParams(),
+        *,
+        backoff_s: float = 0.0,
     ) -> None:
         """Load the crop landmarker (setup-path).
 
@@ -208,7 +217,9 @@ class SecondLook:
         self._params = params
         one_hand = hands.model_copy(update={"num_hands": 1})
         self._edge = HandLandmarkerEdge(hand_model, one_hand, RunMode.IMAGE)
-        self._crops = itertools.count()
+        self.crops_run = 0  # crops the landmarker has looked at (diagnostics, tests)
+        self._backoff_s = backoff_s
+        self._quiet_until = -math.inf
 
     def find(
         self, frame: Frame, hands: Sequence[HandLandmarks], poses: Sequence[PoseLandmarks]
@@ -218,10 +229,20 @@ class SecondLook:
         Raises:
             ModelError: the landmarker failed on a crop.
         """
-        def detect(crop: Image) -> Sequence[HandLandmarks]:
-            return self._edge.detect(Frame(crop, frame.t_capture, next(self._crops)))
+        if frame.t_capture < self._quiet_until:
+            return ()
+        looked = False
 
-        return second_look(frame.image_bgr, hands, poses, detect, self._params)
+        def detect(crop: Image) -> Sequence[HandLandmarks]:
+            nonlocal looked
+            looked = True
+            self.crops_run += 1
+            return self._edge.detect(Frame(crop, frame.t_capture, self.crops_run))
+
+        found = second_look(frame.image_bgr, hands, poses, detect, self._params)
+        if looked and not found:
+            self._quiet_until = frame.t_capture + self._backoff_s
+        return found
 
     def close(self) -> None:
         self._edge.close()

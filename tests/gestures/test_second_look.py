@@ -105,3 +105,28 @@ def test_landmarks_map_back_through_the_crop() -> None:
     expected = crop_px @ crop.to_frame[:, :2].T + crop.to_frame[:, 2]
     assert np.allclose(mapped.image_px, expected)
     assert mapped.image_width == 640 and mapped.image_height == 480
+
+
+def test_in_a_stream_a_fruitless_look_waits_before_the_next(
+    pipeline: PerceptionPipeline, sightings: list[Sighting], data_dir: Path, hand_model_path: Path
+) -> None:
+    from supervisor.config.perception import HandsConfig
+    from supervisor.perception.frames import Frame
+    from supervisor.perception.second_look import SecondLook
+
+    s = _with_a_person(sightings)[0]
+    image, poses = _poses(pipeline, data_dir / s.sample.file)
+    blank = np.zeros_like(image)  # the pose's wrists, but no hand anywhere: every look fails
+    look = SecondLook(hand_model_path, HandsConfig(), backoff_s=0.5)
+    try:
+        assert look.find(Frame(blank, 10.0, 0), (), poses) == ()
+        ran = look.crops_run
+        assert ran >= 1
+        assert look.find(Frame(blank, 10.3, 1), (), poses) == ()  # within the back-off
+        assert look.crops_run == ran
+        look.find(Frame(blank, 10.6, 2), (), poses)  # after it: looks again
+        assert look.crops_run > ran
+        found = look.find(Frame(image, 11.2, 3), (), poses)  # the real photo: the hand is found
+        assert found
+    finally:
+        look.close()
