@@ -35,7 +35,7 @@ from supervisor.vocabulary import Gesture
 
 Image = npt.NDArray[np.uint8]
 ROTATIONS_DEG = tuple(range(0, 360, 45))
-_CACHE_VERSION = "1"
+_CACHE_VERSION = "2"
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,7 +128,10 @@ class SightingCache:
         path = self._path(photo, rotation)
         if path is None or not path.is_file():
             return None
-        sighting = pickle.loads(path.read_bytes())  # our own files, written by put()
+        try:
+            sighting = pickle.loads(path.read_bytes())  # our own files, written by put()
+        except Exception:  # written by another version of the code: look again
+            return None
         return sighting if isinstance(sighting, Sighting) else None
 
     def put(self, photo: Path, sighting: Sighting) -> None:
