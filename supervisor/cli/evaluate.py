@@ -80,8 +80,10 @@ def second_look_summary(sightings: list[Sighting]) -> dict[str, object]:
 
     upright = [s for s in sightings if s.rotation_deg == 0 and s.sample.label != NEGATIVE]
     rotated = [s for s in sightings if s.sample.label == "pointing" and s.sample.direction is not None]
-    ran = [s.second_look_s * 1000.0 for s in sightings if s.second_look_ran]
-    ms = sorted(ran)
+    triggered = [s for s in sightings if s.second_look_ran]
+    ms = sorted(s.second_look_s * 1000.0 for s in triggered)
+    # On a shared machine absolute times are noise; the ratio to the same frame's first look is not.
+    ratios = sorted(s.second_look_s / s.first_look_s for s in triggered if s.first_look_s > 0)
     return {
         "command_photos": len(upright),
         "command_found_before": found(upright, False),
@@ -90,16 +92,18 @@ def second_look_summary(sightings: list[Sighting]) -> dict[str, object]:
         "pointing_found_before": found(rotated, False),
         "pointing_found_after": found(rotated, True),
         "frames": len(sightings),
-        "frames_triggered": len(ran),
+        "frames_triggered": len(triggered),
         "hands_added": sum(len(s.hands) - s.first_look_hands for s in sightings),
         "ms_per_triggered_frame_p50": round(statistics.median(ms), 1) if ms else None,
         "ms_per_triggered_frame_p90": round(ms[int(0.9 * (len(ms) - 1))], 1) if ms else None,
+        "cost_vs_first_look_p50": round(statistics.median(ratios), 2) if ratios else None,
     }
 
 
 def _second_look_text(summary: dict[str, object]) -> str:
     s = summary
-    cost = (f"{s['ms_per_triggered_frame_p50']} ms p50, {s['ms_per_triggered_frame_p90']} ms p90"
+    cost = (f"{s['ms_per_triggered_frame_p50']} ms p50, {s['ms_per_triggered_frame_p90']} ms p90, "
+            f"{s['cost_vs_first_look_p50']}x the frame's first look (p50)"
             if s["frames_triggered"] else "never ran")
     lines = [
         f"second look: ran on {s['frames_triggered']}/{s['frames']} frames, added {s['hands_added']} hands; "

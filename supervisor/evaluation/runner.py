@@ -35,7 +35,7 @@ from supervisor.vocabulary import Gesture
 
 Image = npt.NDArray[np.uint8]
 ROTATIONS_DEG = tuple(range(0, 360, 45))
-_CACHE_VERSION = "2"
+_CACHE_VERSION = "3"
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,6 +50,7 @@ class Sighting:
     first_look_hands: int
     second_look_ran: bool
     second_look_s: float  # time spent in the second look (0 when it did not run)
+    first_look_s: float = 0.0  # time the hand landmarker took on the whole frame
 
     def operator(self) -> tuple[HandLandmarks, str] | None:
         """The largest hand (the pipeline's operator rule without history) and its look."""
@@ -62,7 +63,7 @@ class Sighting:
         """This sighting as it would be without the second look."""
         n = self.first_look_hands
         return Sighting(self.sample, self.rotation_deg, self.hands[:n], self.looks[:n], self.faces, n,
-                        False, 0.0)
+                        False, 0.0, self.first_look_s)
 
 
 def rotate_expanded(image: Image, angle_deg: float) -> Image:
@@ -200,6 +201,7 @@ def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation
         first_look_hands=len(first),
         second_look_ran=pipeline.has_second_look and bool(crops_needed(first, poses, SecondLookParams())),
         second_look_s=spent,
+        first_look_s=result.timings_s.get("hand", 0.0),
     )
 
 
