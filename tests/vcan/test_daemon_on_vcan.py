@@ -484,19 +484,29 @@ def test_a_forged_emcy_error_reset_does_not_let_a_reset_through(rig: Rig) -> Non
     from supervisor.actuation import canopen_frames as co
     from supervisor.vocabulary import Fault
 
-    rig.start_drives()
-    rig.start_daemon(rig.write_scenario([{"t": 0.0, **NO_HAND}], LONG))
-    rig.wait_heartbeat(lambda h: h.state == "estop" and not h.faults, "latched at boot, drives healthy")
-    node = rig.nodes[0]
-    forged_at = time.time()
-    for code, register in ((0x3210, 0x05), (0x0000, 0x00)):  # an EMCY error, then its "reset"
-        frame = co.encode_emcy(co.Emcy(node, code, register))
+    def emcy(code: int, register: int) -> None:
+        frame = co.encode_emcy(co.Emcy(rig.nodes[0], code, register))
         rig.recorder.send(frame.arbitration_id, frame.data)
-    rig.press_reset()  # a valid press right behind the forged reset
+
+    rig.start_drives()
+    # a long fault-reset hold-off: whatever clears the fault within it, it is not our fault reset
+    rig.start_daemon(rig.write_scenario([{"t": 0.0, **NO_HAND}], LONG),
+                     config_extra={"can": {"fault_reset_retry_s": 10.0}})  # fmt: skip
+    rig.wait_heartbeat(lambda h: h.state == "estop" and not h.faults, "latched at boot, drives healthy")
+    forged_at = time.time()
+    emcy(0x3210, 0x05)  # stands for a genuine EMCY-only fault (the statusword is not in fault)
     rig.wait_heartbeat(lambda h: Fault.DRIVE_FAULT in h.faults, "drive_fault from the EMCY", forged_at)
-    _still_latched(rig, 1.0, "after the forged EMCY reset and a press")
-    # the drive's statusword after the fault reset clears it; then a new press resets
-    rig.wait_heartbeat(lambda h: not h.faults, "fault cleared by the statusword", since=time.time())
+    emcy(0x0000, 0x00)  # the forger's "error reset" ...
+    pressed_at = time.time()
+    rig.press_reset()  # ... and a valid press right behind it
+    time.sleep(1.5)
+    beats = rig.heartbeats(since=pressed_at)
+    assert beats, "no heartbeats after the press"
+    assert all(b.value.state == "estop" and Fault.DRIVE_FAULT in b.value.faults for b in beats), [
+        (b.value.state, sorted(f.value for f in b.value.faults)) for b in beats
+    ]
+    # the drive's statusword after our fault reset clears it; then a new press resets
+    rig.wait_heartbeat(lambda h: not h.faults, "fault cleared by the statusword", since=pressed_at)
     pressed_at = time.time()
     rig.press_reset()
     rig.wait_heartbeat(lambda h: h.state == "idle", "idle after a press with no fault", since=pressed_at)
