@@ -247,9 +247,11 @@ def _record_pipeline(result: PerceptionResult, done: float, t_capture: float, c:
         c.pose_frames += 1
     non_inference = None
     if critical_path:
-        # inference on the frame's path: the hand call plus, inline, the pose call or, concurrent,
-        # the wait for the pose thread; the rest (hand-off, ranging, smoothing, classifier) is ours
-        inference = timings.get("hand", 0.0) + timings.get("pose_wait", timings.get("pose", 0.0))
+        # inference on the frame's path: the hand call, the second look's hand calls on crops, and
+        # inline the pose call or, concurrent, the wait for the pose thread; the rest (hand-off,
+        # ranging, smoothing, classifier) is ours
+        inference = timings.get("hand", 0.0) + timings.get("second_look", 0.0)
+        inference += timings.get("pose_wait", timings.get("pose", 0.0))
         non_inference = max(0.0, latency - inference)
     # -inf: no pose result yet; before `since`: from this configuration's previous slice
     fresh = math.isfinite(result.persons_t) and result.persons_t >= c.since
