@@ -6,6 +6,9 @@ Sources: ``scenario:PATH`` (the ``simulate`` format), ``evidence-log:PATH`` (JSO
 source spellings ``video:PATH``, ``images:DIR``, ``stream:URL``, ``gst:PIPELINE``.
 
 The bus comes from the ``can:`` section; ``--interface``/``--channel``/``--bus-log`` override it.
+``--simulated-drives`` runs the two simulated drives of ``demo`` in this process on a private
+``virtual`` bus instead (no CAN hardware): the real daemon, socket, journal and metrics, a
+simulated base.
 Exit codes: 0 clean stop (SIGTERM/SIGINT or a finished source), 1 runtime failure (bus cannot
 be opened, error inside the loop), 2 bad input (config, source file, arguments).
 """
@@ -14,10 +17,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from supervisor.cli._help import add_command
 from supervisor.config.loader import load_config
 from supervisor.errors import BusOpenError, ConfigError, DaemonStartError, SupervisorError
 
@@ -33,13 +38,30 @@ _FRAME_KINDS = frozenset({"camera", "video", "images", "stream", "gst"})
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("run", help="run the supervisor daemon: source -> core -> CAN drives")
+    parser = add_command(
+        sub, "run", "run the supervisor daemon: source -> core -> CAN drives",
+        examples=[
+            "gesture-supervisor run --source video:hand.mp4 --simulated-drives   # no CAN hardware",
+            "gesture-supervisor run --source camera:0 --simulated-drives         # your webcam",
+            "gesture-supervisor run --config /etc/gesture-supervisor/config.yaml --source camera:0",
+            "gesture-supervisor run --source scenario:config/scenarios/demo.yaml --interface socketcan "
+            "--channel vcan0",
+        ],
+        exit_codes={0: "clean stop (SIGTERM/SIGINT, or a finished source)",
+                    1: "runtime failure (bus cannot be opened, error inside the loop)",
+                    2: "bad input (config, source, models, arguments)"},
+        notes="The daemon boots latched (cause startup): reset it with `gesture-supervisor reset`.",
+    )  # fmt: skip
     parser.add_argument(
         "--config", metavar="FILE", default=None, help="configuration (default: config/default.yaml)"
     )
     parser.add_argument(
         "--source", metavar="SPEC", required=True,
         help="scenario:PATH | evidence-log:PATH | camera[:SPEC] | video:PATH | images:DIR | stream:URL",
+    )  # fmt: skip
+    parser.add_argument(
+        "--simulated-drives", action="store_true",
+        help="run the two simulated drives in this process on a private virtual bus (as demo does)",
     )  # fmt: skip
     parser.add_argument("--interface", help="override can.interface (e.g. socketcan, virtual)")
     parser.add_argument("--channel", help="override can.channel (e.g. vcan0)")
@@ -89,6 +111,14 @@ def with_can_overrides(
     return cfg.model_copy(update={"can": can_cfg})
 
 
+def _bus_overrides(args: argparse.Namespace, cfg: SupervisorConfig) -> SupervisorConfig:
+    if args.simulated_drives:  # a channel of our own: the drives are in this process only
+        return with_can_overrides(
+            cfg, interface="virtual", channel=f"gesture-sim-{os.getpid()}", bus_log=args.bus_log
+        )
+    return with_can_overrides(cfg, interface=args.interface, channel=args.channel, bus_log=args.bus_log)
+
+
 def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
     """Config and source (set-up path). Raises ConfigError / SourceError for bad input."""
     from supervisor.runtime.sources import ScenarioSource, open_source  # noqa: PLC0415
@@ -98,12 +128,8 @@ def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
         source = ScenarioSource.from_file(Path(spec.partition(":")[2]))
         scenario = source.scenario
         cfg = load_config(args.config, overrides=scenario.config, overrides_origins=scenario.config_origins)
-        return with_can_overrides(
-            cfg, interface=args.interface, channel=args.channel, bus_log=args.bus_log
-        ), source
-    cfg = with_can_overrides(
-        load_config(args.config), interface=args.interface, channel=args.channel, bus_log=args.bus_log
-    )
+        return _bus_overrides(args, cfg), source
+    cfg = _bus_overrides(args, load_config(args.config))
     kind = spec.partition(":")[0]
     if kind in _FRAME_KINDS:
         from supervisor.runtime.camera_source import CameraEvidenceSource  # noqa: PLC0415
@@ -130,6 +156,10 @@ def run(args: argparse.Namespace) -> int:
     from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
     from supervisor.runtime.control_loop import ControlLoop  # noqa: PLC0415
 
+    if args.simulated_drives and (args.interface or args.channel):
+        print("gesture-supervisor run: --simulated-drives brings its own virtual bus; "
+              "drop --interface/--channel", file=sys.stderr)  # fmt: skip
+        return EXIT_BAD_INPUT
     try:
         cfg, source = _load(args)
     except ConfigError as exc:
@@ -146,6 +176,13 @@ def run(args: argparse.Namespace) -> int:
         source.close()
         print(f"gesture-supervisor run: {exc}", file=sys.stderr)
         return 1
+    simulated = None
+    if args.simulated_drives:  # before the boot configuration: they answer its SDO requests
+        from hil.in_process import simulated_drives  # noqa: PLC0415
+
+        simulated = simulated_drives(cfg.can)
+        log.info("simulated drives: nodes %d and %d on virtual channel %s",
+                 cfg.can.left_node_id, cfg.can.right_node_id, cfg.can.channel)  # fmt: skip
     try:  # before the loop: a refused drive keeps the robot latched on drive_config
         drives.configure_drives((cfg.control.max_linear_mps, cfg.control.max_angular_radps))
     except BusOpenError as exc:
@@ -181,6 +218,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"gesture-supervisor run: cannot write {args.record_evidence}: {exc}", file=sys.stderr)
             return 1
         loop.observers.append(recorder)
+    if simulated is not None:
+        loop.observers.insert(0, simulated)  # first: the drives answer this tick's frames
     if services is not None:
         services.attach(loop)
     bridge = None
@@ -206,4 +245,6 @@ def run(args: argparse.Namespace) -> int:
         if recorder is not None:
             recorder.close()
         loop.close()
+        if simulated is not None:
+            simulated.close()
     return code
