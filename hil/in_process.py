@@ -4,8 +4,11 @@ One factory, :func:`simulated_drives`: a :class:`~hil.drive_sim.DriveSim` per dr
 (its node id, its EDS), on the config's bus (python-can ``virtual`` in-process). Each answers SDO
 at once from canopen's notifier on a bus of its own, so the supervisor's boot configuration
 (``DriveBus.configure_drives``) runs against them exactly as against real drives before the loop
-steps them; as a loop observer the set then steps each drive on the loop's clock after every
-tick's frames.
+steps them. Then they step on the loop's own clock (simulated or wall): either as a loop observer
+(after every tick's frames) or, in ``demo`` and ``run --simulated-drives``, through
+:meth:`SimulatedDrives.clock`, right before each tick reads the bus. That way a loop that stalls
+(a loaded laptop) stalls its drives with it instead of reading a heartbeat that aged while nobody
+stepped them.
 """
 
 from __future__ import annotations
@@ -18,7 +21,9 @@ from hil.drive_sim import DriveSim, DriveSimOptions, Profile
 from supervisor.config.can import CanConfig
 
 if TYPE_CHECKING:
-    from supervisor.runtime.control_loop import TickRecord
+    import threading
+
+    from supervisor.runtime.control_loop import Clock, TickRecord
 
 
 class SimulatedDrives:
@@ -34,9 +39,27 @@ class SimulatedDrives:
         for sim in self.sims:
             sim.step(now)
 
+    def clock(self, inner: Clock) -> Clock:
+        """The loop's clock, stepping the drives each time the loop wakes for its next tick (use it
+        instead of adding the set as an observer, not as well)."""
+        return _SteppingClock(inner, self)
+
     def close(self) -> None:
         for sim in self.sims:
             sim.close()
+
+
+class _SteppingClock:
+    def __init__(self, inner: Clock, drives: SimulatedDrives) -> None:
+        self._inner = inner
+        self._drives = drives
+
+    def now(self) -> float:
+        return self._inner.now()
+
+    def sleep_until(self, deadline: float, stop: threading.Event) -> None:
+        self._inner.sleep_until(deadline, stop)
+        self._drives.step(self._inner.now())
 
 
 def sdo_bus(cfg: CanConfig, node_id: int) -> can.BusABC:

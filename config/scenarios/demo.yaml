@@ -1,8 +1,9 @@
 # The built-in demo (`gesture-supervisor simulate config/scenarios/demo.yaml`; the daemon's
-# `demo` command replays it on a virtual CAN bus): reset, point, hold, drive, open palm e-stop,
-# reset, fist -> home. Inputs persist until a later step changes them.
+# `demo` command replays it on a virtual CAN bus): every gesture once. Operator reset, point,
+# hold, drive, open palm e-stop, thumbs-up reset, peace (mapped to nothing), fist -> home.
+# Inputs persist until a later step changes them.
 rate_hz: 30
-duration: 22.0
+duration: 21.0
 steps:
   - t: 0.0
     reset: true                                                  # boots latched (startup): reset
@@ -15,9 +16,13 @@ steps:
     hand: {gesture: open_palm, confidence: 0.9}                  # open palm: latched e-stop
   - t: 4.0
     hand: null
-  - t: 5.0
-    reset: true                                                  # reset lands in idle, no motion
-  - t: 6.0
+  - t: 4.5
+    hand: {gesture: thumbs_up, confidence: 0.9}                  # held 2 s: reset, lands in idle
+  - t: 7.0
+    hand: {gesture: peace, confidence: 0.9}                      # mapped to none: nothing happens
+  - t: 8.0
+    hand: null
+  - t: 8.5
     hand: {gesture: fist, confidence: 0.9}                       # fist held 1 s -> home
-  - t: 7.5
+  - t: 10.0
     hand: null                                                   # home finishes on its own

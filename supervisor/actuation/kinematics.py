@@ -46,6 +46,12 @@ class BaseGeometry:
             right = -right
         return _saturate(left), _saturate(right)
 
+    def body_twist(self, left: int, right: int) -> tuple[float, float]:
+        """The body twist (m/s, rad/s) of motor velocities (counts/s): ``wheel_velocities`` inverted."""
+        left_mps = left / self.counts_per_metre
+        right_mps = (-right if self.right_inverted else right) / self.counts_per_metre
+        return (left_mps + right_mps) / 2.0, (right_mps - left_mps) / self.track_width_m
+
     def wheel_distance(self, counts_delta: int, *, right: bool) -> float:
         """Metres a wheel travelled for a change of its motor position."""
         sign = -1.0 if right and self.right_inverted else 1.0

@@ -1,24 +1,19 @@
 """``gesture-supervisor demo``: the whole daemon on a virtual CAN bus, no hardware needed.
 
-The real control loop, core and CANopen edge run on python-can's ``virtual`` bus with two
-simulated CiA 402 drives (``hil.in_process.simulated_drives``: canopen ``LocalNode`` devices from
-their EDS) in the same process. Before the loop starts the supervisor configures them by SDO
-exactly as real drives (identity, PDO mapping, heartbeats, dead-man, ramps; every write read
-back) and prints what each drive got. Then the loop runs the built-in
-scenario ``config/scenarios/demo.yaml`` (reset, point, hold, drive, open palm e-stop, reset,
-fist → home). It prints each transition, the frames on the bus decoded by the DBC and the
-CANopen object names (a periodic frame is printed when its content changes, at most every
-half second while only its values move; counts at the end) and the robot pose from the
-drives' odometry. It ends by itself with exit 0.
+The real control loop, core and CANopen edge run on python-can's ``virtual`` bus with the two
+simulated CiA 402 drives of :func:`hil.in_process.simulated_drives` (canopen ``LocalNode``
+devices from their EDS, the same drives as ``run --simulated-drives``). Before the loop starts the
+supervisor configures them by SDO exactly as real drives (every write read back) and says so,
+one line per drive. Then the built-in scenario ``config/scenarios/demo.yaml`` runs
+(every gesture once: point, hold, drive, open palm e-stop, thumbs-up reset, peace, fist -> home).
+It tells the story (:mod:`supervisor.cli.demo_story`): the gesture seen, a line per transition,
+commands in m/s and rad/s beside the wheel counts sent, the drives' power state and the pose from
+their odometry. ``--frames`` adds every frame on the bus decoded by the DBC and the CANopen object
+names. It ends by itself with exit 0.
 
 By default time is simulated: one clock (``FakeClock``) jumps from tick to tick and the
 drives are stepped by the same clock after every tick, so the run is faster than real time
 and frame for frame what it would be in real time. ``--real-time`` runs on the wall clock.
-
-``--ros2`` also publishes on ROS 2 topics (``ros2:`` in the config, the ``[ros2]`` extra; see
-:mod:`supervisor.runtime.ros2_bridge`): in real time, after waiting up to 5 s for a subscriber,
-printing each gesture_commands message and each remote e-stop latch, and publishing on after the
-scenario until Ctrl-C, so that a person can look with ``ros2 topic echo`` or the Fast DDS probe.
 """
 
 from __future__ import annotations
@@ -28,31 +23,36 @@ import logging
 import os
 import sys
 import time
-from collections import Counter, deque
+from collections import deque
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from supervisor.cli._help import add_command
 from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError, SourceError
 
 if TYPE_CHECKING:
     from collections.abc import Callable
 
-    import can
-
-    from supervisor.actuation.frame_names import FrameDescriber
     from supervisor.config.schema import SupervisorConfig
     from supervisor.runtime.control_loop import Clock, ControlLoop, TickRecord
     from supervisor.runtime.ros2_bridge import Ros2Bridge
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parents[2] / "config" / "scenarios" / "demo.yaml"
-VALUE_PRINT_GAP_S = 0.5
-POSE_PRINT_GAP_S = 1.0
 ROS2_WAIT_S = 5.0
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("demo", help="the daemon on a virtual CAN bus with two simulated drives")
+    parser = add_command(
+        sub, "demo", "the daemon on a virtual CAN bus with two simulated drives, told as a story",
+        examples=[
+            "gesture-supervisor demo                      # the built-in scenario, in simulated time",
+            "gesture-supervisor demo --frames             # plus the CAN frames, decoded",
+            "gesture-supervisor demo --scenario config/scenarios/person_walks_in.yaml --real-time",
+        ],
+        exit_codes={0: "the scenario ran to its end", 1: "error inside the loop",
+                    2: "bad config or scenario"},
+    )  # fmt: skip
     parser.add_argument(
         "--config", metavar="FILE", default=None, help="configuration (default: config/default.yaml)"
     )
@@ -61,6 +61,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     )
     parser.add_argument(
         "--real-time", action="store_true", help="run on the wall clock instead of simulated time"
+    )
+    parser.add_argument(
+        "--frames", action="store_true", help="also print the CAN frames, decoded (when they change)"
     )
     parser.add_argument(
         "--all-frames", action="store_true", help="print every frame (floods: 200+ per second)"
@@ -72,71 +75,6 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "runs on after the scenario until Ctrl-C",
     )  # fmt: skip
     parser.set_defaults(func=run)
-
-
-class DemoPrinter:
-    """Bus tap and loop observer that prints what happens (see the module docstring)."""
-
-    def __init__(self, describer: FrameDescriber, clock: Clock, *, all_frames: bool = False) -> None:
-        self._describer = describer
-        self._clock = clock
-        self._all = all_frames
-        self._t0: float | None = None
-        self._last: dict[str, tuple[str, str, float]] = {}  # kind -> (content, major, printed at)
-        self.counts: Counter[str] = Counter()
-        self._last_pose_t = float("-inf")
-        self._last_command: tuple[tuple[object, object], float] = ((None, None), float("-inf"))
-
-    def _t(self, now: float | None = None) -> float:
-        now = self._clock.now() if now is None else now
-        if self._t0 is None:
-            self._t0 = now
-        return now - self._t0
-
-    def on_message_received(self, msg: can.Message) -> None:
-        t = self._t()
-        d = self._describer.describe(msg.arbitration_id, bytes(msg.data))
-        direction = "RX" if msg.is_rx else "TX"
-        key = f"{direction} {d.kind}"
-        self.counts[key] += 1
-        major = d.content.split(",")[0]
-        last = self._last.get(key)
-        changed = last is None or last[0] != d.content
-        due = last is None or last[1] != major or t - last[2] >= VALUE_PRINT_GAP_S
-        quiet = d.kind.startswith("SDO")  # the boot configuration: summarised per drive instead
-        if self._all or (changed and due and not quiet):
-            self._last[key] = (d.content, major, t)
-            print(f"{t:7.3f}  {direction} 0x{msg.arbitration_id:03X} {d.text}")
-
-    def on_tick(self, record: TickRecord) -> None:
-        t = self._t(record.now)
-        result = record.result
-        moving = False
-        for event in result.events:
-            data = {k: v for k, v in event.as_dict().items() if k not in ("t", "kind")}
-            if event.kind == "transition":
-                moving = True
-                print(f"{t:7.3f}  == transition {data.get('from')} -> {data.get('to')} ({data.get('cause')})")
-            elif event.kind == "command":
-                # homing changes its twist every tick: print a new action at once, values at most 2/s
-                action = (data.get("action"), data.get("direction"))
-                if action != self._last_command[0] or t - self._last_command[1] >= VALUE_PRINT_GAP_S:
-                    self._last_command = (action, t)
-                    print(f"{t:7.3f}  == command {' '.join(f'{k}={v}' for k, v in data.items())}")
-            elif event.kind in ("reset", "fault", "fault_cleared", "latch_cleared"):
-                print(f"{t:7.3f}  == {event.kind} {' '.join(f'{k}={v}' for k, v in data.items())}")
-        in_motion = result.command.is_motion
-        if moving or (in_motion and t - self._last_pose_t >= POSE_PRINT_GAP_S):
-            self.print_pose(record)
-
-    def print_pose(self, record: TickRecord) -> None:
-        t = self._t(record.now)
-        self._last_pose_t = t
-        pose = record.feedback.odometry
-        if pose is None:
-            print(f"{t:7.3f}  pose: no odometry yet")
-        else:
-            print(f"{t:7.3f}  pose x={pose.x:+.3f} m y={pose.y:+.3f} m theta={pose.theta:+.3f} rad")
 
 
 class Ros2Printer:
@@ -200,7 +138,9 @@ def run(args: argparse.Namespace) -> int:
     from hil.in_process import simulated_drives  # noqa: PLC0415
     from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
     from supervisor.actuation.frame_names import FrameDescriber  # noqa: PLC0415
+    from supervisor.actuation.kinematics import BaseGeometry  # noqa: PLC0415
     from supervisor.actuation.supervisor_frames import load_codec  # noqa: PLC0415
+    from supervisor.cli.demo_story import FramePrinter, StoryPrinter, Timeline, format_pose  # noqa: PLC0415
     from supervisor.cli.run import with_can_overrides  # noqa: PLC0415
     from supervisor.runtime.control_loop import ControlLoop, FakeClock, MonotonicClock  # noqa: PLC0415
     from supervisor.runtime.sources import ScenarioSource  # noqa: PLC0415
@@ -232,10 +172,14 @@ def run(args: argparse.Namespace) -> int:
         cfg = cfg.model_copy(update={"ros2": cfg.ros2.model_copy(update={"enabled": True})})
     codec = load_codec(cfg.can)
     clock: Clock = MonotonicClock() if args.real_time or args.ros2 else FakeClock()
-    nodes = {cfg.can.left_node_id: "left", cfg.can.right_node_id: "right"}
-    nodes[cfg.can.supervisor_node_id] = "supervisor"
-    describer = FrameDescriber(codec, nodes)
-    printer = DemoPrinter(describer, clock, all_frames=args.all_frames)
+    names = {cfg.can.left_node_id: "left", cfg.can.right_node_id: "right"}
+    names[cfg.can.supervisor_node_id] = "supervisor"
+    describer = FrameDescriber(codec, names)
+    timeline = Timeline(clock)
+    show_frames = args.frames or args.all_frames
+    frames = FramePrinter(describer, timeline, all_frames=args.all_frames, show=show_frames)
+    nodes = (cfg.can.left_node_id, cfg.can.right_node_id)
+    story = StoryPrinter(cfg.gestures, BaseGeometry.from_config(cfg.can), nodes, timeline)
     print(
         f"gesture-supervisor demo: {args.scenario.name} ({scenario.duration:.1f} s) "
         f"at {cfg.control.rate_hz:.0f} Hz "
@@ -243,16 +187,17 @@ def run(args: argparse.Namespace) -> int:
         f"{'real time' if args.real_time or args.ros2 else 'simulated time'}"
     )
     sims = simulated_drives(cfg.can)
-    drives = DriveBus(cfg.can, can.Bus(interface="virtual", channel=channel), codec, taps=[printer])
+    drives = DriveBus(cfg.can, can.Bus(interface="virtual", channel=channel), codec, taps=[frames, story])
     report = drives.configure_drives((cfg.control.max_linear_mps, cfg.control.max_angular_radps))
     for done in report.configured:
         print(f"  boot: {done.describe()}; configured by SDO in {done.boot_s * 1000:.0f} ms, "
               f"{len(done.values)} objects written and read back")  # fmt: skip
-        picked = ("0x6060", "0x1016", "0x6083", "0x6084", "0x6085", "0x607F")
-        print("        " + ", ".join(f"{k}={v}" for k, v in done.values.items() if k.startswith(picked)))
+        if show_frames:
+            picked = ("0x6060", "0x1016", "0x6083", "0x6084", "0x6085", "0x607F")
+            print("        " + ", ".join(f"{k}={v}" for k, v in done.values.items() if k.startswith(picked)))
     for refused in report.refused:
         print(f"  boot: drive_config: {refused}")
-    loop = ControlLoop(cfg, source, drives, clock=clock, observers=[sims, printer],
+    loop = ControlLoop(cfg, source, drives, clock=sims.clock(clock), observers=[story],
                        stop_when_source_finished=not args.ros2)  # fmt: skip
     bridge = _start_ros2(cfg, loop) if args.ros2 else None
     if args.ros2 and bridge is None:
@@ -268,9 +213,15 @@ def run(args: argparse.Namespace) -> int:
         loop.close()
         sims.close()
     wall = time.monotonic() - wall_start
+    story.shutdown()
     record = loop.last_record
     if record is not None:
-        printer.print_pose(record)
-        print(f"final state {record.result.state.value}; {loop.ticks} ticks in {wall:.2f} s wall time")
-    print("frames:", ", ".join(f"{k} x{n}" for k, n in sorted(printer.counts.items())))
+        pose = format_pose(record.feedback.odometry)
+        state = record.result.state.value
+        print(f"final state {state}, {pose}; {loop.ticks} ticks in {wall:.2f} s wall time")
+    total = sum(frames.counts.values())
+    if show_frames:
+        print("frames:", ", ".join(f"{k} x{n}" for k, n in sorted(frames.counts.items())))
+    else:
+        print(f"frames: {total} on the bus (--frames shows them decoded)")
     return code

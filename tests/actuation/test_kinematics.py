@@ -28,6 +28,14 @@ def test_straight_and_spin() -> None:
     assert left == -right == -round(0.2 * GEOMETRY.counts_per_metre)  # track 0.4 m: +-0.2 m/s
 
 
+@pytest.mark.parametrize("inverted", [False, True])
+@pytest.mark.parametrize(("linear", "angular"), [(0.3, 0.0), (0.2, 0.4), (0.0, -0.8), (-0.1, 0.25)])
+def test_body_twist_inverts_wheel_velocities(inverted: bool, linear: float, angular: float) -> None:
+    g = BaseGeometry.from_config(CanConfig(right_inverted=inverted))
+    back = g.body_twist(*g.wheel_velocities(linear, angular))
+    assert back == pytest.approx((linear, angular), abs=1e-4)  # counts are rounded to integers
+
+
 def test_inverted_right_motor() -> None:
     g = BaseGeometry.from_config(CanConfig(right_inverted=True))
     left, right = g.wheel_velocities(0.5, 0.0)

@@ -28,27 +28,64 @@ def _env() -> dict[str, str]:
     return {**os.environ, "PYTHONUNBUFFERED": "1"}
 
 
-def test_demo_runs_the_builtin_scenario_and_exits_0() -> None:
+def _demo(*args: str) -> str:
     proc = subprocess.run(
-        [*CLI, "demo"], check=False, cwd=REPO, capture_output=True, text=True, timeout=120, env=_env()
+        [*CLI, "demo", *args], check=False, cwd=REPO, capture_output=True, text=True, timeout=120, env=_env()
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
-    out = proc.stdout
+    return proc.stdout
+
+
+def _times(out: str) -> list[float]:
+    stamps = (line[:8].strip() for line in out.splitlines())
+    return [float(stamp) for stamp in stamps if stamp.replace(".", "").isdigit()]
+
+
+def test_demo_tells_the_story_of_every_gesture_in_under_60_lines() -> None:
+    out = _demo()
+    lines = out.splitlines()
+    assert len(lines) < 60, out
+    ordered = [
+        "boots latched: estop (startup",  # the start cause first, the drives' absence as extra causes
+        "estop -> idle: reset by operator request",
+        "sees pointing N (0.95): navigate after 1.0 s",
+        "confirming -> executing: pointing N held 1.0 s -> navigate",
+        "command navigate N: +0.30 m/s +0.00 rad/s",
+        "wheels: left +24446 right +24446 counts/s = +0.30 m/s +0.00 rad/s",  # raw counts beside SI units
+        "sees pointing NW (0.93)",
+        "sees open_palm (0.90): estop at once",
+        "executing -> estop: open_palm -> estop",
+        "sees thumbs_up (0.90): reset after 2.0 s",
+        "estop -> idle: reset by thumbs_up held 2.0 s",
+        "sees peace (0.90): mapped to nothing, ignored",
+        "sees fist (0.90): home after 1.0 s",
+        "confirming -> home: fist held 1.0 s -> home",
+        "home -> idle: home reached",
+        "scenario over: the daemon stopped as on SIGTERM, with quick stop and EStop (cause shutdown)",
+        "final state idle",
+    ]
+    positions = [out.find(text) for text in ordered]
+    assert -1 not in positions, [t for t, p in zip(ordered, positions, strict=True) if p < 0]
+    assert positions == sorted(positions)
+    assert "RPDO1" not in out and "0x60FF" not in out  # the frame dump is behind --frames
+    times = _times(out)
+    assert times == sorted(times) and times[-1] >= 21.0  # never backwards, also at shutdown
+
+
+def test_demo_frames_shows_the_decoded_bus_in_time_order() -> None:
+    out = _demo("--frames")
     for expected in (
-        "transition estop -> idle (reset)",
-        "transition confirming -> executing (hold_elapsed)",
-        "transition executing -> estop (estop_gesture)",
-        "transition confirming -> home (hold_elapsed)",
-        "transition home -> idle (home_reached)",
         "EStop cause=estop_gesture",
         "Controlword=0x000F ENABLE_OPERATION",
         "Controlword=0x0002 QUICK_STOP",
-        "0x60FF Target velocity=",
-        "pose x=",
-        "final state idle",
+        "0x60FF Target velocity=24446",
+        "EStop cause=shutdown",
+        "sees open_palm",
     ):
         assert expected in out, expected
     assert len(out.splitlines()) < 400  # periodic frames are summarised, not flooded
+    times = _times(out)
+    assert times == sorted(times)
 
 
 def test_run_exits_2_with_file_and_line_for_a_bad_scenario(tmp_path: Path) -> None:

@@ -109,8 +109,10 @@ def test_scenario_source_gives_the_scenario_inputs_shifted_to_the_loop_clock() -
     assert resets == expected_edges and len(resets) == len(scenario.resets)  # one pulse per reset
 
 
-def test_scenario_reset_is_not_missed_by_a_late_tick() -> None:
-    scenario = load_scenario(DEMO)
+def test_scenario_reset_is_not_missed_by_a_late_tick(tmp_path: Path) -> None:
+    path = tmp_path / "resets.yaml"
+    path.write_text("rate_hz: 30\nduration: 8\nsteps:\n- {t: 0.0, reset: true}\n- {t: 5.0, reset: true}\n")
+    scenario = load_scenario(path)
     src = ScenarioSource(scenario)
     src.poll(0.0)
     late = [src.poll(t).reset_requested for t in (4.0, 5.3, 5.4)]  # the frame at 5.0 never polled

@@ -38,6 +38,8 @@ def test_demo_drives_estops_resets_and_homes() -> None:
         ("confirming", "home", "hold_elapsed"),
         ("home", "idle", "home_reached"),
     ]
+    # the first reset is the operator's (boot), the second the thumbs-up gesture held 2 s
+    assert [r["source"] for r in records if r["kind"] == "reset"] == ["request", "gesture"]
 
 
 def test_demo_home_really_returns_to_the_start() -> None:
