@@ -3,11 +3,13 @@
 Every recognised gesture has a binding (action, hold time, minimum confidence). ``unknown`` is
 never mapped. ``pointing`` also maps each of the eight image directions to a body-frame twist or
 to ``disabled``; every direction must be listed so that no direction moves the robot by accident.
+A binding that gives only some keys keeps that gesture's own defaults for the others
+(``open_palm: {min_confidence: 0.5}`` still e-stops at once).
 """
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Discriminator, Field, Tag, model_validator
 
@@ -138,6 +140,22 @@ class GesturesConfig(StrictModel):
         default_factory=lambda: PlainBinding(action=GestureAction.NONE, hold_s=1.0, min_confidence=0.7),
         description="Peace sign: recognised, does nothing by default.",
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _partial_bindings_keep_their_gesture_defaults(cls, data: Any) -> Any:
+        # without this, `fist: {hold_s: 1.5}` would take GestureBinding's generic action `none`
+        # and silently unmap the gesture (worse: an open palm that no longer stops)
+        if not isinstance(data, dict):
+            return data
+        merged = dict(data)
+        for name, field in cls.model_fields.items():
+            given = data.get(name)
+            if isinstance(given, dict) and field.default_factory is not None:
+                own: GestureBinding = field.default_factory()  # type: ignore[call-arg]
+                defaults = {k: getattr(own, k) for k in ("action", "hold_s", "min_confidence")}
+                merged[name] = {**defaults, **given}
+        return merged
 
     def binding(self, gesture: Gesture) -> GestureBinding | None:
         """The binding of ``gesture``; None for ``unknown``, which is never mapped."""
