@@ -1,8 +1,12 @@
-"""``gesture-supervisor check-config FILE``: validate a configuration file.
+"""``gesture-supervisor check-config FILE [--show]``: validate a configuration file.
 
 Prints one summary line and exits 0, or prints every error (``FILE:LINE: path: message``) on
 stderr and exits 2. Never a traceback for a bad file. ``--bench JSON`` (a ``bench --json``
-report) adds a warning, still exit 0, for each latency term tighter than measured.
+report) adds a warning, still exit 0, for each latency term tighter than measured. ``--show``
+prints the map in force instead: every gesture's action, hold time and minimum confidence,
+every pointing direction's twist or ``disabled``, and the zone distances with the terms they
+are computed from; each value with where it comes from (``FILE:LINE``, or ``default`` when
+the file does not set it).
 """
 
 from __future__ import annotations
@@ -11,22 +15,32 @@ import argparse
 import sys
 from pathlib import Path
 
+from supervisor.cli._help import add_command
 from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
-from supervisor.config.yaml_lines import Loc, display_path, format_loc, load_yaml_with_lines
+from supervisor.config.yaml_lines import Loc, Origins, display_path, format_loc, load_yaml_with_lines
 from supervisor.errors import ConfigError, SourceError
-from supervisor.vocabulary import Gesture, GestureAction
+from supervisor.vocabulary import Direction, Gesture, GestureAction
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "check-config", help="validate a configuration file (exit 0 valid, 2 invalid)"
-    )
+    parser = add_command(
+        sub, "check-config", "validate a configuration file (exit 0 valid, 2 invalid)",
+        examples=[
+            "gesture-supervisor check-config /etc/gesture-supervisor/config.yaml",
+            "gesture-supervisor check-config my.yaml --show     # the gesture map and zones in force",
+        ],
+        exit_codes={0: "valid", 2: "invalid: every error as FILE:LINE: path: message on stderr"},
+    )  # fmt: skip
     parser.add_argument("file", metavar="FILE", help="the YAML configuration to check")
     parser.add_argument(
         "--bench", metavar="JSON", type=Path, default=None,
         help="a `bench --json` report: warn when the latency budget is tighter than it measured",
     )
+    parser.add_argument(
+        "--show", action="store_true",
+        help="print the gesture map, pointing twists and zones in force, each with where it comes from",
+    )  # fmt: skip
     parser.set_defaults(func=run)
 
 
@@ -76,6 +90,65 @@ def drive_lines(cfg: SupervisorConfig) -> tuple[list[str], list[tuple[Loc, str]]
         where: Loc = ("can", f"{side}_drive")
         errors += [(where, f"node {node_id}: {e}") for e in static_errors(can, setup, node_id, od)]
     return lines, errors
+def show(cfg: SupervisorConfig, origins: Origins) -> list[str]:
+    """The map in force, one fact per line, each value followed by its origin."""
+    from supervisor.core.zones import separation_distances  # noqa: PLC0415
+
+    def origin(*loc: str) -> str:
+        hit = origins.get(loc)
+        return f"{hit[0]}:{hit[1]}" if hit else "default"
+
+    def block_origin(loc: tuple[str, ...], keys: tuple[str, ...]) -> str:
+        """``FILE:LINE`` of the block, naming the keys it leaves to their default."""
+        defaulted = [key for key in keys if (*loc, key) not in origins]
+        if len(defaulted) == len(keys):
+            return "default"
+        return origin(*loc) + (f"; default {', '.join(defaulted)}" if defaulted else "")
+
+    lines = ["gestures (gestures.*): action, hold, minimum confidence"]
+    for gesture in Gesture:
+        binding = cfg.gestures.binding(gesture)
+        if binding is None:
+            continue
+        g = gesture.value
+        hold = "at once" if binding.hold_s == 0 else f"hold {binding.hold_s:g} s"
+        where = block_origin(("gestures", g), ("action", "hold_s", "min_confidence"))
+        conf = f"confidence >= {binding.min_confidence:<4g}"
+        lines.append(f"  {g:<10} {binding.action.value:<9} {hold:<10} {conf} [{where}]")
+    lines.append("pointing directions (gestures.pointing.directions.*): body twist")
+    for direction in Direction:
+        twist = cfg.gestures.pointing.directions.get(direction, "disabled")
+        text = "disabled" if isinstance(twist, str) else f"{twist.linear:+.2f} m/s {twist.angular:+.2f} rad/s"
+        where = origin("gestures", "pointing", "directions", direction.value)
+        lines.append(f"  {direction.value:<2} {text} [{where}]")
+    zones = separation_distances(cfg.proximity)
+    prox = cfg.proximity
+    lines.append(f"zones (proximity.*): mode {prox.mode.value} [{origin('proximity', 'mode')}]")
+    if zones.terms is None:
+        protective = origin("proximity", "protective_distance_m")
+        warning = origin("proximity", "warning_distance_m")
+        lines.append(f"  protective {zones.protective_m:.2f} m [{protective}]")
+        lines.append(f"  warning    {zones.warning_m:.2f} m [{warning}]")
+    else:
+        t, sep = zones.terms, prox.separation
+        lines.append(f"  protective {zones.protective_m:.2f} m = Sh + Sr + Ss + C + Zd + Zr (ISO/TS 15066)")
+        lines.append(
+            f"    Sh {t.human_m:.2f} = human speed x (Tr + Ts); Sr {t.robot_reaction_m:.2f} = robot speed"
+            f" x Tr; Ss {t.robot_stopping_m:.2f} = speed^2 / (2 decel)"
+        )
+        lines.append(f"    Tr {t.reaction_time_s:.3f} s = pipeline latency + control period + bus latency; "
+                     f"Ts {t.stopping_time_s:.3f} s = speed / decel")  # fmt: skip
+        for name in type(sep).model_fields:
+            where = origin("proximity", "separation", name)
+            lines.append(f"    separation.{name} = {getattr(sep, name):g} [{where}]")
+        margin = origin("proximity", "warning_margin_m")
+        lines.append(f"  warning    {zones.warning_m:.2f} m = protective + warning_margin_m "
+                     f"{prox.warning_margin_m:g} [{margin}]")  # fmt: skip
+    lines.append(
+        f"  speed scale {zones.min_speed_scale:g} at the protective distance, 1.0 from the warning one "
+        f"[{origin('proximity', 'min_speed_scale')}]"
+    )
+    return lines
 
 
 def run(args: argparse.Namespace) -> int:
@@ -94,6 +167,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"{display_path(args.file)}:{at}: {format_loc(loc)}: {message}", file=sys.stderr)
         print(f"{display_path(args.file)}: {len(refusals)} error(s)", file=sys.stderr)
         return 2
+    if args.show:
+        print(f"{display_path(args.file)}: OK; in force:")
+        print("\n".join(show(cfg, load_yaml_with_lines(args.file).origins())))
+        print("drives (can.*):")
+        for line in drives:
+            print(f"  {line}")
+        return 0
     print(f"{display_path(args.file)}: OK: {summary(cfg)}")
     for line in drives:
         print(f"  {line}")
