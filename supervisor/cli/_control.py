@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from supervisor.cli._help import add_command
 from supervisor.config.daemon import DaemonConfig
 from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError, ControlSocketError
@@ -61,9 +62,18 @@ def add_socket_command(
     name: str,
     help_text: str,
     func: Callable[[argparse.Namespace], int],
+    exit_codes: dict[int, str],
 ) -> None:
     """Register a command that talks to the daemon over its control socket."""
-    parser = sub.add_parser(name, help=help_text)
+    parser = add_command(
+        sub, name, help_text,
+        examples=[
+            f"gesture-supervisor {name}                                  # the default config's socket",
+            f"gesture-supervisor {name} --config /etc/gesture-supervisor/config.yaml",
+            f"gesture-supervisor {name} --socket /run/gesture-supervisor/control.sock --json",
+        ],
+        exit_codes=exit_codes,
+    )  # fmt: skip
     add_socket_arguments(parser)
     parser.set_defaults(func=func)
 

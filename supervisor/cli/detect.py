@@ -26,6 +26,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from supervisor.cli._help import add_command
 from supervisor.cli._perception import add_config_argument, load_cli_config
 from supervisor.errors import ModelError, ModelLoadError, SourceError
 
@@ -36,7 +37,17 @@ if TYPE_CHECKING:
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("detect", help="hands, gestures and people in images or video files")
+    parser = add_command(
+        sub, "detect", "hands, gestures and people in images or video files",
+        examples=[
+            "gesture-supervisor detect photo.jpg",
+            "gesture-supervisor detect photos/ --json > found.jsonl",
+            "gesture-supervisor detect clip.mp4 --smoothed --no-pose",
+            "gesture-supervisor detect camera:0 --max-frames 10   # is the camera seen, and how far am I?",
+        ],
+        exit_codes={0: "every input processed", 1: "MediaPipe failed while running",
+                    2: "an unreadable input, or missing or wrong models (says how to get them)"},
+    )  # fmt: skip
     parser.add_argument("paths", nargs="+", metavar="PATH", help="image, video file or folder of images")
     parser.add_argument("--json", action="store_true", help="one JSON object per image / frame")
     parser.add_argument("--no-pose", action="store_true", help="skip the pose model (no persons)")

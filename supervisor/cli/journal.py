@@ -17,7 +17,15 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from supervisor.cli._control import add_config_arguments, daemon_config
-from supervisor.runtime.journal import JOURNAL_FILE, journal_files, matches, parse_lines, parse_ts
+from supervisor.cli._help import add_command
+from supervisor.runtime.journal import (
+    JOURNAL_FILE,
+    RECORD_KINDS,
+    journal_files,
+    matches,
+    parse_lines,
+    parse_ts,
+)
 from supervisor.runtime.paths import journal_dir
 
 _AGE = re.compile(r"^(\d+(?:\.\d+)?)([smhd])$")
@@ -26,11 +34,25 @@ _META = ("ts", "seq", "t", "kind")
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("journal", help="print and filter the daemon's event journal")
+    width = max(map(len, RECORD_KINDS))
+    parser = add_command(
+        sub, "journal", "print and filter the daemon's event journal (reads the files, no daemon needed)",
+        examples=[
+            "gesture-supervisor journal --since 10m --kind transition --kind fault",
+            "gesture-supervisor journal --config /etc/gesture-supervisor/config.yaml --follow",
+            "gesture-supervisor journal --dir /var/lib/gesture-supervisor/journal --json | head",
+        ],
+        exit_codes={0: "printed (also when nothing matched)", 1: "no journal directory, or unreadable",
+                    2: "bad --since, unknown --kind, or bad config"},
+        notes="record kinds (--kind):\n" + "\n".join(f"  {k:<{width}}  {v}" for k, v in RECORD_KINDS.items()),
+    )  # fmt: skip
     add_config_arguments(parser)
     parser.add_argument("--dir", type=Path, default=None, help="journal directory (overrides --config)")
     parser.add_argument("--since", default=None, help="ISO time or age like 10m, 2h, 1d")
-    parser.add_argument("--kind", action="append", default=None, help="only this kind (repeatable)")
+    parser.add_argument(
+        "--kind", action="append", default=None, choices=list(RECORD_KINDS), metavar="KIND",
+        help="only this kind (repeatable; the kinds are listed below)",
+    )  # fmt: skip
     parser.add_argument("--follow", "-f", action="store_true", help="keep printing new records")
     parser.add_argument("--json", action="store_true", help="print records as JSON lines")
     parser.set_defaults(func=run)
@@ -149,6 +171,8 @@ def run(args: argparse.Namespace) -> int:
                         emit(entry)
         for entry in read_current(directory, args.follow):
             emit(entry)
+    except BrokenPipeError:
+        raise  # the reader went away (`journal | head`): main() ends quietly
     except OSError as exc:
         print(f"journal: cannot read {directory}: {exc.strerror or exc}", file=sys.stderr)
         return 1

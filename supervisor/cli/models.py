@@ -14,6 +14,7 @@ import argparse
 import json
 import sys
 
+from supervisor.cli._help import add_command
 from supervisor.cli._perception import add_config_argument, load_cli_config
 from supervisor.errors import ModelError
 
@@ -21,12 +22,33 @@ _GOOGLE = "https://storage.googleapis.com/"
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("models", help="list, verify or download the MediaPipe model files")
+    examples = {
+        "list": ["gesture-supervisor models list", "gesture-supervisor models list --config my.yaml --json"],
+        "verify": ["gesture-supervisor models verify",
+                   "GESTURE_SUPERVISOR_HAND_MODEL=~/hand_landmarker.task gesture-supervisor models verify"],
+        "fetch": ["gesture-supervisor models fetch",
+                  "gesture-supervisor models fetch --model pose_full --mirror https://mirror.example/"],
+    }  # fmt: skip
+    codes = {
+        "list": {0: "listed", 2: "bad config"},
+        "verify": {0: "both models usable", 1: "a model is missing or its SHA-256 does not match",
+                   2: "bad config"},
+        "fetch": {0: "downloaded and verified", 1: "a download failed (nothing installed)",
+                  2: "unknown model name or bad config"},
+    }  # fmt: skip
+    parser = add_command(
+        sub, "models", "list, verify or download the MediaPipe model files",
+        examples=[line for lines in examples.values() for line in lines[:1]],
+        exit_codes={0: "ok", 1: "verify: a model is unusable; fetch: a download failed", 2: "bad input"},
+    )  # fmt: skip
     actions = parser.add_subparsers(dest="models_action", metavar="ACTION", required=True)
 
-    p_list = actions.add_parser("list", help="show the registry and the cache")
-    p_verify = actions.add_parser("verify", help="check the models the daemon would load")
-    p_fetch = actions.add_parser("fetch", help="download the official models into the cache")
+    def action(name: str, help_text: str) -> argparse.ArgumentParser:
+        return add_command(actions, name, help_text, examples=examples[name], exit_codes=codes[name])
+
+    p_list = action("list", "show the models in force (environment, config or cache) and the registry")
+    p_verify = action("verify", "check the models the daemon would load")
+    p_fetch = action("fetch", "download the official models into the cache")
     for p in (p_list, p_verify, p_fetch):
         add_config_argument(p)
         p.add_argument("--cache-dir", metavar="DIR", default=None, help="model cache directory")
@@ -58,6 +80,19 @@ def run(args: argparse.Namespace) -> int:
     directory = reg.cache_dir(models_cfg)
 
     if args.models_action == "list":
+        for kind in reg.ModelKind:  # first what the daemon would load, so an override is not "not cached"
+            in_force = reg.registry_spec(kind, models_cfg)
+            local = reg.local_model(kind, models_cfg)
+            path = local[0] if local else directory / in_force.filename
+            origin = local[2] if local else f"cache, {in_force.name}"
+            if not path.is_file():
+                origin += ", missing" if local else ": not cached, run `gesture-supervisor models fetch`"
+            _emit(
+                args,
+                {"in_force": kind.value, "path": str(path), "origin": local[1].value if local else "cache",
+                 "exists": path.is_file()},
+                f"{kind.value} model in force: {path} ({origin})",
+            )  # fmt: skip
         for spec in reg.REGISTRY.values():
             path = directory / spec.filename
             expected = reg.expected_cache_hash(spec, path)
@@ -68,8 +103,8 @@ def run(args: argparse.Namespace) -> int:
                  "path": str(path), "cached": path.is_file()},
                 f"{spec.name:10} {state:10} {path}\n"
                 f"{'':10} {spec.url}\n"
-                f"{'':10} sha256 {expected or 'not recorded: verified on first download'}",
-            )
+                f"{'':10} sha256 {expected or 'none pinned: recorded on the first download, checked after'}",
+            )  # fmt: skip
         return 0
 
     if args.models_action == "verify":

@@ -14,7 +14,12 @@ from supervisor.cli._control import add_socket_command, ask
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    add_socket_command(sub, "reload", "make the running daemon re-read and validate its config", run)
+    add_socket_command(
+        sub, "reload", "make the running daemon re-read and validate its config", run,
+        {0: "applied, pending (at the next idle or e-stop) or unchanged",
+         1: "refused (its errors listed; the old config stays in force), or no daemon on the socket",
+         2: "bad arguments"},
+    )  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:

@@ -23,6 +23,7 @@ from collections.abc import Iterator
 from contextlib import ExitStack
 from typing import IO, TYPE_CHECKING
 
+from supervisor.cli._help import add_command
 from supervisor.cli._perception import add_config_argument, load_cli_config
 from supervisor.errors import ModelError, ModelLoadError, SourceError
 
@@ -35,7 +36,13 @@ if TYPE_CHECKING:
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("replay", help="run a video through perception and the core, offline")
+    parser = add_command(
+        sub, "replay", "run a video through perception and the core, offline",
+        examples=[
+            "gesture-supervisor replay clip.mp4 --events events.jsonl",
+            "gesture-supervisor replay clip.mp4 --annotate annotated.mp4 --reset-at 0 --reset-at 12.5",
+        ],
+    )  # fmt: skip
     parser.add_argument("video", metavar="VIDEO", help="video file")
     parser.add_argument("--events", metavar="FILE", default=None, help="write the JSON lines here")
     parser.add_argument("--annotate", metavar="OUT.mp4", default=None, help="write an annotated video")

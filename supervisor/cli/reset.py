@@ -15,7 +15,11 @@ from supervisor.cli._control import add_socket_command, ask
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    add_socket_command(sub, "reset", "ask the running daemon to clear a latched e-stop", run)
+    add_socket_command(
+        sub, "reset", "ask the running daemon to clear a latched e-stop", run,
+        {0: "accepted: estop -> idle", 1: "refused (the reply says why), or no daemon on the socket",
+         2: "bad config or arguments"},
+    )  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:

@@ -11,12 +11,20 @@ import argparse
 import json
 import sys
 
+from supervisor.cli._help import add_command
 from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("simulate", help="run a scenario file through the decision core")
+    parser = add_command(
+        sub, "simulate", "run a scenario file through the decision core (no bus, no daemon)",
+        examples=[
+            "gesture-supervisor simulate config/scenarios/demo.yaml",
+            "gesture-supervisor simulate my_scenario.yaml --config my.yaml | grep transition",
+        ],
+        exit_codes={0: "the scenario ran", 2: "bad scenario or config (file:line: path: message)"},
+    )  # fmt: skip
     parser.add_argument("scenario", metavar="SCENARIO.yaml", help="the scenario to run")
     parser.add_argument(
         "--config", metavar="FILE", default=None, help="configuration (default: config/default.yaml)"

@@ -11,7 +11,10 @@ from supervisor.cli._control import add_socket_command, ask
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    add_socket_command(sub, "status", "show the running daemon's state (over its control socket)", run)
+    add_socket_command(
+        sub, "status", "show the running daemon's state (over its control socket)", run,
+        {0: "the daemon answered", 1: "no daemon on the socket, or it refused", 2: "bad config or arguments"},
+    )  # fmt: skip
 
 
 def _fmt_persons(persons: list[dict[str, Any]]) -> str:

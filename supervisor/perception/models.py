@@ -176,6 +176,22 @@ def expected_cache_hash(spec: ModelSpec, path: Path) -> str | None:
     return None
 
 
+def local_model(
+    kind: ModelKind, cfg: ModelsConfig, environ: Mapping[str, str] | None = None
+) -> tuple[Path, ModelOrigin, str] | None:
+    """The local file that overrides the cache for ``kind`` (environment first, then config), with
+    its origin and a description (``from GESTURE_SUPERVISOR_HAND_MODEL``); None: the cache is used."""
+    env = os.environ if environ is None else environ
+    env_name = HAND_MODEL_ENV if kind is ModelKind.HAND else POSE_MODEL_ENV
+    configured_path = cfg.hand_model_path if kind is ModelKind.HAND else cfg.pose_model_path
+    if env.get(env_name):
+        return Path(env[env_name]).expanduser(), ModelOrigin.ENV, f"from {env_name}"
+    if configured_path:
+        key = f"perception.models.{kind.value}_model_path"
+        return Path(configured_path).expanduser(), ModelOrigin.CONFIG, key
+    return None
+
+
 def resolve_model(
     kind: ModelKind,
     cfg: ModelsConfig,
@@ -187,17 +203,12 @@ def resolve_model(
     Raises:
         ModelError: no file at the chosen place (with how to get one), or a hash mismatch.
     """
-    env = os.environ if environ is None else environ
-    env_name = HAND_MODEL_ENV if kind is ModelKind.HAND else POSE_MODEL_ENV
-    configured_path = cfg.hand_model_path if kind is ModelKind.HAND else cfg.pose_model_path
     configured_hash = cfg.hand_model_sha256 if kind is ModelKind.HAND else cfg.pose_model_sha256
     what = f"{kind.value} model"
-    if env.get(env_name):
-        path, origin = Path(env[env_name]).expanduser(), ModelOrigin.ENV
-        where = f"{what} (from {env_name})"
-    elif configured_path:
-        path, origin = Path(configured_path).expanduser(), ModelOrigin.CONFIG
-        where = f"{what} (perception.models.{kind.value}_model_path)"
+    local = local_model(kind, cfg, environ)
+    if local is not None:
+        path, origin, described = local
+        where = f"{what} ({described})"
     else:
         spec = registry_spec(kind, cfg)
         path = cache_dir(cfg) / spec.filename

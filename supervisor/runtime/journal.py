@@ -36,6 +36,21 @@ from supervisor.runtime.paths import journal_dir
 log = logging.getLogger(__name__)
 
 JOURNAL_FILE = "journal.jsonl"
+# every kind of record the daemon writes, and what it is (``journal --help`` lists them)
+RECORD_KINDS: dict[str, str] = {
+    "start": "the daemon started (config, source, state and cause, the previous run's last state)",
+    "ready": "bus, models and source open, both drives healthy (READY=1)",
+    "stop": "the daemon stopped (reason, state, exit code)",
+    "transition": "the state machine moved (from, to, cause)",
+    "command": "the motion command changed (action, direction, twist, speed scale)",
+    "fault": "a stop cause became active (cause, severity)",
+    "fault_cleared": "a stop cause went away",
+    "latch_cleared": "a latched cause was cleared",
+    "reset": "the core judged a reset (source, accepted, cleared or reason)",
+    "reset_request": "an operator reset over the socket (user, uid, result)",
+    "reload": "a config reload (outcome, changed keys, errors)",
+    "journal_recovered": "the journal could be written again (records lost meanwhile)",
+}
 _RETRY_S = 2.0  # how often an unwritable journal is tried again
 _STOP = object()
 

@@ -15,6 +15,8 @@ from pathlib import Path
 import pytest
 from harness import Daemon, cli, wait_for
 
+from supervisor.runtime.journal import RECORD_KINDS
+
 pytestmark = pytest.mark.slow
 
 
@@ -64,6 +66,9 @@ def test_simulated_drives_reset_navigate_and_estop_then_an_operator_reset(daemon
 
     daemon.signal(signal.SIGTERM)
     assert daemon.wait() == 0
+    kinds = {r["kind"] for r in daemon.journal()}
+    # every kind written is one `journal --help` lists (and `--kind` accepts)
+    assert {"start", "ready", "reset_request", "reload", "stop"} <= kinds <= set(RECORD_KINDS)
 
 
 def test_simulated_drives_refuse_an_explicit_bus(tmp_path: Path) -> None:
