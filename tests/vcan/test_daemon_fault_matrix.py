@@ -210,7 +210,9 @@ def test_a_corrupt_config_at_reload_is_refused_while_the_daemon_keeps_running(ri
 
     assert status["last_reload"]["outcome"] == "refused"
     assert status["state"] == "executing"  # the old config stays in force, nothing interrupted
-    assert rig.heartbeats(at)[-1].value.state == "executing" and daemon.alive
+    # every heartbeat from the reload to past the verdict (the recording, not the newest frame)
+    beats = rig.heartbeats_through(at, time.time(), "the reload verdict")
+    assert {b.value.state for b in beats} == {"executing"} and daemon.alive
     assert [r["outcome"] for r in _journal(rig, "--kind", "reload")] == ["refused"]
 
 

@@ -159,16 +159,13 @@ def test_sigkill_of_the_daemon_stops_both_drives_by_themselves(rig: Rig) -> None
     drives = rig.start_drives()
     daemon = rig.start_daemon(rig.write_scenario([*RESET, {"t": 3.0, **POINT_N}], LONG))
 
-    def both_moving() -> bool:
-        return all(
-            any(
-                s.value[0] == DriveState.OPERATION_ENABLED and s.value[1].velocity_actual > 0
-                for s in rig.tpdo1s(n)
-            )
-            for n in rig.nodes
+    def moving_now(node: int) -> bool:  # its newest frame, not any frame so far
+        newest = rig.tpdo1s(node)[-1:]
+        return bool(newest) and newest[0].value[0] == DriveState.OPERATION_ENABLED and (
+            newest[0].value[1].velocity_actual > 0
         )
 
-    wait_until(both_moving, 2 * STATE_TIMEOUT_S, "both drives moving")
+    wait_until(lambda: all(moving_now(n) for n in rig.nodes), 2 * STATE_TIMEOUT_S, "both drives moving")
     killed_at = time.time()
     daemon.signal(signal.SIGKILL)
     assert daemon.wait(30) == -signal.SIGKILL
@@ -236,9 +233,9 @@ def test_a_failing_drive_latches_estop_while_moving(
     if fault_name == "drive_fault":
         emcy = rig.recorder.frames([0x080 + failing], since=injected_at)
         assert emcy and bytes(emcy[0].data[:2]) != b"\x00\x00", "no EMCY with an error code"
-    time.sleep(2.0)
+    later = rig.heartbeats_through(beat.t, beat.t + 2.0, "2 s after the e-stop")
+    assert all(b.value.state == "estop" and b.value.latched for b in later), _runs(_states(later))
     assert daemon.alive, daemon.tail()
-    assert rig.heartbeats()[-1].value.state == "estop"
 
 
 def test_link_down_latches_bus_error_and_stays_latched_after_link_up(rig: Rig) -> None:
@@ -246,8 +243,9 @@ def test_link_down_latches_bus_error_and_stays_latched_after_link_up(rig: Rig) -
     rig.start_drives()
     daemon = rig.start_daemon(rig.write_scenario(RESET, LONG))
     idle = rig.wait_heartbeat(lambda h: h.state == "idle", "idle after the scripted reset")
-    time.sleep(2.0)  # past the scenario's second reset pulse, which would clear a latch by itself
-    assert rig.heartbeats(since=idle.t)[-1].value.state == "idle"
+    # past the scenario's second reset pulse, which would clear a latch by itself
+    settled = rig.heartbeats_through(idle.t, idle.t + 2.0, "2 s of idle")
+    assert all(b.value.state == "idle" for b in settled), _runs(_states(settled))
 
     try:
         set_link(rig.target.channel, up=False)
@@ -272,10 +270,8 @@ def test_link_down_latches_bus_error_and_stays_latched_after_link_up(rig: Rig) -
     first = rig.wait_heartbeat(lambda h: True, "heartbeats again after link up", since=up_at)
     assert first.value.state == "estop" and first.value.latched
     # the bus is fine again, drives recover (fault reset while latched): still latched
-    time.sleep(5.0)
+    later = rig.heartbeats_through(up_at, up_at + 5.0, "5 s after link up")
     assert daemon.alive, daemon.tail()
-    later = rig.heartbeats(since=up_at)
-    assert later[-1].t > up_at + 4.0
     assert all(b.value.state == "estop" and b.value.latched for b in later), _states(later)
     # ... until the operator resets, once nothing is faulty any more
     rig.wait_heartbeat(lambda h: not h.faults, "no active faults after link up", since=up_at)
@@ -373,9 +369,7 @@ def test_can_fuzz_causes_no_motion_no_crash_no_reset(rig: Rig) -> None:
 
 def _still_latched(rig: Rig, seconds: float, what: str) -> None:
     since = time.time()
-    time.sleep(seconds)
-    beats = rig.heartbeats(since=since)
-    assert beats, f"no heartbeats while checking {what}"
+    beats = rig.heartbeats_through(since, since + seconds, what)
     assert all(b.value.state == "estop" and b.value.latched for b in beats), f"{what}: {_states(beats)}"
 
 

@@ -440,6 +440,16 @@ class Rig:
         assert isinstance(found, Stamped)
         return found
 
+    def heartbeats_through(self, since: float, until: float, what: str) -> list[Stamped[HeartbeatFields]]:
+        """Every heartbeat from ``since`` on, once the recording reaches ``until`` (wall time).
+
+        Instead of sleeping and sampling the newest frame: a loaded VM delays the frames, the
+        recording still has every one of them, in order.
+        """
+        timeout = STATE_TIMEOUT_S + max(0.0, until - time.time())
+        wait_until(lambda: self.heartbeats(until), timeout, f"heartbeats through {what}")
+        return self.heartbeats(since)
+
     # --- operator panel -------------------------------------------------------------------
     def send_reset(self, pressed: bool, *, counter: int | None = None, frame_id: int | None = None,
                    corrupt_crc: bool = False) -> int:  # fmt: skip
