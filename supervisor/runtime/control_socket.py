@@ -80,6 +80,22 @@ def resolve_group(name: str | None) -> int | None:
         raise ControlSocketError(f"daemon.socket.group: no such group '{name}'") from None
 
 
+def make_socket_dir(directory: Path, group_gid: int | None) -> None:
+    """Create the socket's directory if missing: ``0750`` with the socket's group when one is
+    configured (its members must traverse it to connect), else ``0700``. A directory that
+    exists (systemd's ``RuntimeDirectory=``, ``$XDG_RUNTIME_DIR``) is left as it is.
+
+    Raises:
+        OSError: it cannot be created, chmod-ed or chown-ed.
+    """
+    if directory.is_dir():
+        return
+    directory.mkdir(parents=True, exist_ok=True)
+    if group_gid is not None:
+        os.chown(directory, -1, group_gid)
+    os.chmod(directory, 0o750 if group_gid is not None else 0o700)  # whatever the umask was
+
+
 def peer_allowed(peer: PeerCredentials, group_gid: int | None) -> bool:
     """Root, the daemon's own user, and members of the configured group are allowed."""
     if peer.uid in (0, os.geteuid()):
@@ -125,7 +141,7 @@ class ControlSocketServer:
         sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
         old_umask = os.umask(0o177)  # the file is born 0600; no window with wider permissions
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            make_socket_dir(self.path.parent, self._group_gid)
             sock.bind(str(self.path))
         except OSError as exc:
             sock.close()

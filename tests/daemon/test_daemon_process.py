@@ -7,6 +7,7 @@ See ``harness.py`` for why the drives are silent here (the daemon stays latched 
 
 from __future__ import annotations
 
+import grp
 import json
 import os
 import shutil
@@ -329,6 +330,26 @@ def test_socket_allows_the_configured_group_and_refuses_others(
     assert rc_no == 3 and out_no == "EACCES"  # the file mode keeps nobody out
     users = [r["user"] for r in daemon.journal("--kind", "reset_request")]
     assert users == [operator_user]
+
+
+def test_started_by_hand_the_socket_directory_lets_the_group_in(
+    daemons: list[Daemon], public_dir: Path, operator_user: str
+) -> None:
+    # as root without systemd's RuntimeDirectory=: the daemon creates the socket's directory
+    socket = public_dir / "run" / "control.sock"
+    daemon = Daemon(public_dir, {"socket": {"path": str(socket), "group": GROUP}})
+    daemon.socket = socket
+    daemons.append(daemon)
+    daemon.start()
+
+    directory = socket.parent.stat()
+    rc_ok, out_ok = _run_as(operator_user, socket, "status")
+    rc_no, out_no = _run_as("nobody", socket, "status")
+
+    assert stat.S_IMODE(directory.st_mode) == 0o750
+    assert directory.st_gid == grp.getgrnam(GROUP).gr_gid
+    assert rc_ok == 0 and json.loads(out_ok)["state"] == "estop", out_ok  # no "Permission denied"
+    assert rc_no == 3 and out_no == "EACCES"
 
 
 def test_peer_credentials_refuse_a_stranger_even_if_the_file_mode_is_wrong(
