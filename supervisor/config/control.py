@@ -102,7 +102,7 @@ class ControlConfig(StrictModel):
 
 def twist_limit_errors(
     directions: dict[str, tuple[float, float] | None], control: ControlConfig
-) -> list[tuple[tuple[str | int, ...], str]]:
+) -> list[tuple[tuple[str | int, ...], str, tuple[tuple[str | int, ...], ...]]]:
     """Cross-section check: every pointing twist lies within the control limits.
 
     Args:
@@ -110,22 +110,20 @@ def twist_limit_errors(
         control: the validated ``control:`` section.
 
     Returns:
-        (location below ``gestures.pointing.directions``, message) per violation; empty when fine.
+        (location below ``gestures.pointing.directions``, message, the limit's YAML path) per
+        violation; empty when fine.
     """
-    errors: list[tuple[tuple[str | int, ...], str]] = []
+    errors: list[tuple[tuple[str | int, ...], str, tuple[tuple[str | int, ...], ...]]] = []
     for name, twist in directions.items():
         if twist is None:
             continue
         linear, angular = twist
         if abs(linear) > control.max_linear_mps:
-            errors.append(
-                ((name, "linear"), f"{linear} m/s exceeds control.max_linear_mps ({control.max_linear_mps})")
-            )
+            limit = control.max_linear_mps
+            errors.append(((name, "linear"), f"{linear} m/s exceeds control.max_linear_mps ({limit})",
+                           (("control", "max_linear_mps"),)))  # fmt: skip
         if abs(angular) > control.max_angular_radps:
-            errors.append(
-                (
-                    (name, "angular"),
-                    f"{angular} rad/s exceeds control.max_angular_radps ({control.max_angular_radps})",
-                )
-            )
+            limit = control.max_angular_radps
+            errors.append(((name, "angular"), f"{angular} rad/s exceeds control.max_angular_radps ({limit})",
+                           (("control", "max_angular_radps"),)))  # fmt: skip
     return errors

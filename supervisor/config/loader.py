@@ -17,7 +17,7 @@ from typing import Any
 
 from supervisor.config.control import twist_limit_errors
 from supervisor.config.gestures import Twist
-from supervisor.config.messages import located_messages, validate_model
+from supervisor.config.messages import conflict_messages, validate_model
 from supervisor.config.schema import SupervisorConfig, cross_section_errors
 from supervisor.config.yaml_lines import Loc, Origins, load_yaml_with_lines
 from supervisor.errors import ConfigError
@@ -83,10 +83,10 @@ def load_config(
         for d, b in cfg.gestures.pointing.directions.items()
     }
     cross = [
-        (("gestures", "pointing", "directions", *loc), msg)
-        for loc, msg in twist_limit_errors(directions, cfg.control)
+        (("gestures", "pointing", "directions", *loc), msg, others)
+        for loc, msg, others in twist_limit_errors(directions, cfg.control)
     ]
     cross += cross_section_errors(cfg)
     if cross:
-        raise ConfigError(located_messages(cross, origins, doc.source))
+        raise ConfigError(conflict_messages(cross, origins, doc.source))
     return cfg

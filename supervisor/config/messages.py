@@ -12,7 +12,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from supervisor.config.yaml_lines import Loc, Origins, format_loc
+from supervisor.config.yaml_lines import Loc, Origins, display_path, format_loc
 from supervisor.errors import ConfigError
 
 
@@ -51,6 +51,9 @@ def validation_messages(
             allowed = _allowed_keys(model, pyd_loc[:-1])
             if allowed:
                 message += f" (expected one of: {', '.join(allowed)})"
+        if err["type"] == "value_error" and loc and loc not in origins:
+            # a check across fields failed on a block the file leaves to its defaults
+            message += f" ({format_loc(loc)} is the default: not set in {display_path(where)})"
         located.append((where, line, f"{where}:{line}: {format_loc(loc)}: {message}"))
     return [m for _, _, m in sorted(located, key=lambda x: (x[0], x[1]))]
 
@@ -86,6 +89,32 @@ def located_messages(items: list[tuple[Loc, str]], origins: Origins, source: str
     for loc, message in items:
         where, line = _origin(loc, origins, source)
         out.append(f"{where}:{line}: {format_loc(loc)}: {message}")
+    return out
+
+
+def conflict_messages(
+    items: list[tuple[Loc, str, tuple[Loc, ...]]], origins: Origins, source: str
+) -> list[str]:
+    """Messages for problems between settings, given as (YAML path, message, the other paths).
+
+    A conflict is reported where the file says something: at its own path when the file sets
+    it, else at the first other path the file sets, saying which default it conflicts with (a
+    file with only ``control: {rate_hz: 20}`` is told about ``control.rate_hz``, not pointed at
+    a line that does not hold the default). The remaining paths are named given or default.
+    """
+    out = []
+    for loc, message, others in items:
+        given = [path for path in (loc, *others) if path in origins]
+        at = loc if loc in given or not given else given[0]
+        where, line = _origin(at, origins, source)
+        rest = [path for path in others if path not in (at, loc)]
+        notes = [f"{format_loc(p)} from {origins[p][0]}:{origins[p][1]}" for p in rest if p in origins]
+        defaults = [format_loc(p) for p in rest if p not in origins]
+        if defaults:
+            notes.append(f"default {', '.join(defaults)}")
+        head = "" if at == loc else f"conflicts with the default {format_loc(loc)}: "
+        tail = f" ({'; '.join(notes)})" if notes else ""
+        out.append(f"{where}:{line}: {format_loc(at)}: {head}{message}{tail}")
     return out
 
 

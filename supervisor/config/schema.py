@@ -26,7 +26,12 @@ class SupervisorConfig(StrictModel):
     ros2: Ros2Config = Field(default_factory=Ros2Config)
 
 
-def cross_section_errors(cfg: SupervisorConfig) -> list[tuple[tuple[str, ...], str]]:
+# a cross-field problem: where it is reported, what is wrong, and the other settings it is
+# between (the loader says for each whether the file gave it or it is the default)
+Conflict = tuple[tuple[str | int, ...], str, tuple[tuple[str | int, ...], ...]]
+
+
+def cross_section_errors(cfg: SupervisorConfig) -> list[Conflict]:
     """Checks that span sections: the ISO/TS 15066 terms must describe the robot as configured.
 
     A protective distance computed for a faster control loop or a slower robot than the one
@@ -36,28 +41,34 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[tuple[tuple[str, ...], s
     deceleration the drives are configured with (0x6085).
 
     Returns:
-        (YAML path, message) per violation; empty when consistent.
+        (YAML path, message, the other YAML paths involved) per violation; empty when consistent.
     """
     if cfg.proximity.mode is not ZoneMode.ISO_TS_15066:
         return []
     sep = cfg.proximity.separation
     where = ("proximity", "separation")
-    errors: list[tuple[tuple[str, ...], str]] = []
+    errors: list[Conflict] = []
     if sep.control_period_s + 1e-9 < cfg.control.period_s:
         errors.append((
             (*where, "control_period_s"),
             f"{sep.control_period_s:g} s is shorter than the control period "
-            f"{cfg.control.period_s:g} s (1 / control.rate_hz {cfg.control.rate_hz:g})",
+            f"{cfg.control.period_s:g} s (1 / control.rate_hz {cfg.control.rate_hz:g}): "
+            f"set it to at least {cfg.control.period_s:g}",
+            (("control", "rate_hz"),),
         ))
-    fastest = max(
-        [abs(b.linear) for b in cfg.gestures.pointing.directions.values() if isinstance(b, Twist)]
-        + [cfg.control.home.max_linear_mps]
-    )
+    speeds: dict[tuple[str | int, ...], float] = {
+        ("gestures", "pointing", "directions", d.value, "linear"): abs(b.linear)
+        for d, b in cfg.gestures.pointing.directions.items()
+        if isinstance(b, Twist)
+    }
+    speeds["control", "home", "max_linear_mps"] = cfg.control.home.max_linear_mps
+    fastest = max(speeds.values())
     if sep.robot_max_speed_mps + 1e-9 < fastest:
         errors.append((
             (*where, "robot_max_speed_mps"),
             f"{sep.robot_max_speed_mps:g} m/s is below the fastest configured linear speed "
             f"{fastest:g} m/s (pointing twists, control.home.max_linear_mps)",
+            tuple(loc for loc, speed in speeds.items() if speed > sep.robot_max_speed_mps + 1e-9),
         ))
     quick_stop = cfg.can.limits.quick_stop_deceleration_mps2
     if sep.robot_deceleration_mps2 > quick_stop + 1e-9:

@@ -63,10 +63,24 @@ CASES = [
     ),
     pytest.param(
         "control:\n  max_angular_radps: 0.5\n  home: {max_angular_radps: 0.5}\n",
-        "c.yaml:1: gestures.pointing.directions.E.angular: -0.6 rad/s exceeds "
-        "control.max_angular_radps (0.5)\n"
-        "c.yaml:1: gestures.pointing.directions.W.angular: 0.6 rad/s exceeds control.max_angular_radps (0.5)",
+        # the twists are defaults: reported at the limit the file sets, naming the default
+        "c.yaml:2: control.max_angular_radps: conflicts with the default "
+        "gestures.pointing.directions.E.angular: -0.6 rad/s exceeds control.max_angular_radps (0.5)\n"
+        "c.yaml:2: control.max_angular_radps: conflicts with the default "
+        "gestures.pointing.directions.W.angular: 0.6 rad/s exceeds control.max_angular_radps (0.5)",
         id="twist-beyond-limits",
+    ),
+    pytest.param(
+        "control: {rate_hz: 20}\n",  # a partial file: the separation term keeps its 50 Hz default
+        "c.yaml:1: control.rate_hz: conflicts with the default proximity.separation.control_period_s: "
+        "0.02 s is shorter than the control period 0.05 s (1 / control.rate_hz 20): set it to at least 0.05",
+        id="partial-rate-vs-default-separation",
+    ),
+    pytest.param(
+        "control:\n  max_linear_mps: 0.2\n",
+        "c.yaml:1: control.home: max_linear_mps (0.3) exceeds control.max_linear_mps (0.2) "
+        "(control.home is the default: not set in c.yaml)",
+        id="partial-limit-vs-default-home",
     ),
     pytest.param(
         "control:\n  hand_lost_timeout_s: 2.0\n  max_duration_s: 1.0\n",
