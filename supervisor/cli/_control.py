@@ -14,7 +14,7 @@ from typing import Any
 
 from supervisor.cli._help import add_command
 from supervisor.config.daemon import DaemonConfig
-from supervisor.config.loader import load_config
+from supervisor.config.loader import load_daemon_section
 from supervisor.errors import ConfigError, ControlSocketError
 from supervisor.runtime.control_socket import request
 from supervisor.runtime.paths import socket_candidates
@@ -37,9 +37,10 @@ def add_socket_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def daemon_config(args: argparse.Namespace) -> DaemonConfig | None:
-    """The ``daemon:`` section named by ``--config``, or ``None`` after printing its errors."""
+    """The ``daemon:`` section of ``--config`` (only that section is validated), or ``None``
+    after printing its errors."""
     try:
-        return load_config(args.config).daemon
+        return load_daemon_section(args.config)
     except ConfigError as exc:
         for line in exc.errors:
             print(line, file=sys.stderr)

@@ -15,7 +15,11 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pydantic import Field
+
+from supervisor.config.base import StrictModel
 from supervisor.config.control import twist_limit_errors
+from supervisor.config.daemon import DaemonConfig
 from supervisor.config.gestures import Twist
 from supervisor.config.messages import conflict_messages, validate_model
 from supervisor.config.schema import SupervisorConfig, cross_section_errors
@@ -90,3 +94,23 @@ def load_config(
     if cross:
         raise ConfigError(conflict_messages(cross, origins, doc.source))
     return cfg
+
+
+class _DaemonSection(StrictModel):
+    daemon: DaemonConfig = Field(default_factory=DaemonConfig)
+
+
+def load_daemon_section(path: Path | str | None = None) -> DaemonConfig:
+    """Only the ``daemon:`` section of a config file, validated alone.
+
+    What a client of the daemon needs (socket and journal paths): a mistake elsewhere in the
+    file is the daemon's to judge (``reload`` refuses it and journals why), not the client's.
+
+    Raises:
+        ConfigError: the file cannot be read as YAML, or its ``daemon:`` section is invalid.
+    """
+    doc = load_yaml_with_lines(default_config_path() if path is None else path)
+    section = doc.data.get("daemon") if isinstance(doc.data, dict) else None
+    data = {} if section is None else {"daemon": section}
+    validated: _DaemonSection = validate_model(_DaemonSection, data, doc.origins(), doc.source)
+    return validated.daemon

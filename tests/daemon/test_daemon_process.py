@@ -78,6 +78,24 @@ def test_reset_with_an_active_fault_is_refused_and_journaled(daemons: list[Daemo
     assert records and records[-1]["result"] == "refused" and records[-1]["user"] == "root"
 
 
+def test_control_commands_with_a_broken_config_find_the_socket_and_the_daemon_judges(
+    daemons: list[Daemon], tmp_path: Path
+) -> None:
+    daemon = _start(daemons, tmp_path)
+    daemon.config.write_text(daemon.config.read_text() + "\ngestures: {fist: {action: hom}}\n")
+
+    status = cli("status", "--config", str(daemon.config))
+    reload = cli("reload", "--config", str(daemon.config))
+
+    # the client reads only daemon.socket from the file; the rest is for the daemon to judge
+    assert status.returncode == 0 and "state:" in status.stdout, status.stderr
+    assert reload.returncode == 1 and "gestures.fist.action: unknown action 'hom'" in reload.stderr
+    assert [r["outcome"] for r in daemon.journal("--kind", "reload")] == ["refused"]  # journalled
+    daemon.config.write_text("daemon: {socket: {mode: '0666'}}\n")  # the section the client needs
+    broken = cli("status", "--config", str(daemon.config))
+    assert broken.returncode == 2 and "daemon.socket.mode" in broken.stderr
+
+
 def test_a_corrupt_config_at_reload_is_refused_and_the_old_one_stays(
     daemons: list[Daemon], tmp_path: Path
 ) -> None:
