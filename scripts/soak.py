@@ -77,14 +77,30 @@ def _proc_status() -> dict[str, str]:
     return out
 
 
+def _settled_fd_count(timeout_s: float = 2.0) -> int:
+    """Open fds once no connection is closing any more: the same count twice, 0.1 s apart
+    (the daemon's side of a request that just finished may be closed a moment later)."""
+    deadline = time.monotonic() + timeout_s
+    count = len(os.listdir("/proc/self/fd"))
+    while time.monotonic() < deadline:
+        time.sleep(0.1)
+        again = len(os.listdir("/proc/self/fd"))
+        if again == count:
+            break
+        count = again
+    return count
+
+
 def take_sample(start: float, loop: ControlLoop, services: DaemonServices) -> Sample:
+    """One sample; call it while no operator request is in flight (see ``Operator.quiet``)."""
+    fds = _settled_fd_count()
     status = _proc_status()
     health = services.journal.health() if services.journal is not None else None
     return Sample(
         t_s=time.monotonic() - start,
         rss_kib=int(status["VmRSS"].split()[0]),
         threads=int(status["Threads"]),
-        fds=len(os.listdir("/proc/self/fd")),
+        fds=fds,
         ticks=loop.ticks,
         journal_lines=health.written if health else 0,
     )
@@ -151,25 +167,33 @@ class Operator(threading.Thread):
         self.stop_event = threading.Event()
         self.requests = 0
         self.errors: list[str] = []
+        # held while a request is in flight: a sample taken under it does not count that
+        # request's sockets as a leak (a sampled fd count once failed the short soak that way)
+        self.quiet = threading.Lock()
 
     def run(self) -> None:
         last_cycle_reset = -1.0
         while not self.stop_event.wait(0.25):
             phase = (time.monotonic() - self.start_t) % CYCLE_S
             slot = (time.monotonic() - self.start_t) // (CYCLE_S / 2)
-            try:
-                if phase % (CYCLE_S / 2) < 0.5 and slot != last_cycle_reset:
-                    last_cycle_reset = slot
-                    request(self.services.socket.path, {"cmd": "reset"})
-                    self.requests += 1
-                if int(phase * 4) % 12 == 0:
-                    request(self.services.socket.path, {"cmd": "status"})
-                    endpoint = self.services.status().get("metrics")
-                    if isinstance(endpoint, str):
-                        urllib.request.urlopen(endpoint, timeout=2).read()
-                    self.requests += 1
-            except Exception as exc:  # record, keep soaking
-                self.errors.append(str(exc))
+            with self.quiet:
+                self._requests(phase, slot != last_cycle_reset)
+            if phase % (CYCLE_S / 2) < 0.5:
+                last_cycle_reset = slot
+
+    def _requests(self, phase: float, new_half_cycle: bool) -> None:
+        try:
+            if phase % (CYCLE_S / 2) < 0.5 and new_half_cycle:
+                request(self.services.socket.path, {"cmd": "reset"})
+                self.requests += 1
+            if int(phase * 4) % 12 == 0:
+                request(self.services.socket.path, {"cmd": "status"})
+                endpoint = self.services.status().get("metrics")
+                if isinstance(endpoint, str):
+                    urllib.request.urlopen(endpoint, timeout=2).read()
+                self.requests += 1
+        except Exception as exc:  # record, keep soaking
+            self.errors.append(str(exc))
 
     def close(self) -> None:
         self.stop_event.set()
@@ -219,10 +243,12 @@ def main(argv: list[str] | None = None) -> int:
     runner.start()
     try:
         time.sleep(min(5.0, args.sample_s))  # warm-up: imports, first allocations, caches
-        samples.append(take_sample(start, loop, services))
+        with operator.quiet:
+            samples.append(take_sample(start, loop, services))
         while time.monotonic() - start < duration:
             time.sleep(max(0.0, min(args.sample_s, duration - (time.monotonic() - start))))
-            samples.append(take_sample(start, loop, services))
+            with operator.quiet:
+                samples.append(take_sample(start, loop, services))
     finally:
         operator.close()
         loop.request_stop("soak finished")
