@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import DriveState
 from supervisor.config.gestures import GesturesConfig
-from supervisor.core.types import Action, Gesture, HandEvidence, Pose2D
+from supervisor.vocabulary import Action, Gesture, HandEvidence, Pose2D
 
 if TYPE_CHECKING:
     import can
