@@ -28,6 +28,7 @@ from supervisor.errors import BusOpenError, ConfigError, DaemonStartError, Super
 
 if TYPE_CHECKING:
     from supervisor.config.schema import SupervisorConfig
+    from supervisor.runtime.control_loop import Clock
     from supervisor.runtime.evidence import EvidenceSource
 
 log = logging.getLogger("supervisor.cli.run")
@@ -154,7 +155,7 @@ def run(args: argparse.Namespace) -> int:
     from pydantic import ValidationError  # noqa: PLC0415
 
     from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
-    from supervisor.runtime.control_loop import ControlLoop  # noqa: PLC0415
+    from supervisor.runtime.control_loop import ControlLoop, MonotonicClock  # noqa: PLC0415
 
     if args.simulated_drives and (args.interface or args.channel):
         print("gesture-supervisor run: --simulated-drives brings its own virtual bus; "
@@ -202,9 +203,11 @@ def run(args: argparse.Namespace) -> int:
             source.close()
             print(f"gesture-supervisor run: {exc}", file=sys.stderr)
             return 1
+    clock: Clock = MonotonicClock() if simulated is None else simulated.clock(MonotonicClock())
     loop = ControlLoop(
-        cfg, source, drives, stop_when_source_finished=not args.linger, startup_timeout_s=args.startup_timeout
-    )
+        cfg, source, drives, clock=clock, stop_when_source_finished=not args.linger,
+        startup_timeout_s=args.startup_timeout,
+    )  # fmt: skip
     recorder = None
     if args.record_evidence is not None:
         from supervisor.runtime.sources import EvidenceLogRecorder  # noqa: PLC0415
@@ -218,8 +221,6 @@ def run(args: argparse.Namespace) -> int:
             print(f"gesture-supervisor run: cannot write {args.record_evidence}: {exc}", file=sys.stderr)
             return 1
         loop.observers.append(recorder)
-    if simulated is not None:
-        loop.observers.insert(0, simulated)  # first: the drives answer this tick's frames
     if services is not None:
         services.attach(loop)
     bridge = None
