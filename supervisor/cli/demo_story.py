@@ -95,9 +95,8 @@ class StoryPrinter:
         self._nodes = nodes  # left, right
         self._tl = timeline
         self._hand: HandEvidence | None = None
-        self._seen_first = False
         self._targets: dict[int, int] = {}
-        self._told_targets: tuple[int, int] | None = (0, 0)
+        self._told_targets: tuple[int, int] = (0, 0)
         self._told_targets_t = float("-inf")
         self._told_command: tuple[object, float] = (None, float("-inf"))
         self._drive_state: DriveState | None = None
@@ -113,18 +112,18 @@ class StoryPrinter:
 
     # --- loop observer ---------------------------------------------------------------------
     def on_tick(self, record: TickRecord) -> None:
+        if self._last_record is None:
+            self._boot(record)
         self._last_record = record
         now = record.now
-        if not self._seen_first:
-            self._seen_first = True
-            self._boot(record)
         hand = record.sample.hand if record.sample.evidence_t is not None else None
         if _hand_key(hand) != _hand_key(self._hand):
             self._hand = hand
-            what = "sees no hand" if hand is None else f"sees {describe_hand(hand)}: "
-            self._tl.line(what if hand is None else what + gesture_meaning(self._gestures, hand), now)
+            meaning = "" if hand is None else f": {gesture_meaning(self._gestures, hand)}"
+            self._tl.line(f"sees {describe_hand(hand)}{meaning}", now)
         self._drives(record)
-        events = {e.kind: e.data for e in record.result.events}  # one of each kind per tick at most
+        # transition, reset and command: at most one each per tick (faults may be several)
+        events = {e.kind: e.data for e in record.result.events}
         cleared = [str(e.data.get("cause")) for e in record.result.events if e.kind == "fault_cleared"]
         if cleared and record.index > 0:
             self._tl.line(f"cleared: {', '.join(cleared)}", now)
