@@ -22,6 +22,9 @@ from typing import Any
 
 from ruamel.yaml import YAML
 
+from supervisor.errors import ControlSocketError
+from supervisor.runtime.control_socket import request
+
 REPO = Path(__file__).resolve().parents[2]
 CLI = [sys.executable, "-m", "supervisor"]
 START_TIMEOUT_S = 30.0
@@ -113,8 +116,16 @@ class Daemon:
         return self.log.read_text(errors="replace") if self.log.exists() else ""
 
     def status_or_none(self) -> dict[str, Any] | None:
-        done = cli("status", "--json", "--socket", str(self.socket), "--timeout", "2")
-        return json.loads(done.stdout) if done.returncode == 0 else None
+        # the protocol `status --json` speaks, in this process: polling through a new CLI process
+        # each time cost about a second per poll (imports) and dominated the daemon tests
+        # (`gesture-supervisor status` itself is tested where its output matters)
+        try:
+            reply = request(self.socket, {"cmd": "status"}, timeout_s=2.0)
+        except ControlSocketError:
+            return None
+        # before the loop's first tick (and its signal handlers) the daemon answers with its boot
+        # snapshot, estop (startup) without rates: that is not a running daemon yet
+        return reply if reply.get("ok") and "rates" in reply else None
 
     def status(self) -> dict[str, Any]:
         status = self.status_or_none()
@@ -125,7 +136,10 @@ class Daemon:
                     ) -> dict[str, Any]:  # fmt: skip
         def check() -> dict[str, Any] | None:
             status = self.status_or_none()
-            return status if status is not None and predicate(status) else None
+            try:
+                return status if status is not None and predicate(status) else None
+            except KeyError:  # the first snapshots lack what only later ticks measure (rates)
+                return None
 
         result: dict[str, Any] = wait_for(check, timeout, what, poll=0.1)
         return result

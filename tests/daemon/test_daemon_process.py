@@ -152,7 +152,9 @@ def test_sigkill_leaves_a_stale_socket_that_the_next_start_replaces_and_boots_la
     second = _start(daemons, tmp_path)
 
     assert second.status()["state"] == "estop"
-    assert "last recorded state:" in second.log_text() or "no previous state" in second.log_text()
+    # the log is written a moment after the status answers: wait for the line, do not sample
+    wait_for(lambda: "last recorded state:" in second.log_text() or "no previous state" in second.log_text(),
+             10, "the previous state in the log")  # fmt: skip
     starts = second.journal("--kind", "start")
     assert len(starts) == 2 and starts[-1]["cause"] == "startup"
 
@@ -218,6 +220,7 @@ def test_an_unwritable_journal_is_reported_counted_and_the_daemon_runs_on(
     assert status["state"] == "estop" and daemon.alive
     assert "gesture_supervisor_journal_healthy 0.0" in metrics
     assert "journal:  FAILING" in cli("status", "--socket", str(daemon.socket)).stdout
+    wait_for(lambda: "journal failure" in daemon.log_text(), 10, "the journal failure in the log")
     assert daemon.log_text().count("journal failure") == 1  # reported once, not per record
 
 

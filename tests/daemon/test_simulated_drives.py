@@ -40,7 +40,8 @@ def test_simulated_drives_reset_navigate_and_estop_then_an_operator_reset(daemon
     ])
     daemon.start("--simulated-drives", source=f"scenario:{scenario}")
 
-    wait_for(lambda: ("executing", "estop", "estop_gesture") in _transitions(daemon), 30, "the e-stop")
+    daemon.wait_status(lambda s: s["state"] == "estop" and "estop_gesture" in s["causes"], "e-stop", 30)
+    wait_for(lambda: ("executing", "estop", "estop_gesture") in _transitions(daemon), 30, "journal", 0.5)
     assert _transitions(daemon)[:4] == [
         ("estop", "idle", "reset"),  # accepted: the drives answer (refused without them)
         ("idle", "confirming", "gesture_seen"),
