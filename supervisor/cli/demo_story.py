@@ -97,6 +97,7 @@ class StoryPrinter:
         self._hand: HandEvidence | None = None
         self._targets: dict[int, int] = {}
         self._told_targets: tuple[int, int] = (0, 0)
+        self._previous_targets: tuple[int, int] | None = None
         self._told_targets_t = float("-inf")
         self._told_command: tuple[object, float] = (None, float("-inf"))
         self._drive_state: DriveState | None = None
@@ -189,14 +190,16 @@ class StoryPrinter:
             self._tl.line(f"command {action} ({data.get('cause', '-')})", now)
 
     def _wheels(self, now: float, homing: bool) -> None:
+        # the drives' acceleration limit ramps the targets tick by tick: tell where a ramp ends
+        # (the same pair two ticks running), and while homing steers at most every few seconds
         left, right = self._nodes
         if left not in self._targets or right not in self._targets:
             return
         pair = (self._targets[left], self._targets[right])
-        if pair == self._told_targets:
-            return
+        steady, self._previous_targets = pair == self._previous_targets, pair
         t = self._tl.t(now)
-        if homing and 0 not in pair and t - self._told_targets_t < HOMING_PRINT_GAP_S:
+        due = homing and self._told_targets != (0, 0) and t - self._told_targets_t >= HOMING_PRINT_GAP_S
+        if pair == self._told_targets or not (steady or due):
             return
         self._told_targets, self._told_targets_t = pair, t
         linear, angular = self._geometry.body_twist(*pair)

@@ -77,5 +77,6 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[Conflict]:
             f"{sep.robot_deceleration_mps2:g} m/s² is more than the drives brake in a quick stop "
             f"(can.limits.quick_stop_deceleration_mps2 {quick_stop:g}): the stopping distance "
             "would be too short",
+            (("can", "limits", "quick_stop_deceleration_mps2"),),
         ))
     return errors
