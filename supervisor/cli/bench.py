@@ -22,6 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, TextIO
 
+from supervisor.cli._help import add_command
 from supervisor.cli._perception import add_config_argument, load_cli_config
 
 if TYPE_CHECKING:
@@ -32,12 +33,15 @@ _BAR_WIDTH = 30
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser(
-        "bench",
-        help="measure the perception path, configuration by configuration (frames/s, latency, CPU)",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    parser = add_command(
+        sub, "bench", "measure the perception path, configuration by configuration (frames/s, latency, CPU)",
+        examples=[
+            "gesture-supervisor bench                                  # the built-in 1280x720 clip",
+            "gesture-supervisor bench --video walk.mp4 --seconds 20 --json > bench.json",
+            "gesture-supervisor check-config my.yaml --bench bench.json   # is the latency budget enough?",
+        ],
+        exit_codes={0: "measured", 2: "bad input (config, source, models)"},
+    )  # fmt: skip
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--video", metavar="V", type=Path, help="video file (looped when shorter than S)")
     source.add_argument("--camera", metavar="N", type=int, help="camera index")

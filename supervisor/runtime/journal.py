@@ -41,6 +41,7 @@ RECORD_KINDS: dict[str, str] = {
     "start": "the daemon started (config, source, state and cause, the previous run's last state)",
     "ready": "bus, models and source open, both drives healthy (READY=1)",
     "stop": "the daemon stopped (reason, state, exit code)",
+    "drive_config": "a drive's boot configuration by SDO (configured: dead-man, objects; or refused: why)",
     "transition": "the state machine moved (from, to, cause)",
     "command": "the motion command changed (action, direction, twist, speed scale)",
     "fault": "a stop cause became active (cause, severity)",

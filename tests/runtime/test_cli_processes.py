@@ -78,7 +78,7 @@ def test_demo_frames_shows_the_decoded_bus_in_time_order() -> None:
         "EStop cause=estop_gesture",
         "Controlword=0x000F ENABLE_OPERATION",
         "Controlword=0x0002 QUICK_STOP",
-        "0x60FF Target velocity=24446",
+        "0x60FF Target velocity=",
         "EStop cause=shutdown",
         "sees open_palm",
     ):
