@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import DriveState
 from supervisor.config.gestures import GesturesConfig
-from supervisor.vocabulary import Action, Gesture, HandEvidence, Pose2D
+from supervisor.vocabulary import Gesture, GestureAction, HandEvidence, Pose2D
 
 if TYPE_CHECKING:
     import can
@@ -68,7 +68,7 @@ def describe_hand(hand: HandEvidence | None) -> str:
 def gesture_meaning(gestures: GesturesConfig, hand: HandEvidence) -> str:
     """What the map does with this hand: ``navigate after 1.0 s``, ``estop at once``, ``nothing``."""
     binding = gestures.binding(hand.gesture)
-    if binding is None or binding.action is Action.NONE:
+    if binding is None or binding.action is GestureAction.NONE:
         return "mapped to nothing, ignored"
     if hand.confidence < binding.min_confidence:
         return f"below its minimum confidence {binding.min_confidence:.2f}, ignored"

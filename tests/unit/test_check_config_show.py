@@ -69,8 +69,10 @@ def test_show_of_an_invalid_file_is_the_usual_error(
 
 @pytest.mark.parametrize(
     ("gesture", "given", "action"),
-    [("open_palm", "{min_confidence: 0.5}", GestureAction.ESTOP), ("fist", "{hold_s: 1.5}", GestureAction.HOME),
-     ("thumbs_up", "{min_confidence: 0.9}", GestureAction.RESET), ("pointing", "{hold_s: 0.8}", GestureAction.NAVIGATE)],
+    [("open_palm", "{min_confidence: 0.5}", GestureAction.ESTOP),
+     ("fist", "{hold_s: 1.5}", GestureAction.HOME),
+     ("thumbs_up", "{min_confidence: 0.9}", GestureAction.RESET),
+     ("pointing", "{hold_s: 0.8}", GestureAction.NAVIGATE)],
 )  # fmt: skip
 def test_a_partial_binding_keeps_its_own_gestures_action(
     tmp_path: Path, gesture: str, given: str, action: GestureAction
