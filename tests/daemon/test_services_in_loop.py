@@ -16,14 +16,13 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import can
 import pytest
 from harness import wait_for, write_yaml
 
-from hil.drive_sim import DriveSim, DriveSimOptions
+from hil.in_process import simulated_drives
 from supervisor.actuation.drive_bus import DriveBus
 from supervisor.config.loader import load_config
-from supervisor.runtime.control_loop import ControlLoop, TickRecord
+from supervisor.runtime.control_loop import ControlLoop, MonotonicClock, TickRecord
 from supervisor.runtime.control_socket import request
 from supervisor.runtime.daemon_services import DaemonServices
 from supervisor.runtime.journal import read_journal
@@ -72,28 +71,20 @@ class Rig:
         self.recorder = Recorder()
         self.services = DaemonServices(self.config, self.config_path, source="test operator")
         self.services.start()
-        self.loop = ControlLoop(self.config, self.operator, DriveBus.open(self.config.can),
+        # the drives step on the loop's clock right before each tick (as in run --simulated-drives):
+        # a loop stall on a loaded machine must not read as a lost drive heartbeat here, these
+        # tests are about the services (drive timing is the vcan suite's)
+        self._drives = simulated_drives(self.config.can)
+        self._sims = self._drives.sims
+        clock = self._drives.clock(MonotonicClock())
+        self.loop = ControlLoop(self.config, self.operator, DriveBus.open(self.config.can), clock=clock,
                                 observers=[self.recorder])  # fmt: skip
         self.services.attach(self.loop)
-        self._buses = [can.Bus(interface="virtual", channel=channel) for _ in range(2)]
-        cfg = self.config.can
-        self._sims = [
-            DriveSim(bus, DriveSimOptions(node_id=node))
-            for bus, node in zip(self._buses, (cfg.left_node_id, cfg.right_node_id), strict=True)
-        ]
-        self._stop = threading.Event()
-        self._drives = threading.Thread(target=self._step_drives, daemon=True)
         self._runner = threading.Thread(
             target=lambda: self.loop.run(install_signal_handlers=False), daemon=True
         )
 
-    def _step_drives(self) -> None:
-        while not self._stop.wait(0.01):
-            for sim in self._sims:
-                sim.step(time.monotonic())
-
     def start(self) -> Rig:
-        self._drives.start()
         self._runner.start()
         return self
 
@@ -102,10 +93,7 @@ class Rig:
         self._runner.join(10)
         self.services.stop(self.loop, 0)
         self.loop.close()
-        self._stop.set()
-        self._drives.join(5)
-        for bus in self._buses:
-            bus.shutdown()
+        self._drives.close()
 
     def ask(self, cmd: str) -> dict[str, Any]:
         return request(self.services.socket.path, {"cmd": cmd})
