@@ -148,9 +148,13 @@ def test_scenario_drives_the_expected_frame_sequence(rig: Rig) -> None:
         assert after_enabled == DriveState.SWITCH_ON_DISABLED, f"node {node}: {tpdo_states}"
         first_enabled_t = next(s.t for s in rig.tpdo1s(node) if s.value[0] == DriveState.OPERATION_ENABLED)
         assert moving[0].t > first_enabled_t, "velocity sent before the drive reported operation enabled"
-    # motion only while the supervisor said so
-    during = [b for b in beats if moving[0].t <= b.t <= moving[-1].t]
+    # motion only while the supervisor said so; after it, only the controlled stop's ramp down
+    cruise_end = max(r.t for r in moving if r.value.target_velocity == forward[-1])
+    during = [b for b in beats if moving[0].t <= b.t <= cruise_end]
     assert during and all(b.value.state == "executing" and b.value.motion_allowed for b in during)
+    ramp_down = [abs(r.value.target_velocity) for r in moving if r.t > cruise_end]
+    assert ramp_down == sorted(ramp_down, reverse=True), ramp_down
+    assert all(b.value.state != "estop" for b in beats if cruise_end < b.t <= moving[-1].t)
 
 
 def test_sigkill_of_the_daemon_stops_both_drives_by_themselves(rig: Rig) -> None:
