@@ -21,7 +21,6 @@ import pwd
 import socket
 import stat
 import struct
-import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,12 +28,21 @@ from pathlib import Path
 
 from supervisor.config.daemon import SocketConfig
 from supervisor.errors import ControlSocketError
+from supervisor.runtime.bounded_server import BoundedServer, Limits, ServerCounters
 
 log = logging.getLogger(__name__)
 
 MAX_REQUEST_BYTES = 4096
-_CLIENT_TIMEOUT_S = 2.0
+MAX_REQUEST_DEPTH = 8  # requests are flat objects; json.loads recurses once per level
+REQUEST_DEADLINE_S = 2.0  # from connect to the request's newline, however the bytes trickle in
+_BACKLOG = 64
 _REFUSAL_LOG_INTERVAL_S = 5.0
+# 64 connections may be sending at once (a newer one evicts the oldest); 4 replies in progress
+# (a reset waits for the next tick, a reload for its verdict), 8 more queued, then "busy"
+LIMITS = Limits(
+    max_request_bytes=MAX_REQUEST_BYTES, request_deadline_s=REQUEST_DEADLINE_S, send_timeout_s=2.0,
+    max_pending=64, workers=4,
+)  # fmt: skip
 
 
 
@@ -112,10 +120,14 @@ def peer_allowed(peer: PeerCredentials, group_gid: int | None) -> bool:
 
 
 class ControlSocketServer:
-    """Serves the control socket from one background thread.
+    """Serves the control socket (a :class:`~supervisor.runtime.bounded_server.BoundedServer`).
 
-    The handler runs in that thread and must be thread-safe towards the control loop (the
-    daemon's handler only reads a snapshot or posts a request the loop picks up at its next tick).
+    A connection's peer is checked right after ``accept``, before any byte of its request is
+    read: a refused user costs one ``getsockopt`` and one short reply. A request is one line of
+    at most :data:`MAX_REQUEST_BYTES`, nested at most :data:`MAX_REQUEST_DEPTH` deep, complete
+    within :data:`REQUEST_DEADLINE_S` of the connect. The handler runs in a small worker pool
+    and must be thread-safe towards the control loop (the daemon's handler only reads a snapshot
+    or posts a request the loop picks up at its next tick).
     """
 
     def __init__(self, cfg: SocketConfig, path: Path, handler: Handler) -> None:
@@ -123,12 +135,22 @@ class ControlSocketServer:
         self.path = path
         self._handler = handler
         self._group_gid = resolve_group(cfg.group)
-        self._sock: socket.socket | None = None
-        self._thread: threading.Thread | None = None
-        self._stopping = threading.Event()
-        self._last_refusal_log = 0.0
-        self.refused = 0
+        self._server: BoundedServer | None = None
+        self._last_refusal_log = float("-inf")
         self.served = 0
+
+    @property
+    def alive(self) -> bool:
+        """The serving thread runs; false after it died (the daemon reports that as a fault)."""
+        return self._server is not None and self._server.alive
+
+    @property
+    def refused(self) -> int:
+        return self._server.counters.refused if self._server is not None else 0
+
+    @property
+    def counters(self) -> ServerCounters:
+        return self._server.counters if self._server is not None else ServerCounters()
 
     def start(self) -> None:
         """Create the socket file with its permissions and start serving.
@@ -163,22 +185,19 @@ class ControlSocketServer:
                 f"cannot set owner/mode of {self.path}: {exc.strerror or exc} "
                 f"(is the daemon's user a member of group '{self._cfg.group}'?)"
             ) from None
-        sock.listen(8)
-        sock.settimeout(0.2)
-        self._sock = sock
-        self._thread = threading.Thread(target=self._serve, name="control-socket", daemon=True)
-        self._thread.start()
+        sock.listen(_BACKLOG)
+        self._server = BoundedServer(
+            sock, name="control-socket", terminator=b"\n", limits=LIMITS,
+            admit=self._admit, answer=self._answer, reject=_reject,
+        )  # fmt: skip
+        self._server.start()
         log.info("control socket %s (mode %#o, group %s)", self.path, self._cfg.mode, self._cfg.group)
 
     def close(self) -> None:
         """Stop serving and remove the socket file."""
-        self._stopping.set()
-        if self._thread is not None:
-            self._thread.join(2.0)
-            self._thread = None
-        if self._sock is not None:
-            self._sock.close()
-            self._sock = None
+        if self._server is not None:
+            self._server.close()
+            self._server = None
             with contextlib.suppress(OSError):
                 self.path.unlink()
 
@@ -202,64 +221,88 @@ class ControlSocketServer:
             probe.close()
         raise ControlSocketError(f"another daemon is already listening on {self.path}")
 
-    def _serve(self) -> None:
-        assert self._sock is not None
-        while not self._stopping.is_set():
-            try:
-                conn, _ = self._sock.accept()
-            except TimeoutError:
-                continue
-            except OSError:
-                if self._stopping.is_set():
-                    return
-                time.sleep(0.1)
-                continue
-            with conn:
-                try:
-                    self._serve_one(conn)
-                except OSError as exc:  # a client that hangs up early must not stop the server
-                    log.debug("control client error: %s", exc)
-
-    def _serve_one(self, conn: socket.socket) -> None:
-        conn.settimeout(_CLIENT_TIMEOUT_S)
+    def _admit(self, conn: socket.socket) -> bytes | None:
         peer = peer_credentials(conn)
-        request = _read_request(conn)  # read first: a client refused mid-send would see EPIPE
-        if not peer_allowed(peer, self._group_gid):
-            self.refused += 1
-            now = time.monotonic()
-            if now - self._last_refusal_log >= _REFUSAL_LOG_INTERVAL_S:
-                self._last_refusal_log = now
-                log.warning("control socket: refused uid %d (%s), pid %d", peer.uid, peer.user, peer.pid)
-            _send(conn, {"ok": False, "error": f"permission denied for user {peer.user}"})
-            return
-        if request is None:
-            _send(conn, {"ok": False, "error": "expected one JSON object line"})
-            return
-        try:
-            reply = self._handler(request, peer)
-        except Exception as exc:  # a handler bug must not kill the socket thread
-            log.exception("control socket handler failed")
-            reply = {"ok": False, "error": f"internal error: {exc}"}
+        if peer_allowed(peer, self._group_gid):
+            return None
+        now = time.monotonic()
+        if now - self._last_refusal_log >= _REFUSAL_LOG_INTERVAL_S:
+            self._last_refusal_log = now
+            log.warning("control socket: refused uid %d (%s), pid %d", peer.uid, peer.user, peer.pid)
+        return _encode({"ok": False, "error": f"permission denied for user {peer.user}"})
+
+    def _answer(self, data: bytes, conn: socket.socket) -> bytes:
+        request = parse_request(data)
+        if isinstance(request, str):
+            return _encode({"ok": False, "error": request})
+        reply = self._handler(request, peer_credentials(conn))
         self.served += 1
-        _send(conn, reply)
+        return _encode(reply)
 
 
-def _read_request(conn: socket.socket) -> dict[str, object] | None:
-    data = b""
-    while b"\n" not in data and len(data) < MAX_REQUEST_BYTES:
-        chunk = conn.recv(MAX_REQUEST_BYTES)
-        if not chunk:
-            break
-        data += chunk
+def parse_request(data: bytes) -> dict[str, object] | str:
+    """One request line as a JSON object, or why it is not one (never raises)."""
+    line = data.split(b"\n", 1)[0].strip()
+    if len(line) > MAX_REQUEST_BYTES:
+        return f"request longer than {MAX_REQUEST_BYTES} bytes"
+    if _nesting_depth(line) > MAX_REQUEST_DEPTH:
+        return f"request nested deeper than {MAX_REQUEST_DEPTH} levels"
     try:
-        request = json.loads(data.split(b"\n", 1)[0] or b"null")
-    except ValueError:
-        return None
-    return request if isinstance(request, dict) else None
+        request = json.loads(line or b"null")
+    except (ValueError, RecursionError):  # RecursionError only if the depth check were wrong
+        return "expected one JSON object line"
+    return request if isinstance(request, dict) else "expected one JSON object line"
 
 
-def _send(conn: socket.socket, reply: dict[str, object]) -> None:
-    conn.sendall(json.dumps(reply, default=str).encode() + b"\n")
+def _nesting_depth(line: bytes) -> int:
+    # brackets outside JSON strings; an upper bound for anything json.loads would accept
+    depth = deepest = 0
+    in_string = escaped = False
+    for byte in line:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif byte == 0x5C:  # backslash
+                escaped = True
+            elif byte == 0x22:  # quote
+                in_string = False
+        elif byte == 0x22:
+            in_string = True
+        elif byte in (0x5B, 0x7B):  # [ {
+            depth += 1
+            deepest = max(deepest, depth)
+        elif byte in (0x5D, 0x7D):
+            depth -= 1
+    return deepest
+
+
+_REJECTIONS = {
+    "timeout": f"no complete request line within {REQUEST_DEADLINE_S:g} s",
+    "too_large": f"request longer than {MAX_REQUEST_BYTES} bytes",
+    "busy": "the daemon is busy answering other requests; try again",
+    "internal": "internal error (see the daemon's log)",
+}
+
+
+def _reject(why: str) -> bytes:
+    return _encode({"ok": False, "error": _REJECTIONS.get(why, why)})
+
+
+def _encode(reply: dict[str, object]) -> bytes:
+    return json.dumps(reply, default=str).encode() + b"\n"
+
+
+def _connect_within(sock: socket.socket, path: Path, deadline: float) -> None:
+    # a unix socket's connect fails at once with EAGAIN while the daemon's backlog is full (other
+    # clients connecting at that moment): try again until the deadline
+    while True:
+        try:
+            sock.connect(str(path))
+            return
+        except BlockingIOError:
+            if time.monotonic() >= deadline:
+                raise TimeoutError from None
+            time.sleep(0.02)
 
 
 def request(path: Path, payload: dict[str, object], timeout_s: float = 5.0) -> dict[str, object]:
@@ -272,7 +315,7 @@ def request(path: Path, payload: dict[str, object], timeout_s: float = 5.0) -> d
     sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     sock.settimeout(timeout_s)
     try:
-        sock.connect(str(path))
+        _connect_within(sock, path, time.monotonic() + timeout_s)
         sock.sendall(json.dumps(payload).encode() + b"\n")
         data = b""
         while not data.endswith(b"\n"):

@@ -2,21 +2,34 @@
 
 Own registry (not the library's global one), so tests and several daemons in one process do not
 share counters. Everything is updated from the control tick; each update is a few microseconds.
-The HTTP server runs in prometheus-client's own thread and offers no control at all.
+The HTTP endpoint offers no control at all. It is a
+:class:`~supervisor.runtime.bounded_server.BoundedServer` rather than prometheus-client's
+thread-per-connection server: 300 idle connections to that one made 304 threads, and under the
+unit's ``TasksMax=`` the daemon then could not start a thread it needed. Here a connection costs
+no thread, a request must arrive within :data:`REQUEST_DEADLINE_S`, at most 32 connections may be
+sending one (a newer one evicts the oldest), and two workers render the replies.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import logging
+import socket
 from collections.abc import Iterable
-from typing import Any
 
-from prometheus_client import CollectorRegistry, Counter, Gauge, Histogram, generate_latest
+from prometheus_client import (
+    CONTENT_TYPE_LATEST,
+    CollectorRegistry,
+    Counter,
+    Gauge,
+    Histogram,
+    generate_latest,
+)
 from prometheus_client import Enum as EnumMetric
-from prometheus_client.exposition import start_http_server
 
 from supervisor.config.daemon import MetricsConfig
 from supervisor.vocabulary import State
+from supervisor.runtime.bounded_server import BoundedServer, Limits
 
 log = logging.getLogger(__name__)
 
@@ -29,6 +42,10 @@ LATENCY_BUCKETS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.035, 0.05, 0.075, 0.1, 0.1
 # -> capture_to_bus (capture time of a new frame to the frames it caused)
 STAGES = ("capture_to_perception", "perception", "bus_read", "source_poll", "core", "bus_write",
           "tick_to_bus", "capture_to_bus")  # fmt: skip
+
+REQUEST_DEADLINE_S = 5.0  # a scraper sends its few header lines at once
+LIMITS = Limits(max_request_bytes=8192, request_deadline_s=REQUEST_DEADLINE_S, send_timeout_s=5.0,
+                max_pending=32, workers=2)  # fmt: skip
 
 
 class DaemonMetrics:
@@ -83,8 +100,7 @@ class DaemonMetrics:
         self.up = Gauge(f"{PREFIX}_ready", "1 once start-up finished (READY=1).", registry=r)
         self.state.state(State.ESTOP.value)
         self.journal_healthy.set(1)
-        self._server: Any = None
-        self._server_thread: Any = None
+        self._server: BoundedServer | None = None
         self._counter_marks: dict[str, float] = {}
 
     # -- endpoint -----------------------------------------------------------------------------
@@ -96,26 +112,41 @@ class DaemonMetrics:
         """
         if not cfg.enabled:
             return None
+        family = socket.AF_INET6 if ipaddress.ip_address(cfg.address).version == 6 else socket.AF_INET
         try:
-            self._server, self._server_thread = start_http_server(
-                cfg.port, addr=cfg.address, registry=self.registry
-            )
+            listener = socket.create_server((cfg.address, cfg.port), family=family, backlog=128)
         except OSError as exc:
             log.error("metrics endpoint %s:%d not started: %s", cfg.address, cfg.port, exc.strerror or exc)
             return None
-        address, port = self._server.server_address[:2]
+        address, port = listener.getsockname()[:2]
+        self._server = BoundedServer(
+            listener, name="metrics-http", terminator=b"\r\n\r\n", limits=LIMITS,
+            answer=self._answer_http, reject=_http_reject,
+        )  # fmt: skip
+        self._server.start()
         log.info("metrics on http://%s:%d/metrics", address, port)
         return str(address), int(port)
+
+    @property
+    def server(self) -> BoundedServer | None:
+        """The running endpoint (its counters and liveness), if any."""
+        return self._server
 
     def close(self) -> None:
         """Stop the HTTP endpoint."""
         if self._server is not None:
-            self._server.shutdown()
-            self._server.server_close()
+            self._server.close()
             self._server = None
-        if self._server_thread is not None:
-            self._server_thread.join(2.0)
-            self._server_thread = None
+
+    def _answer_http(self, request: bytes, _conn: socket.socket) -> bytes:
+        method, _, rest = request.partition(b" ")
+        target = rest.split(b" ", 1)[0].split(b"?", 1)[0]
+        if method not in (b"GET", b"HEAD"):
+            return _http(405, "text/plain", b"only GET\n")
+        if target not in (b"/", b"/metrics"):
+            return _http(404, "text/plain", b"see /metrics\n")
+        body = self.render()
+        return _http(200, CONTENT_TYPE_LATEST, b"" if method == b"HEAD" else body, len(body))
 
     def render(self) -> bytes:
         """The text exposition (what /metrics returns)."""
@@ -134,3 +165,20 @@ class DaemonMetrics:
         active_set = set(active)
         for name in known:
             self.faults.labels(fault=name).set(1.0 if name in active_set else 0.0)
+
+
+_REASONS = {200: "OK", 400: "Bad Request", 404: "Not Found", 405: "Method Not Allowed",
+            408: "Request Timeout", 413: "Content Too Large", 500: "Internal Server Error",
+            503: "Service Unavailable"}  # fmt: skip
+_REJECT_STATUS = {"timeout": 408, "too_large": 413, "busy": 503, "internal": 500}
+
+
+def _http(status: int, content_type: str, body: bytes, length: int | None = None) -> bytes:
+    head = (f"HTTP/1.0 {status} {_REASONS[status]}\r\nContent-Type: {content_type}\r\n"
+            f"Content-Length: {len(body) if length is None else length}\r\nConnection: close\r\n\r\n")
+    return head.encode("ascii") + body
+
+
+def _http_reject(why: str) -> bytes:
+    status = _REJECT_STATUS.get(why, 400)
+    return _http(status, "text/plain", f"{_REASONS[status]}\n".encode())
