@@ -11,12 +11,21 @@ counter per daemon run (a gap shows lost records). The control tick only enqueue
 written is reported (log, counters, :attr:`EventJournal.healthy`) and retried; whether that stops
 the robot is the daemon's choice (``daemon.journal.stop_on_journal_failure``).
 
+Hostile disks: a line is one ``write()``; a short write (a full disk) is truncated away again, so
+the file never ends in a torn line. After a failure the writer retries every ``_RETRY_S`` and,
+once a write succeeds, first writes a ``journal_recovered`` record with the count of lost records.
+At each fsync the open file is compared (device, inode) with the file at the path: a deleted or
+replaced journal (or directory) is re-created, and the records that went into the orphaned file
+since the last check are counted as lost and named in the ``journal_recovered`` record. No
+exception ends the writer thread; each one is counted as an error.
+
 Files: ``journal.jsonl`` is current, ``journal.jsonl.1`` the newest rotated, up to ``.N``.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import itertools
 import json
 import logging
@@ -28,7 +37,6 @@ from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import IO
 
 from supervisor.config.daemon import JournalConfig
 from supervisor.runtime.paths import journal_dir
@@ -104,8 +112,9 @@ class EventJournal:
         self._errors = 0
         self._lost = 0
         self._last_error: str | None = None
-        self._file: IO[str] | None = None
+        self._fd: int | None = None
         self._size = 0
+        self._unverified = 0  # records written since the file's identity was last checked
         self._unsynced = False
         self._last_sync = 0.0
         self._next_retry = 0.0
@@ -161,20 +170,32 @@ class EventJournal:
     def _run(self) -> None:
         interval = self._cfg.flush_interval_s
         while True:
-            timeout = max(0.01, interval) if self._unsynced else 0.5
             try:
-                item = self._queue.get(timeout=timeout)
-            except queue.Empty:
-                item = None
-            now = time.monotonic()
-            if item is _STOP:
-                self._drain(now)
-                self._sync(now)
-                return
-            if isinstance(item, dict):
-                self._write(item, now)
-            if self._unsynced and now - self._last_sync >= interval:
-                self._sync(now)
+                if self._turn(interval):
+                    return
+            except Exception:  # the writer must never end: count it, report it, go on
+                self._fail(time.monotonic(), "journal writer error (see the log)")
+                log.exception("journal writer error")
+                time.sleep(0.1)
+
+    def _turn(self, interval: float) -> bool:
+        timeout = max(0.01, interval) if self._unsynced else 0.5
+        try:
+            item = self._queue.get(timeout=timeout)
+        except queue.Empty:
+            item = None
+        now = time.monotonic()
+        if item is _STOP:
+            self._drain(now)
+            self._sync(now)
+            return True
+        if isinstance(item, dict):
+            self._write(item, now)
+        if self._unsynced and now - self._last_sync >= interval:
+            self._sync(now)
+        elif self._fd is None and not self._healthy and now >= self._next_retry:
+            self._ensure_open(now)  # recover (and say so) even when nothing new is queued
+        return False
 
     def _drain(self, now: float) -> None:
         while True:
@@ -186,36 +207,75 @@ class EventJournal:
                 self._write(item, now)
 
     def _write(self, entry: dict[str, object], now: float) -> None:
-        if self._file is None and (now < self._next_retry or not self._open(now)):
+        if not self._ensure_open(now):
             self._note_lost(1, None)
             return
-        line = json.dumps(entry, separators=(",", ":"), default=str) + "\n"
+        line = (json.dumps(entry, separators=(",", ":"), default=str) + "\n").encode("utf-8")
         try:
             if self._size + len(line) > self._cfg.max_bytes and self._size > 0:
                 self._rotate(now)
-            assert self._file is not None
-            self._file.write(line)
-            self._file.flush()  # into the kernel now; fsync is what the interval bounds
+            self._append(line)
         except OSError as exc:
             self._fail(now, f"cannot write {self.path}: {exc.strerror or exc}")
             self._note_lost(1, None)
             return
-        self._size += len(line)
-        self._unsynced = True
         with self._lock:
             self._written += 1
 
+    def _append(self, line: bytes) -> None:
+        # one write() per line into the kernel (fsync is what the interval bounds); a short write
+        # (a full disk) is cut back off, so the file never ends in a torn line
+        if self._fd is None:
+            raise OSError(errno.EBADF, "journal is not open")
+        try:
+            written = os.write(self._fd, line)
+        except OSError:
+            self._truncate_to_last_line()
+            raise
+        if written != len(line):
+            self._truncate_to_last_line()
+            raise OSError(errno.ENOSPC, "short write (disk full?)")
+        self._size += written
+        self._unsynced = True
+        self._unverified += 1
+
+    def _truncate_to_last_line(self) -> None:
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, self._size)
+
     def _sync(self, now: float) -> None:
-        if self._file is None or not self._unsynced:
+        if self._fd is None or not self._unsynced:
             return
         try:
-            self._file.flush()
-            os.fsync(self._file.fileno())
+            os.fsync(self._fd)
+            replaced = self._file_replaced()
         except OSError as exc:
             self._fail(now, f"cannot fsync {self.path}: {exc.strerror or exc}")
             return
         self._unsynced = False
         self._last_sync = now
+        if replaced:
+            # the directory or file was deleted (or moved away): what went into the old file
+            # since the last check is gone with it
+            gap = self._unverified
+            self._unverified = 0
+            self._note_lost(gap, None)
+            message = f"{self.path} was deleted or replaced while open; re-created, {gap} records lost"
+            self._fail(now, message)
+            self._next_retry = now  # re-create at once
+            self._ensure_open(now)
+        else:
+            self._unverified = 0
+
+    def _file_replaced(self) -> bool:
+        assert self._fd is not None
+        opened = os.fstat(self._fd)
+        try:
+            current = os.stat(self.path)
+        except FileNotFoundError:
+            return True
+        return (current.st_dev, current.st_ino) != (opened.st_dev, opened.st_ino)
 
     def _rotate(self, now: float) -> None:
         self._sync(now)
@@ -229,22 +289,38 @@ class EventJournal:
         if not self._open(now):
             raise OSError(self._last_error or "cannot reopen journal after rotation")
 
+    def _ensure_open(self, now: float) -> bool:
+        """An open file, and after a failure episode the ``journal_recovered`` record in it."""
+        if self._fd is None and (now < self._next_retry or not self._open(now)):
+            return False
+        if self._healthy:
+            return True
+        with self._lock:
+            lost = self._lost_since_ok
+        record = {"ts": format_ts(time.time()), "kind": "journal_recovered", "lost": lost,
+                  "after": self._last_error}  # fmt: skip
+        try:
+            self._append((json.dumps(record, separators=(",", ":"), default=str) + "\n").encode())
+        except OSError as exc:  # still full: stay unhealthy, try again later
+            self._fail(now, f"cannot write {self.path}: {exc.strerror or exc}")
+            return False
+        with self._lock:
+            self._healthy = True
+            self._lost_since_ok = 0
+        log.warning("journal %s writable again; %d records were lost", self.path, lost)
+        return True
+
     def _open(self, now: float) -> bool:
         try:
             self.dir.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "a", encoding="utf-8")  # noqa: SIM115 - kept open
-            self._size = self._file.tell()
+            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_CLOEXEC, 0o644)
         except OSError as exc:
-            self._file = None
+            self._fd = None
             self._fail(now, f"cannot open {self.path}: {exc.strerror or exc}")
             return False
-        if not self._healthy:
-            with self._lock:
-                self._healthy = True
-                lost = self._lost_since_ok
-                self._lost_since_ok = 0
-            log.warning("journal %s writable again; %d records were lost", self.path, lost)
-            self._write({"ts": format_ts(time.time()), "kind": "journal_recovered", "lost": lost}, now)
+        self._fd = fd
+        self._size = os.fstat(fd).st_size
+        self._unverified = 0
         return True
 
     def _fail(self, now: float, message: str) -> None:
@@ -272,10 +348,13 @@ class EventJournal:
             log.error("journal failure: %s", message)
 
     def _close_file(self) -> None:
-        if self._file is not None:
+        if self._fd is not None:
             with contextlib.suppress(OSError):
-                self._file.close()
-            self._file = None
+                os.fsync(self._fd)  # best effort: what reached the kernel, on disk
+            with contextlib.suppress(OSError):
+                os.close(self._fd)
+            self._fd = None
+        self._unsynced = False
 
 
 # -- reading -----------------------------------------------------------------------------------

@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import shutil
+import subprocess
 import time
+from collections.abc import Iterator
 from pathlib import Path
+
+import pytest
 
 from supervisor.config.daemon import JournalConfig
 from supervisor.runtime.journal import (
@@ -143,3 +149,81 @@ def test_filters_by_kind_and_since() -> None:
     assert not matches(entry, None, frozenset({"fault"}))
     assert matches(entry, parse_ts("2026-05-01T11:59:59Z"), None)
     assert not matches(entry, parse_ts("2026-05-01T12:00:01Z"), None)
+
+
+# --- hostile disks (issue 10, items 4 and 5) ---------------------------------------------------
+@pytest.fixture
+def tiny_disk(tmp_path: Path) -> Iterator[Path]:
+    """A real 64 KiB tmpfs: a disk that fills up, without filling the machine's."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount)],
+                          capture_output=True, text=True, check=False)  # fmt: skip
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs (needs root): {done.stderr.strip()}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], capture_output=True, check=False)
+
+
+def _fill(directory: Path) -> Path:
+    filler = directory / "filler"
+    with open(filler, "wb", buffering=0) as handle, contextlib.suppress(OSError):  # ENOSPC: full
+        for _ in range(1000):
+            handle.write(b"x" * 1024)
+    return filler
+
+
+def test_a_full_disk_is_counted_never_ends_the_writer_leaves_no_torn_line_and_recovers(
+    tiny_disk: Path,
+) -> None:
+    journal = _journal(tiny_disk / "journal")
+    try:
+        journal.record("start")
+        assert _wait(lambda: journal.health().written == 1)
+        filler = _fill(tiny_disk)
+        for index in range(200):  # far more than the last page holds
+            journal.record("fault", fault="bus_error", index=index, pad="p" * 100)
+        assert _wait(lambda: not journal.healthy and journal.health().lost > 0)
+        lost_while_full = journal.health().lost
+
+        filler.unlink()  # the operator frees the disk
+        assert _wait(lambda: journal.healthy, timeout_s=8.0)
+        journal.record("transition", to="idle", cause="reset")
+        assert _wait(lambda: journal.health().written >= 2)
+    finally:
+        journal.close()
+
+    lines = (tiny_disk / "journal" / JOURNAL_FILE).read_bytes().splitlines()
+    records = [json.loads(line) for line in lines]  # every line whole: none torn
+    recovered = [r for r in records if r["kind"] == "journal_recovered"]
+    assert lost_while_full >= 1 and journal.health().errors >= 1
+    assert len(recovered) == 1 and int(recovered[0]["lost"]) >= 1
+    assert records[-1]["kind"] == "transition"  # written after the disk had room again
+
+
+def test_a_deleted_journal_directory_is_detected_recreated_and_the_gap_counted(tmp_path: Path) -> None:
+    directory = tmp_path / "journal"
+    journal = _journal(directory)
+    try:
+        journal.record("start")
+        assert _wait(lambda: journal.health().written == 1 and (directory / JOURNAL_FILE).exists())
+        time.sleep(0.1)  # past one fsync
+        shutil.rmtree(directory)  # an admin cleaning up /var/lib
+        journal.record("fault", fault="bus_error")
+        journal.record("transition", to="estop", cause="bus_error")
+        assert _wait((directory / JOURNAL_FILE).exists, timeout_s=5.0)
+        journal.record("transition", to="idle", cause="reset")
+        assert _wait(lambda: any(r["kind"] == "transition" and r["to"] == "idle"
+                                 for r in read_journal(directory)))  # fmt: skip
+        health = journal.health()
+    finally:
+        journal.close()
+
+    records = list(read_journal(directory))
+    after_deletion = [r for r in records if r["kind"] in ("fault", "transition") and r.get("to") != "idle"]
+    assert records[0]["kind"] == "journal_recovered" and records[0]["lost"] >= 1
+    assert "deleted or replaced" in str(records[0]["after"])
+    assert health.lost == records[0]["lost"] and health.errors >= 1 and health.healthy
+    assert health.lost + len(after_deletion) == 2  # every record after the deletion: kept or counted
