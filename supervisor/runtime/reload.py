@@ -8,12 +8,18 @@ parsing must not delay a tick) → the tick after it finishes picks up the verdi
   in force and the errors are reported (journal, log, status, metrics);
 * valid → **pending** until the state is a safe point (``idle`` or ``estop``: never in the middle of
   executing a command or homing), then **applied** through the loop's config hook.
+
+Validation is bounded twice: the loader refuses what is not a small regular file and bounds YAML
+alias expansion, and a validation that has no verdict after :data:`VALIDATION_TIMEOUT_S` is
+**refused** and abandoned, so the next request can run. A validation thread that cannot start
+(``TasksMax=`` reached) is refused likewise; nothing of this ever raises into the tick.
 """
 
 from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -25,6 +31,7 @@ from supervisor.vocabulary import State
 log = logging.getLogger(__name__)
 
 SAFE_STATES = frozenset({State.IDLE, State.ESTOP})
+VALIDATION_TIMEOUT_S = 4.0  # 50 ms on a host, ~1 s in the VM; within the 5 s a `reload` waits
 
 # settings that only take effect on a restart: the bus, the source and models, what the running
 # perception pipeline was built with (the camera model, body priors, estimator and tracker that
@@ -121,6 +128,7 @@ def _config_errors(exc: Exception) -> tuple[str, ...]:
 class _Validation:
     source: str
     thread: threading.Thread
+    deadline: float
     result: SupervisorConfig | None = None
     errors: tuple[str, ...] = ()
     done: threading.Event = field(default_factory=threading.Event)
@@ -136,12 +144,15 @@ class ReloadManager:
         apply: Callable[[SupervisorConfig], None],
         loader: Loader,
         baseline: SupervisorConfig | None = None,
+        *,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         """
         Args:
             path: the config file to re-read; ``None`` (built-in defaults) refuses every reload.
             current: the config in force (the file plus command-line overrides such as
                 ``--channel``).
+            clock: monotonic seconds, for the validation deadline.
             apply: called from the tick at a safe point with the new config (the loop's hook).
             loader: file → validated config; raises (``ConfigError``) on a bad file.
             baseline: the file as it was when ``current`` was built from it; a reload compares
@@ -152,6 +163,7 @@ class ReloadManager:
         self._baseline = baseline if baseline is not None else current
         self._apply = apply
         self._loader = loader
+        self._clock = clock
         self._requested: str | None = None
         self._validation: _Validation | None = None
         self._pending: SupervisorConfig | None = None
@@ -192,8 +204,15 @@ class ReloadManager:
         reports: list[ReloadReport] = []
         if self._requested is not None and self._validation is None:
             source, self._requested = self._requested, None
-            self._start_validation(source)
+            failed = self._start_validation(source)
+            if failed is not None:
+                return [self._publish(failed)]
         validation = self._validation
+        if validation is not None and not validation.done.is_set() and self._clock() >= validation.deadline:
+            self._validation = None  # abandoned: the thread ends on its own, its result is ignored
+            log.error("config reload: no verdict within %g s; refused", VALIDATION_TIMEOUT_S)
+            error = f"validation did not finish within {VALIDATION_TIMEOUT_S:g} s; the old config stays"
+            return [self._publish(ReloadReport(ReloadOutcome.REFUSED, validation.source, (error,)))]
         if validation is not None and validation.done.is_set():
             self._validation = None
             report = self._judge(validation)
@@ -212,7 +231,8 @@ class ReloadManager:
         self._baseline = self._pending_file
         return ReloadReport(ReloadOutcome.APPLIED, source, (), self._pending_changed)
 
-    def _start_validation(self, source: str) -> None:
+    def _start_validation(self, source: str) -> ReloadReport | None:
+        """Start the validation thread; a refusal when it cannot start."""
         path = self._path
 
         def work() -> None:
@@ -225,9 +245,16 @@ class ReloadManager:
             finally:
                 validation.done.set()
 
-        validation = _Validation(source, threading.Thread(target=work, name="config-reload", daemon=True))
+        thread = threading.Thread(target=work, name="config-reload", daemon=True)
+        validation = _Validation(source, thread, self._clock() + VALIDATION_TIMEOUT_S)
+        try:
+            thread.start()
+        except RuntimeError as exc:  # "can't start new thread": the task limit is reached
+            log.error("config reload: cannot start the validation thread: %s", exc)
+            error = f"cannot start the validation thread ({exc}); the old config stays"
+            return ReloadReport(ReloadOutcome.REFUSED, source, (error,))
         self._validation = validation
-        validation.thread.start()
+        return None
 
     def _judge(self, validation: _Validation) -> ReloadReport:
         new_file = validation.result

@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
 
+import pytest
+
 from supervisor.config.schema import SupervisorConfig
-from supervisor.runtime.reload import ReloadManager, ReloadOutcome, ReloadReport, changed_paths
+from supervisor.runtime.reload import (
+    VALIDATION_TIMEOUT_S,
+    ReloadManager,
+    ReloadOutcome,
+    ReloadReport,
+    changed_paths,
+)
 from supervisor.vocabulary import State
 
 
@@ -149,3 +158,49 @@ def test_command_line_overrides_are_not_a_change_and_stay_in_force() -> None:
 
     assert report.outcome is ReloadOutcome.APPLIED and report.changed == ("proximity.protective_distance_m",)
     assert applied[0].can.channel == "vcan7" and applied[0].proximity.protective_distance_m == 1.5
+
+
+# --- bounded validation (issue 10, items 3 and 6) ---------------------------------------------
+def test_a_validation_thread_that_cannot_start_is_a_refusal_and_the_next_reload_runs(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    manager = ReloadManager(Path("c.yaml"), OLD, lambda c: None, _Loader(NEW))
+    real_start = threading.Thread.start
+
+    def no_more_tasks(thread: threading.Thread) -> None:
+        raise RuntimeError("can't start new thread")  # what TasksMax= does
+
+    monkeypatch.setattr(threading.Thread, "start", no_more_tasks)
+    manager.request("sighup")
+    refused = manager.poll(State.IDLE)  # must not raise into the tick
+    monkeypatch.setattr(threading.Thread, "start", real_start)
+    manager.request("sighup")
+    (applied,) = _poll_until(manager, State.IDLE)
+
+    assert [r.outcome for r in refused] == [ReloadOutcome.REFUSED]
+    assert "cannot start the validation thread" in refused[0].errors[0]
+    assert applied.outcome is ReloadOutcome.APPLIED
+
+
+def test_a_validation_that_never_finishes_is_refused_at_its_deadline_and_the_next_one_runs() -> None:
+    release = threading.Event()
+    now = [0.0]
+
+    def stuck_then_good(path: Path) -> SupervisorConfig:
+        if not release.is_set():
+            release.wait(5.0)  # a FIFO read or a parse that does not end
+            return OLD
+        return NEW
+
+    manager = ReloadManager(Path("c.yaml"), OLD, lambda c: None, stuck_then_good, clock=lambda: now[0])
+    manager.request("sighup")
+    assert manager.poll(State.IDLE) == []
+    now[0] = VALIDATION_TIMEOUT_S + 0.1
+    timed_out = manager.poll(State.IDLE)
+    release.set()
+    manager.request("socket:root")
+    (next_one,) = _poll_until(manager, State.IDLE)
+
+    assert [r.outcome for r in timed_out] == [ReloadOutcome.REFUSED]
+    assert "did not finish within" in timed_out[0].errors[0]
+    assert next_one.outcome is ReloadOutcome.APPLIED
