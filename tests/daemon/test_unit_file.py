@@ -40,6 +40,14 @@ def test_unit_declares_notify_watchdog_restart_user_and_hardening() -> None:
     assert s["RuntimeDirectory"] == ["gesture-supervisor"] and s["StateDirectory"] == ["gesture-supervisor"]
 
 
+def test_unit_bounds_memory_and_tasks() -> None:
+    # a reload's alias bomb once took the daemon to 3.4 GB; idle connections once cost a thread each
+    s = _settings()
+
+    assert s["MemoryMax"] == ["1G"]
+    assert 32 <= int(s["TasksMax"][0]) <= 128
+
+
 @pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze not installed")
 def test_systemd_analyze_verify_accepts_the_unit(tmp_path: Path) -> None:
     # point ExecStart at this checkout's console script: verify checks that it is executable
