@@ -71,7 +71,7 @@ def _expand(paths: list[str]) -> Iterator[Path]:
         path = Path(raw)
         if path.is_dir():
             files = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
-            yield from files
+            yield from files or [path]  # an empty folder is reported, not silently skipped
         else:
             yield path
 
@@ -127,6 +127,7 @@ class _Detector:
 def _records(
     detector: _Detector, path: Path, max_frames: int, smoothed: bool
 ) -> Iterator[dict[str, object]]:
+    from supervisor.perception.errors import SourceError  # noqa: PLC0415
     from supervisor.perception.frames import (  # noqa: PLC0415
         IMAGE_SUFFIXES,
         Frame,
@@ -140,6 +141,8 @@ def _records(
     from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S  # noqa: PLC0415
     from supervisor.perception.report import result_dict  # noqa: PLC0415
 
+    if path.is_dir():
+        raise SourceError(f"folder {path}: no images in it ({', '.join(sorted(IMAGE_SUFFIXES))})")
     if path.suffix.lower() in IMAGE_SUFFIXES:
         image = read_image(path)
         yield {"file": str(path), **result_dict(detector.still().observe(Frame(image, 0.0, 0)))}

@@ -15,7 +15,9 @@ or file. Stall detection (no frame for ``camera_timeout_s``) lives in
 
 from __future__ import annotations
 
+import stat
 import time
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
@@ -162,8 +164,8 @@ class CaptureSource(FrameSource):
         self._mirror = mirror
         self._index = 0
         self._fps = 0.0
-        if spec.kind is SourceKind.VIDEO and not Path(spec.target).is_file():
-            raise SourceError(f"video file {spec.target}: not found")
+        if spec.kind is SourceKind.VIDEO and (problem := not_a_regular_file(Path(spec.target))):
+            raise SourceError(f"video file {spec.target}: {problem}")
         with quiet_native_stderr() as native:
             if spec.kind is SourceKind.CAMERA:
                 cap = cv2.VideoCapture(int(spec.target))
@@ -174,6 +176,11 @@ class CaptureSource(FrameSource):
         if not cap.isOpened():
             cap.release()
             raise SourceError(self._open_error(spec, native))
+        pixels = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH) or 0) * int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT) or 0)
+        if pixels > MAX_IMAGE_PIXELS:
+            cap.release()
+            raise SourceError(f"{self.name}: {pixels / 1e6:.0f} megapixels per frame, more than the "
+                              f"{MAX_IMAGE_PIXELS / 1e6:.0f} this reads")  # fmt: skip
         self._cap: cv2.VideoCapture | None = cap
         self._fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.nominal_fps = self._fps or None
@@ -214,14 +221,64 @@ class CaptureSource(FrameSource):
             self._cap = None
 
 
+# 40 megapixels (8K is 33): a 389 KB PNG of 20000 × 20000 once decoded to 5 GB in ``detect``
+MAX_IMAGE_PIXELS = 40_000_000
+
+
+def not_a_regular_file(path: Path) -> str | None:
+    """Why ``path`` is not a regular file to read (``None`` if it is one), e.g. "a FIFO"."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return "not found"
+    except OSError as exc:  # a symlink loop, a NUL byte, a too-long name
+        return f"cannot be inspected ({exc.strerror or exc})"
+    except ValueError:
+        return "not a valid path (NUL byte)"
+    for test, what in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device")):  # fmt: skip
+        if test(mode):
+            return f"is {what}, not a file"
+    return None
+
+
+def image_pixels(path: Path) -> int | None:
+    """Width × height from the image's header, without decoding it (``None``: unknown format).
+
+    A header beyond Pillow's own bomb limit gives just more than that limit.
+    """
+    from PIL import Image, UnidentifiedImageError  # noqa: PLC0415 - only where images are read
+
+    try:
+        with warnings.catch_warnings(), Image.open(path) as header:  # reads the header only
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)  # we judge the size
+            width, height = header.size
+    except Image.DecompressionBombError:  # Pillow's own limit, far above ours
+        return 2 * int(Image.MAX_IMAGE_PIXELS or 0) + 1
+    except (UnidentifiedImageError, OSError, ValueError):
+        return None
+    return int(width) * int(height)
+
+
 def read_image(path: Path) -> ImageBGR:
-    """Decode one image file.
+    """Decode one image file of at most :data:`MAX_IMAGE_PIXELS`.
 
     Raises:
-        SourceError: missing, unreadable or not a decodable image; the message names the file.
+        SourceError: missing, not a regular file, too many pixels, unreadable or not a decodable
+            image; the message names the file and says which.
     """
-    if not path.is_file():
-        raise SourceError(f"image {path}: not found")
+    problem = not_a_regular_file(path)
+    if problem is not None:
+        raise SourceError(f"image {path}: {problem}")
+    pixels = image_pixels(path)
+    if pixels is None:
+        raise SourceError(f"image {path}: cannot be decoded (corrupt or not an image)")
+    if pixels > MAX_IMAGE_PIXELS:
+        raise SourceError(
+            f"image {path}: {pixels / 1e6:.0f} megapixels, more than the {MAX_IMAGE_PIXELS / 1e6:.0f} "
+            "this reads (scale it down)"
+        )
     data = np.fromfile(path, dtype=np.uint8)
     image = cv2.imdecode(data, cv2.IMREAD_COLOR) if data.size else None
     if image is None:

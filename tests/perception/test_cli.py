@@ -126,3 +126,17 @@ def test_replay_of_an_empty_video_is_a_clear_error(model_env: dict[str, str], tm
     empty = tmp_path / "empty.mp4"
     empty.write_bytes(b"")
     assert_clean_failure(run_cli(["replay", str(empty)], env=model_env), 2, "empty.mp4: cannot be opened")
+
+
+@pytest.mark.models
+def test_detect_on_an_empty_folder_or_a_fifo_says_what_it_is_and_exits_2(
+    model_env: dict[str, str], tmp_path: Path
+) -> None:
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    fifo = tmp_path / "camera.png"
+    os.mkfifo(fifo)
+
+    proc = run_cli(["detect", str(empty), str(fifo)], env=model_env)
+
+    assert_clean_failure(proc, 2, "empty: no images in it", "camera.png: is a FIFO (named pipe), not a file")

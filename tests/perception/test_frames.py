@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import itertools
+import os
 import shutil
+import struct
 import threading
 import time
+import zlib
 from pathlib import Path
 
 import cv2
@@ -242,3 +245,47 @@ def test_a_file_decoded_slower_than_real_time_is_stamped_on_arrival_not_behind()
     # without the slip a frame would be stamped with its media time, up to 0.5 s before it existed
     assert all(f.t_capture >= source.decoded_at[f.index] for f in got)
     assert all(a.t_capture < b.t_capture for a, b in itertools.pairwise(got))
+
+
+# --- hostile input (issue 10, item 14) --------------------------------------------------------
+def _black_png(path: Path, width: int, height: int) -> Path:
+    # a real, decodable 1-bit PNG: tiny on disk, width × height × 3 bytes once decoded to BGR
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body))
+
+    packer = zlib.compressobj(9)
+    row = b"\x00" * (1 + (width + 7) // 8)  # filter byte + packed bits
+    idat = b"".join(packer.compress(row) for _ in range(height)) + packer.flush()
+    header = struct.pack(">IIBBBBB", width, height, 1, 0, 0, 0, 0)
+    png = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", idat) + chunk(b"IEND", b"")
+    path.write_bytes(png)
+    return path
+
+
+@pytest.mark.parametrize("side", [20_000, 7_000])
+def test_an_image_with_too_many_pixels_is_refused_before_it_is_decoded(tmp_path: Path, side: int) -> None:
+    bomb = _black_png(tmp_path / "bomb.png", side, side)
+    assert bomb.stat().st_size < 400_000  # 20000²: 1.2 GB decoded
+
+    with pytest.raises(SourceError, match=r"bomb\.png: \d+ megapixels, more than the 40"):
+        read_image(bomb)
+
+
+def test_a_real_large_png_over_the_cap_is_refused(tmp_path: Path) -> None:
+    big = tmp_path / "big.png"
+    assert cv2.imwrite(str(big), np.zeros((7000, 6000, 1), np.uint8))  # 42 MP, a few hundred KB
+
+    with pytest.raises(SourceError, match="42 megapixels"):
+        read_image(big)
+
+
+def test_a_fifo_is_called_a_fifo_not_missing(tmp_path: Path) -> None:
+    fifo = tmp_path / "frames.png"
+    os.mkfifo(fifo)
+    video_fifo = tmp_path / "clip.mp4"
+    os.mkfifo(video_fifo)
+
+    with pytest.raises(SourceError, match=r"frames\.png: is a FIFO \(named pipe\), not a file"):
+        read_image(fifo)
+    with pytest.raises(SourceError, match=r"clip\.mp4: is a FIFO"):
+        open_source(f"video:{video_fifo}")
