@@ -20,6 +20,7 @@ from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.config.yaml_lines import Loc, Origins, display_path, format_loc, load_yaml_with_lines
 from supervisor.errors import ConfigError, SourceError
+from supervisor.runtime.host_checks import host_problems
 from supervisor.vocabulary import Direction, Gesture, GestureAction
 
 
@@ -153,7 +154,7 @@ def show(cfg: SupervisorConfig, origins: Origins) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        cfg = load_config(args.file)
+        cfg = load_config(args.file, checks=[host_problems])  # what `run` will check too
     except ConfigError as exc:
         for line in exc.errors:
             print(line, file=sys.stderr)

@@ -122,15 +122,17 @@ def _bus_overrides(args: argparse.Namespace, cfg: SupervisorConfig) -> Superviso
 
 def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
     """Config and source (set-up path). Raises ConfigError / SourceError for bad input."""
+    from supervisor.runtime.host_checks import host_problems  # noqa: PLC0415
     from supervisor.runtime.sources import ScenarioSource, open_source  # noqa: PLC0415
 
     spec: str = args.source
     if spec.startswith("scenario:"):
         source = ScenarioSource.from_file(Path(spec.partition(":")[2]))
         scenario = source.scenario
-        cfg = load_config(args.config, overrides=scenario.config, overrides_origins=scenario.config_origins)
+        cfg = load_config(args.config, overrides=scenario.config, overrides_origins=scenario.config_origins,
+                          checks=[host_problems])  # fmt: skip
         return _bus_overrides(args, cfg), source
-    cfg = _bus_overrides(args, load_config(args.config))
+    cfg = _bus_overrides(args, load_config(args.config, checks=[host_problems]))
     kind = spec.partition(":")[0]
     if kind in _FRAME_KINDS:
         from supervisor.runtime.camera_source import CameraEvidenceSource  # noqa: PLC0415

@@ -11,7 +11,7 @@ Setup-path only: nothing here runs in the control tick.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +61,7 @@ def load_config(
     overrides: Mapping[str, Any] | None = None,
     *,
     overrides_origins: Origins | None = None,
+    checks: Sequence[Callable[[SupervisorConfig], list[tuple[Loc, str]]]] = (),
 ) -> SupervisorConfig:
     """Load and validate a configuration file.
 
@@ -68,6 +69,9 @@ def load_config(
         path: the YAML file; None means :func:`default_config_path`.
         overrides: values deep-merged onto the file before validation (a scenario's ``config:``).
         overrides_origins: where the override keys came from, so errors in them name that file.
+        checks: more checks of the validated config, each giving (YAML path, message) per
+            problem; ``check-config`` and ``run`` pass what only the machine can tell
+            (:mod:`supervisor.runtime.host_checks`), so both accept the same files.
 
     Returns:
         The validated, frozen configuration.
@@ -91,6 +95,8 @@ def load_config(
         for loc, msg, others in twist_limit_errors(directions, cfg.control)
     ]
     cross += cross_section_errors(cfg)
+    for check in checks:
+        cross += check(cfg)
     if cross:
         raise ConfigError(conflict_messages(cross, origins, doc.source))
     return cfg

@@ -193,13 +193,15 @@ def _noun(pyd_loc: tuple[Any, ...], loc: Loc) -> str:
 
 def _show(value: Any) -> str:
     if isinstance(value, str):
-        return f"'{value}'"
+        return f"'{value}'" if len(value) <= 60 else f"'{value[:40]}...' ({len(value)} characters)"
     if isinstance(value, dict):
         return "a mapping"
     if isinstance(value, list):
         return "a list"
     if value is None:
         return "null"
+    if isinstance(value, int) and value.bit_length() > 64:  # repr() refuses > 4300 digits
+        return f"an integer of {value.bit_length()} bits"
     return repr(value)
 
 

@@ -9,15 +9,18 @@ with these lines. Setup-path only.
 
 from __future__ import annotations
 
+import contextlib
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ruamel.yaml import YAML
-from ruamel.yaml.error import MarkedYAMLError, YAMLError
+from ruamel.yaml.error import MarkedYAMLError, ReusedAnchorWarning, YAMLError
 from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
+from supervisor.config.bounded_read import UnreadableFileError, read_text_bounded
 from supervisor.errors import ConfigError
 
 Loc = tuple[str | int, ...]
@@ -26,6 +29,9 @@ Origins = dict[Loc, tuple[str, int]]
 
 _PLAIN_COLLECTIONS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 _MAX_DEPTH = 64  # deeper than any config; stops alias loops (a: &a [*a])
+# values after alias expansion: default.yaml has ~400. Counting expanded values, not only depth,
+# is what stops a "billion laughs" (nine levels of ten-fold aliases: 535 bytes, 10⁹ values)
+MAX_VALUES = 10_000
 
 
 
@@ -48,7 +54,7 @@ def display_path(path: Path | str) -> str:
     p = Path(path)
     try:
         return str(p.resolve().relative_to(Path.cwd()))
-    except (ValueError, OSError):
+    except (ValueError, OSError, RuntimeError):  # RuntimeError: a symlink loop (Python 3.11)
         return str(p)
 
 
@@ -75,31 +81,64 @@ def load_yaml_with_lines(path: Path | str) -> YamlDocument:
     """
     source = display_path(path)
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError([f"{source}: file not found"]) from None
-    except IsADirectoryError:
-        raise ConfigError([f"{source}: is a directory, expected a YAML file"]) from None
-    except UnicodeDecodeError:
-        raise ConfigError([f"{source}: not a UTF-8 text file"]) from None
-    except OSError as exc:
-        raise ConfigError([f"{source}: cannot read: {exc.strerror or exc}"]) from None
+        text = read_text_bounded(path)
+    except UnreadableFileError as exc:
+        raise ConfigError([f"{source}: {exc}"]) from None
+    deep = _first_line_nested_deeper(text, _MAX_DEPTH)
+    if deep is not None:  # before composing: ruamel's composer recurses once per level
+        raise ConfigError([f"{source}:{deep}: (flow collection): nested deeper than {_MAX_DEPTH} levels"])
 
     yaml = YAML(typ="safe", pure=True)
     try:
-        root = yaml.compose(text)
+        with warnings.catch_warnings():  # a reused anchor is valid YAML, not a warning to print
+            warnings.simplefilter("ignore", ReusedAnchorWarning)
+            root = yaml.compose(text)
     except MarkedYAMLError as exc:
         raise ConfigError([_syntax_message(source, exc)]) from None
     except YAMLError as exc:
         raise ConfigError([f"{source}: YAML syntax error: {exc}"]) from None
+    except RecursionError:  # block nesting beyond the interpreter's stack
+        raise ConfigError([f"{source}: nested deeper than {_MAX_DEPTH} levels"]) from None
     if root is None:
         raise ConfigError([f"{source}:1: the file is empty (expected a mapping)"])
 
     builder = _Builder(source, yaml)
-    data = builder.build(root, (), 0)
+    data = None
+    with contextlib.suppress(_TooManyValuesError):  # the error is recorded where it ran out
+        data = builder.build(root, (), 0)
     if builder.errors:
         raise ConfigError(builder.errors)
     return YamlDocument(source, data, builder.lines)
+
+
+def _first_line_nested_deeper(text: str, limit: int) -> int | None:
+    """The line where flow brackets (``[``, ``{``) outside quotes first nest deeper than ``limit``."""
+    depth = 0
+    line = 1
+    quote = ""
+    for char in text:
+        if char == "\n":
+            line += 1
+            if quote == "'":  # a single-quoted scalar may span lines; double too, but rarely
+                continue
+        if quote:
+            if char == quote:
+                quote = ""
+        elif char in "'\"":
+            quote = char
+        elif char == "#":
+            quote = "\n"  # a comment runs to the end of the line
+        elif char in "[{":
+            depth += 1
+            if depth > limit:
+                return line
+        elif char in "]}":
+            depth = max(0, depth - 1)
+    return None
+
+
+class _TooManyValuesError(Exception):
+    """Unwinds the builder when the document expands beyond :data:`MAX_VALUES`."""
 
 
 def _syntax_message(source: str, exc: MarkedYAMLError) -> str:
@@ -117,11 +156,16 @@ class _Builder:
         self.constructor = yaml.constructor
         self.lines: dict[Loc, int] = {}
         self.errors: list[str] = []
+        self._values = 0
 
     def _error(self, node: Node, loc: Loc, message: str) -> None:
         self.errors.append(f"{self.source}:{node.start_mark.line + 1}: {format_loc(loc)}: {message}")
 
     def build(self, node: Node, loc: Loc, depth: int) -> Any:
+        self._values += 1
+        if self._values > MAX_VALUES:
+            self._error(node, loc, f"aliases expand to more than {MAX_VALUES} values (an alias bomb?)")
+            raise _TooManyValuesError
         self.lines.setdefault(loc, node.start_mark.line + 1)
         if depth > _MAX_DEPTH:
             self._error(node, loc, f"nested deeper than {_MAX_DEPTH} levels (alias loop?)")
@@ -158,7 +202,26 @@ class _Builder:
 
     def _scalar(self, node: Node, loc: Loc) -> Any:
         try:
-            return self.constructor.construct_object(node, deep=True)
+            value = self.constructor.construct_object(node, deep=True)
         except YAMLError:
             self._error(node, loc, f"unsupported YAML tag '{node.tag}'")
             return None
+        except (ValueError, OverflowError, TypeError) as exc:  # 2024-13-45, 5000 digits, ...
+            self._error(node, loc, f"cannot read {_excerpt(node)}: {_reason(exc)}")
+            return None
+        if isinstance(value, str) and "\x00" in value:
+            self._error(node, loc, "contains a NUL byte")
+            return None
+        return value
+
+
+def _excerpt(node: Node) -> str:
+    text = str(getattr(node, "value", ""))
+    return repr(text if len(text) <= 24 else text[:20] + "...")
+
+
+def _reason(exc: Exception) -> str:
+    text = str(exc)
+    if "digits" in text and "integer" in text:
+        return "an integer with more than 4300 digits"
+    return text.split(";", maxsplit=1)[0] or type(exc).__name__

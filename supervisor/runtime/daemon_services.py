@@ -48,6 +48,7 @@ from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.errors import ConfigError, ControlSocketError, DaemonStartError
 from supervisor.runtime.control_socket import ControlSocketServer, PeerCredentials
+from supervisor.runtime.host_checks import host_problems
 from supervisor.runtime.journal import EventJournal, last_recorded_state
 from supervisor.runtime.log_setup import apply_level
 from supervisor.runtime.metrics import DaemonMetrics
@@ -68,12 +69,17 @@ _RELOAD_REPLY_TIMEOUT_S = 5.0
 _COMMAND_JOURNAL_MIN_GAP_S = 0.5  # same action+direction: at most two journal lines per second
 
 
+def load_config_here(path: Path) -> SupervisorConfig:
+    """A config file as ``run`` and ``check-config`` judge it on this machine (reloads too)."""
+    return load_config(path, checks=[host_problems])
+
+
 def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorConfig:
     # the file without command-line or scenario overrides: what a reload compares against
     if path is None:
         return fallback
     try:
-        return load_config(path)
+        return load_config_here(path)
     except ConfigError:
         return fallback  # changed since `run` read it; the next reload judges the new file
 
@@ -97,8 +103,9 @@ class DaemonServices:
         self.metrics = DaemonMetrics()
         self.notifier = SystemdNotifier(daemon.watchdog)
         self.reload = ReloadManager(
-            config_path, config, self._apply, loader=load_config, baseline=_file_config(config_path, config)
-        )
+            config_path, config, self._apply, loader=load_config_here,
+            baseline=_file_config(config_path, config),
+        )  # fmt: skip
         self.socket = ControlSocketServer(daemon.socket, socket_path(daemon.socket), self._handle)
         self._loop: ControlLoop | None = None
         self._metrics_bound: tuple[str, int] | None = None
