@@ -28,8 +28,8 @@ from prometheus_client import (
 from prometheus_client import Enum as EnumMetric
 
 from supervisor.config.daemon import MetricsConfig
-from supervisor.vocabulary import State
 from supervisor.runtime.bounded_server import BoundedServer, Limits
+from supervisor.vocabulary import State
 
 log = logging.getLogger(__name__)
 
