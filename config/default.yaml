@@ -63,6 +63,8 @@ gestures:
 # --- control section: see supervisor/config/control.py ---
 # Timing and limits of the decision core. Ordering checked at load: one control period
 # <= hand_lost_timeout_s < max_duration_s, one control period <= evidence_stale_timeout_s.
+# Safety bounds (config/safety_design.py): hand_lost_timeout_s and evidence_stale_timeout_s at
+# most 1 s (the robot keeps moving that long with nobody commanding it: 0.5 m at 0.5 m/s).
 control:
   rate_hz: 50.0                    # control ticks per second the core is stepped at
   hand_lost_timeout_s: 0.3         # executing stops when the commanding gesture is gone this long
@@ -97,6 +99,10 @@ proximity:
                                    # itself; null: it needs a reset like any other e-stop
   lost_in_zone_timeout_s: null     # a person lost from view inside the zone counts as there
                                    # until seen outside it, or (if set) nobody seen this long
+  # The separation terms hold in both modes: explicit distances must be at least the Sp they
+  # give. Safety bounds (ISO 13855): human_speed_mps >= 1.6, intrusion_distance_m >= 0.85,
+  # pipeline_latency_s >= 1/30 (one frame), bus_latency_s >= 0.001, deceleration <= 9.81 (1 g);
+  # every pointing twist's outer wheel (|linear| + |angular| * track/2) within robot_max_speed_mps.
   separation:                      # ISO/TS 15066: Sp = Sh + Sr + Ss + C + Zd + Zr
     human_speed_mps: 1.6           # approaching person (ISO 13855 walking speed)
     pipeline_latency_s: 0.35       # capture -> evidence latency p99 (measured: hands + pose, 1280x720,
@@ -223,6 +229,10 @@ can:
   heartbeat_frame_id: 0x110        #   clear of the drives' CANopen COB-IDs
   reset_panel_frame_id: 0x120      # ResetRequest accepted only from this id
   reset_release_timeout_s: 0.5     # no pressed ResetRequest this long = button released
+  # Safety bounds (config/safety_design.py): the heartbeat period at most half the drives' 0.2 s
+  # watchdog; drive_heartbeat/feedback timeouts at most 1 s and quick_stop_confirm at most 0.5 s
+  # (longer and a silent or disobeying drive goes unnoticed); standstill at most 0.01 m/s at the
+  # wheel; the fastest wheel speed must fit the drives' int32 target velocity.
   supervisor_heartbeat_period_s: 0.05  # SupervisorHeartbeat period (drives stop after 200 ms without)
   estop_repeat_period_s: 0.1       # EStop frame repeated at this period while latched
   drive_heartbeat_timeout_s: 0.35  # drive heartbeat older than this: drive_heartbeat_lost
@@ -286,3 +296,10 @@ ros2:
   interface: null                  # network interface for DDS (e.g. eth0; lo keeps it on the machine)
   multicast: true                  # false: discovery by unicast to `peers` only
   peers: []                        # discovery peers (addresses or host names) when multicast is off
+
+# --- acknowledge section: see supervisor/config/acknowledge.py ---
+# Settings against the safety design are refused unless acknowledged here, with the reason it is
+# safe on this robot; check-config prints each acknowledgement in force.
+acknowledge:
+  no_person_detection: null        # required with perception.pose.enabled: false: what detects
+                                   #   people instead (e.g. a safety laser scanner on the STO)

@@ -1,10 +1,18 @@
 # A person walks towards the robot while it navigates: the speed scale falls through the warning
 # zone, the protective zone stops it (latched), and leaving the zone does not restart motion.
-# Zones are pinned here (explicit 1.2 m / 2.5 m) so the timeline does not depend on the ISO terms.
+# Zones are pinned here (explicit 1.2 m / 2.5 m) so the timeline does not depend on the ISO terms;
+# explicit zones must still cover the ISO/TS 15066 distance, so the separation terms describe a
+# low-latency, hard-braking robot (Sp 1.17 m).
 rate_hz: 30
 duration: 10.0
 config:
-  proximity: {mode: explicit, protective_distance_m: 1.2, warning_distance_m: 2.5, min_speed_scale: 0.2}
+  proximity:
+    mode: explicit
+    protective_distance_m: 1.2
+    warning_distance_m: 2.5
+    min_speed_scale: 0.2
+    separation: {pipeline_latency_s: 0.05, robot_deceleration_mps2: 8.0, human_uncertainty_m: 0.05,
+                 robot_uncertainty_m: 0.0}
 steps:
   - t: 0.0
     reset: true

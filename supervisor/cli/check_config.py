@@ -1,7 +1,7 @@
 """``gesture-supervisor check-config FILE [--show]``: validate a configuration file.
 
-Prints one summary line and exits 0, or prints every error (``FILE:LINE: path: message``) on
-stderr and exits 2. Never a traceback for a bad file. ``--bench JSON`` (a ``bench --json``
+Prints one summary line (and one ``ACKNOWLEDGED`` line per acknowledgement in force) and exits
+0, or prints every error (``FILE:LINE: path: message``) on stderr and exits 2. Never a traceback for a bad file. ``--bench JSON`` (a ``bench --json``
 report) adds a warning, still exit 0, for each latency term tighter than measured. ``--show``
 prints the map in force instead: every gesture's action, hold time and minimum confidence,
 every pointing direction's twist or ``disabled``, and the zone distances with the terms they
@@ -17,6 +17,7 @@ from pathlib import Path
 
 from supervisor.cli._help import add_command
 from supervisor.config.loader import load_config
+from supervisor.config.safety_design import acknowledged
 from supervisor.config.schema import SupervisorConfig
 from supervisor.config.yaml_lines import Loc, Origins, display_path, format_loc, load_yaml_with_lines
 from supervisor.errors import ConfigError, SourceError
@@ -178,6 +179,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"{display_path(args.file)}: OK: {summary(cfg)}")
     for line in drives:
         print(f"  {line}")
+    for line in acknowledged(cfg):
+        print(f"{display_path(args.file)}: ACKNOWLEDGED {line}")
     if args.bench is not None:
         from supervisor.cli.latency_budget import budget_warnings  # noqa: PLC0415
 

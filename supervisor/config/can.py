@@ -1,9 +1,9 @@
 """``can:`` section: the bus, the two CiA 402 wheel drives, the supervisor's own frames, the base.
 
 Identifiers are 11-bit CAN ids. The CANopen COB-IDs a drive uses follow from its node id
-(predefined connection set: EMCY 0x80+n, TPDO1/2 0x180+n/0x280+n, RPDO1 0x200+n, SDO 0x580+n /
-0x600+n, heartbeat 0x700+n); the validator checks that the supervisor's frame ids collide with
-none of them, nor with NMT (0x000) and SYNC (0x080).
+(predefined connection set: EMCY 0x80+n, TPDO1..4 0x180/0x280/0x380/0x480+n, RPDO1..4
+0x200/0x300/0x400/0x500+n, SDO 0x580+n / 0x600+n, heartbeat 0x700+n); the validator checks that
+the supervisor's frame ids collide with none of them, nor with NMT (0x000) and SYNC (0x080).
 """
 
 from __future__ import annotations
@@ -34,6 +34,10 @@ def canopen_cob_ids(node_id: int) -> dict[str, int]:
         "rpdo1": 0x200 + node_id,
         "tpdo2": 0x280 + node_id,
         "rpdo2": 0x300 + node_id,
+        "tpdo3": 0x380 + node_id,
+        "rpdo3": 0x400 + node_id,
+        "tpdo4": 0x480 + node_id,
+        "rpdo4": 0x500 + node_id,
         "sdo_tx": 0x580 + node_id,
         "sdo_rx": 0x600 + node_id,
         "heartbeat": 0x700 + node_id,

@@ -22,6 +22,7 @@ from supervisor.config.control import twist_limit_errors
 from supervisor.config.daemon import DaemonConfig
 from supervisor.config.gestures import Twist
 from supervisor.config.messages import conflict_messages, validate_model
+from supervisor.config.safety_design import safety_design_problems
 from supervisor.config.schema import SupervisorConfig, cross_section_errors
 from supervisor.config.yaml_lines import Loc, Origins, load_yaml_with_lines
 from supervisor.errors import ConfigError
@@ -95,8 +96,10 @@ def load_config(
         for loc, msg, others in twist_limit_errors(directions, cfg.control)
     ]
     cross += cross_section_errors(cfg)
+    # safety design and host checks name one setting each: no other paths to report
+    cross += [(loc, msg, ()) for loc, msg in safety_design_problems(cfg)]
     for check in checks:
-        cross += check(cfg)
+        cross += [(loc, msg, ()) for loc, msg in check(cfg)]
     if cross:
         raise ConfigError(conflict_messages(cross, origins, doc.source))
     return cfg

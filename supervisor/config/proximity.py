@@ -8,6 +8,7 @@ values come from :func:`supervisor.core.zones.separation_distances`.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from enum import StrEnum
 
 from pydantic import Field, model_validator
@@ -231,3 +232,48 @@ class ProximityConfig(StrictModel):
                 f"protective_distance_m ({self.protective_distance_m})"
             )
         return self
+
+
+# the ISO/TS 15066 formula is what the separation terms mean: here, so that the validator (which
+# cross-checks explicit zones against it) and the core's zone policy use the same one
+@dataclass(frozen=True, slots=True)
+class SeparationTerms:
+    """The ISO/TS 15066 terms in metres (reaction and stopping times in seconds)."""
+
+    reaction_time_s: float  # Tr = pipeline latency + control period + bus latency
+    stopping_time_s: float  # Ts = v_r / a
+    human_m: float  # Sh = v_h * (Tr + Ts)
+    robot_reaction_m: float  # Sr = v_r * Tr
+    robot_stopping_m: float  # Ss = v_r² / (2a)
+    intrusion_m: float  # C
+    human_uncertainty_m: float  # Zd
+    robot_uncertainty_m: float  # Zr
+
+    @property
+    def total_m(self) -> float:
+        """Sp, the protective separation distance."""
+        return (
+            self.human_m
+            + self.robot_reaction_m
+            + self.robot_stopping_m
+            + self.intrusion_m
+            + self.human_uncertainty_m
+            + self.robot_uncertainty_m
+        )
+
+
+def separation_terms(cfg: SeparationConfig) -> SeparationTerms:
+    """The ISO/TS 15066 speed-and-separation terms for the configured robot and pipeline."""
+    reaction = cfg.pipeline_latency_s + cfg.control_period_s + cfg.bus_latency_s
+    v_r = cfg.robot_max_speed_mps
+    stopping = v_r / cfg.robot_deceleration_mps2
+    return SeparationTerms(
+        reaction_time_s=reaction,
+        stopping_time_s=stopping,
+        human_m=cfg.human_speed_mps * (reaction + stopping),
+        robot_reaction_m=v_r * reaction,
+        robot_stopping_m=v_r * v_r / (2.0 * cfg.robot_deceleration_mps2),
+        intrusion_m=cfg.intrusion_distance_m,
+        human_uncertainty_m=cfg.human_uncertainty_m,
+        robot_uncertainty_m=cfg.robot_uncertainty_m,
+    )

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 from pydantic import Field
 
+from supervisor.config.acknowledge import Acknowledgements
 from supervisor.config.base import StrictModel
 from supervisor.config.can import CanConfig
 from supervisor.config.control import ControlConfig
 from supervisor.config.daemon import DaemonConfig
 from supervisor.config.gestures import GesturesConfig, Twist
 from supervisor.config.perception import PerceptionConfig
-from supervisor.config.proximity import ProximityConfig, ZoneMode
+from supervisor.config.proximity import ProximityConfig
 from supervisor.config.ros2 import Ros2Config
 
 
@@ -24,6 +25,7 @@ class SupervisorConfig(StrictModel):
     can: CanConfig = Field(default_factory=CanConfig)
     daemon: DaemonConfig = Field(default_factory=DaemonConfig)
     ros2: Ros2Config = Field(default_factory=Ros2Config)
+    acknowledge: Acknowledgements = Field(default_factory=Acknowledgements)
 
 
 # a cross-field problem: where it is reported, what is wrong, and the other settings it is
@@ -35,7 +37,9 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[Conflict]:
     """Checks that span sections: the ISO/TS 15066 terms must describe the robot as configured.
 
     A protective distance computed for a faster control loop or a slower robot than the one
-    configured would be too small, so both are errors, located at the separation term.
+    configured would be too small, so both are errors, located at the separation term. They hold
+    in both zone modes: explicit zones are cross-checked against the same terms
+    (:mod:`supervisor.config.safety_design`).
 
     The braking deceleration the stopping distance assumes must not exceed the quick stop
     deceleration the drives are configured with (0x6085).
@@ -43,8 +47,6 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[Conflict]:
     Returns:
         (YAML path, message, the other YAML paths involved) per violation; empty when consistent.
     """
-    if cfg.proximity.mode is not ZoneMode.ISO_TS_15066:
-        return []
     sep = cfg.proximity.separation
     where = ("proximity", "separation")
     errors: list[Conflict] = []

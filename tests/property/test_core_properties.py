@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from unit.core_support import FAST_STOPPING_ROBOT
 
 from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
@@ -30,9 +31,11 @@ from supervisor.vocabulary import (
 
 DT = 0.02
 CONFIG = load_config(overrides={
-    "proximity": {"mode": "explicit", "protective_distance_m": 1.2, "warning_distance_m": 2.5},
-    # short holds and durations so random timelines reach every state often
-    "gestures": {"pointing": {"hold_s": 0.2}, "fist": {"hold_s": 0.2}, "thumbs_up": {"hold_s": 0.3}},
+    "proximity": {"mode": "explicit", "protective_distance_m": 1.2, "warning_distance_m": 2.5,
+                  "separation": FAST_STOPPING_ROBOT},
+    # short holds and durations so random timelines reach every state often (a reset is held
+    # at least 1 s: shorter is refused by the safety design)
+    "gestures": {"pointing": {"hold_s": 0.2}, "fist": {"hold_s": 0.2}, "thumbs_up": {"hold_s": 1.0}},
     "control": {"max_duration_s": 3.0, "home": {"timeout_s": 4.0}},
 })
 MOVING = (State.EXECUTING, State.HOME)
