@@ -254,15 +254,23 @@ class ControlLoop:
         for observer in list(self.observers):
             try:
                 observer.on_tick(record)
-            except Exception:  # an observer is a service, not a safety function
-                logger.exception("loop observer %r failed; removed", observer)
-                self.observers.remove(observer)
+            except Exception:
+                self._observer_failed(observer)
         if sample.finished and not self._source_finished:
             self._source_finished = True
             logger.info("evidence source finished")
             if self.stop_when_source_finished:
                 self.request_stop("source finished")
         return record
+
+    def _observer_failed(self, observer: LoopObserver) -> None:
+        # An observer contains its own failures (the daemon's services do, per duty: see
+        # runtime/service_health.py); one that raises anyway is a bug with unknown effects on
+        # status, journal and watchdog. It is not silently dropped: the loop stops, quick stop
+        # and EStop frames first, exit 1, and systemd restarts the daemon latched.
+        logger.exception("loop observer %r failed; stopping (exit 1)", observer)
+        self.observers.remove(observer)
+        self.request_stop("observer_failed", exit_code=EXIT_FAILURE)
 
     def _hint_operator_hold(self, state: State) -> None:
         # a camera source keeps the commanding operator's hand while a command runs

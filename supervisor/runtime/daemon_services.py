@@ -54,6 +54,7 @@ from supervisor.runtime.log_setup import apply_level
 from supervisor.runtime.metrics import DaemonMetrics
 from supervisor.runtime.paths import socket_path
 from supervisor.runtime.reload import ReloadManager, ReloadOutcome, ReloadReport
+from supervisor.runtime.service_health import ServiceHealth
 from supervisor.runtime.socket_reset import SocketResets
 from supervisor.runtime.status_snapshot import StatusBoard
 from supervisor.runtime.systemd_notify import SystemdNotifier
@@ -112,6 +113,7 @@ class DaemonServices:
         self.tick_metrics = TickMetrics(self.metrics)
         self.board = StatusBoard()
         self.resets = SocketResets(self.metrics, self._record)
+        self.health = ServiceHealth(on_change=lambda: self.notifier.status(self._status_line()))
         self._started_wall = time.time()
         self._state: State = State.ESTOP
         self._last_cause: str | None = "startup"
@@ -186,22 +188,45 @@ class DaemonServices:
 
     # --- tick path -------------------------------------------------------------------------
     def on_tick(self, record: TickRecord) -> None:
-        """Journal, metrics, status, watchdog, READY and reload for one finished tick. Tick-path."""
+        """Journal, metrics, status, watchdog, READY and reload for one finished tick. Tick-path.
+
+        Each service's share is its own duty (:mod:`~supervisor.runtime.service_health`): one
+        that fails is counted and reported, and the others, the watchdog ping last, still run.
+        """
         result = record.result
         now = record.now
+        duty = self.health.run
+        before, self._state = self._state, result.state
+        if not duty("reset", self.resets.finish, record, before):  # first: the operator waits
+            self.resets.abandon(record)
         for event in result.events:
-            self._on_event(event)
-        self.resets.finish(record, self._state)
-        self._state = result.state
-        self.tick_metrics.observe(record, self._loop, self.journal)
+            duty("journal", self._on_event, event)
+        duty("metrics", self.tick_metrics.observe, record, self._loop, self.journal)
         if not self.notifier.is_ready and not (record.feedback.faults & DRIVE_FAULTS):
-            self._announce_ready(now)
-        for report in self.reload.poll(result.state):
-            self._on_reload(report, now)
+            duty("ready", self._announce_ready, now)
+        duty("reload", self._poll_reload, result.state, now)
         if self.board.due(now, self.config.daemon.status_interval_s) or result.events:
-            self.board.publish(record, self._loop, self._last_cause, self.tick_metrics)
-        self.notifier.tick(now, self._status_line())
-        self._check_journal()
+            if duty("status", self.board.publish, record, self._loop, self._last_cause, self.tick_metrics):
+                self.board.failed = None
+            else:
+                self.board.failed = self.health.failing.get("status")
+        duty("journal", self._check_journal)
+        duty("services", self._check_threads)
+        self.notifier.tick(now, self._status_line())  # the loop runs: WATCHDOG=1, whatever failed
+
+    def _poll_reload(self, state: State, now: float) -> None:
+        for report in self.reload.poll(state):
+            self._on_reload(report, now)
+
+    def _check_threads(self) -> None:
+        # a server thread that died anyway (they catch everything per turn) is a fault we see
+        if not self.socket.alive and "control_socket" not in self.health.failing:
+            self.health.fail("control_socket", "the control socket thread died")
+            self._record("service_failure", None, service="control_socket", error="thread died")
+        server = self.metrics.server
+        if server is not None and not server.alive and "metrics_endpoint" not in self.health.failing:
+            self.health.fail("metrics_endpoint", "the metrics endpoint thread died")
+            self._record("service_failure", None, service="metrics_endpoint", error="thread died")
 
     def _announce_ready(self, now: float) -> None:
         # bus open, source and models loaded before the loop; the drives answer now
@@ -273,7 +298,7 @@ class DaemonServices:
             line += "; journal failing"
         if self._reload_refused:
             line += "; last reload refused (old config in force)"
-        return line
+        return line + self.health.status_suffix()
 
     def _metrics_endpoint(self) -> str | None:
         if self._metrics_bound is None:
@@ -281,7 +306,15 @@ class DaemonServices:
         return f"http://{self._metrics_bound[0]}:{self._metrics_bound[1]}/metrics"
 
     def status(self) -> dict[str, object]:
-        """The newest status snapshot plus daemon-level facts (thread-safe)."""
+        """The newest status snapshot plus daemon-level facts (thread-safe).
+
+        While the snapshot cannot be built, the reply says so (``ok: false``) instead of
+        serving the last state it had: an operator must never read a stale state as current.
+        """
+        failed = self.board.failed
+        if failed is not None:
+            return {"ok": False, "error": f"status unavailable: {failed} (see the daemon's log)",
+                    "status_line": self._status_line(), "services": self.health.as_dict()}  # fmt: skip
         snapshot = self.board.get()
         journal = self.journal.health() if self.journal is not None else None
         snapshot.update(
@@ -304,6 +337,7 @@ class DaemonServices:
                 else None
             ),
             reload_pending=self.reload.pending,
+            services=self.health.as_dict(),
         )
         return snapshot
 

@@ -90,13 +90,28 @@ class SocketResets:
             "state": result.state.value,
             "causes": list(result.causes),
         }
+        with self._lock:
+            self._pending = None
+        ticket.done.set()  # the operator hears the verdict first, whatever fails below
+        log.info("operator reset by %s (uid %d): %s%s", ticket.peer.user, ticket.peer.uid,
+                 outcome, f" ({reason})" if reason else "")
         self._metrics.resets.labels(source="socket", result=outcome).inc()
         self._record(
             "reset_request", record.now, source="socket", user=ticket.peer.user, uid=ticket.peer.uid,
             result=outcome, reason=reason, state=result.state.value,
         )
-        log.info("operator reset by %s (uid %d): %s%s", ticket.peer.user, ticket.peer.uid,
-                 outcome, f" ({reason})" if reason else "")
+
+    def abandon(self, record: TickRecord) -> None:
+        """The verdict of this tick's reset could not be read: tell the operator so (tick-path).
+
+        The core may have applied the reset; "not taken" would be a lie, so the reply says the
+        verdict is unknown and where to look.
+        """
+        ticket = self._pending
+        if ticket is None or ticket.done.is_set() or not record.inputs.reset_requested:
+            return
+        ticket.reply = {"ok": False, "error": "the reset's verdict could not be read (see the daemon's "
+                        "log); it may have been applied: check status"}  # fmt: skip
         with self._lock:
             self._pending = None
         ticket.done.set()

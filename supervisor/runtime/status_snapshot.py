@@ -24,6 +24,7 @@ class StatusBoard:
         self._lock = threading.Lock()
         self._snapshot: dict[str, object] = {"state": State.ESTOP.value, "cause": "startup"}
         self._last_t = -math.inf
+        self.failed: str | None = None  # why the last publish failed; the snapshot is stale then
 
     def due(self, now: float, interval_s: float) -> bool:
         """True when the last snapshot is ``interval_s`` old (the tick also publishes on events)."""

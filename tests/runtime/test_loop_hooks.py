@@ -71,7 +71,8 @@ def test_config_swap_waits_for_a_safe_point_and_keeps_state_and_start_pose() -> 
         h.close()
 
 
-def test_a_failing_observer_is_removed_and_the_loop_keeps_running() -> None:
+def test_an_observer_that_raises_stops_the_loop_with_exit_1_instead_of_being_dropped() -> None:
+    # issue 9/10: a dropped observer silently took status, journal and watchdog with it
     h = build_harness(StaticSource())
     calls: list[int] = []
 
@@ -83,9 +84,10 @@ def test_a_failing_observer_is_removed_and_the_loop_keeps_running() -> None:
     try:
         broken = Broken()
         h.loop.observers.insert(0, broken)
-        h.run_ticks(5)
+        h.run_ticks(1)
         assert calls == [0] and broken not in h.loop.observers
-        assert len(h.records) == 5  # the harness observer still runs every tick
+        assert len(h.records) == 1  # the other observers still saw that tick
+        assert h.loop.stopping and h.loop.exit_reason == "observer_failed"
     finally:
         h.close()
 
