@@ -170,6 +170,7 @@ class BoundedServer:
             except OSError:  # EMFILE and friends: back off, the connection stays in the backlog
                 self.counters.errors += 1
                 self._log_error("%s: accept failed", self.name)
+                time.sleep(0.05)  # the listener stays readable: do not spin on it
                 return
             self.counters.accepted += 1
             self._admit_one(conn)
