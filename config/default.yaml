@@ -303,3 +303,5 @@ ros2:
 acknowledge:
   no_person_detection: null        # required with perception.pose.enabled: false: what detects
                                    #   people instead (e.g. a safety laser scanner on the STO)
+  long_watchdogs: null             # permits watchdog timeouts beyond 1 s (quick-stop confirm
+                                   #   0.5 s): a slow test rig only, never a robot

@@ -21,3 +21,9 @@ class Acknowledgements(StrictModel):
         "protective zone): say what detects people instead, e.g. a safety laser scanner wired "
         "to the drives' safe torque off. check-config prints it.",
     )  # fmt: skip
+    long_watchdogs: str | None = Field(
+        default=None, min_length=10, max_length=400,
+        description="Permits watchdog timeouts beyond their safety bounds (1 s; quick-stop "
+        "confirmation 0.5 s), e.g. for a test rig in an emulator that runs 15x slower. Say why; "
+        "check-config prints it. Never on a robot that carries people's safety.",
+    )  # fmt: skip

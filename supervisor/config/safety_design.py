@@ -3,8 +3,9 @@
 Every field has its own range in its section model. This module checks what only the whole
 config can tell: that a stop is reachable, a reset deliberate, a zone large enough for the
 robot's speed, a watchdog meaningful, the drive arithmetic sound (issue 10, item 8). Each message
-says why. The one setting allowed against the design, turning person detection off, needs
-``acknowledge.no_person_detection`` with the reason; ``check-config`` prints it.
+says why. Two settings are allowed against the design with a named acknowledgement giving the
+reason, which ``check-config`` prints: person detection off (``acknowledge.no_person_detection``)
+and watchdogs beyond their bounds (``acknowledge.long_watchdogs``, for a slow test rig).
 
 Pure: config values in, ``(YAML path, message)`` out.
 """
@@ -36,6 +37,7 @@ MAX_DECELERATION_MPS2 = 9.81
 INT32_MAX = 2**31 - 1
 MAX_STANDSTILL_MPS = 0.01
 # a watchdog longer than this is no watchdog: at 0.5 m/s the robot travels 0.5 m in 1 s
+# (acknowledge.long_watchdogs permits more, for a test rig in a slow emulator)
 WATCHDOG_LIMITS: dict[tuple[str, str], tuple[float, str]] = {
     ("control", "hand_lost_timeout_s"): (1.0, "the robot keeps moving this long after the hand is gone"),
     ("control", "evidence_stale_timeout_s"): (1.0, "the robot keeps moving this long on frozen evidence"),
@@ -50,8 +52,9 @@ DRIVE_WATCHDOG_S = 0.2
 
 def acknowledged(cfg: SupervisorConfig) -> list[str]:
     """The acknowledgements in force, one line each (for ``check-config`` and ``run``)."""
-    reason = cfg.acknowledge.no_person_detection
-    return [f"no_person_detection: {reason}"] if reason and not cfg.perception.pose.enabled else []
+    ack = cfg.acknowledge
+    lines = [f"no_person_detection: {ack.no_person_detection}"] if ack.no_person_detection else []
+    return lines + ([f"long_watchdogs: {ack.long_watchdogs}"] if ack.long_watchdogs else [])
 
 
 def safety_design_problems(cfg: SupervisorConfig) -> list[Problem]:
@@ -147,11 +150,16 @@ def _motion_problems(cfg: SupervisorConfig) -> list[Problem]:
 
 def _watchdog_problems(cfg: SupervisorConfig) -> list[Problem]:
     problems: list[Problem] = []
-    for (section, name), (limit, why) in WATCHDOG_LIMITS.items():
-        value = getattr(getattr(cfg, section), name)
-        if value > limit:
-            problems.append(((section, name), f"{value:g} s is too long for a watchdog (at most "
-                             f"{limit:g} s: {why})"))  # fmt: skip
+    long = [((section, name), value, limit, why)
+            for (section, name), (limit, why) in WATCHDOG_LIMITS.items()
+            if (value := getattr(getattr(cfg, section), name)) > limit]  # fmt: skip
+    if not cfg.acknowledge.long_watchdogs:
+        problems += [(where, f"{value:g} s is too long for a watchdog (at most {limit:g} s: {why}; "
+                      "acknowledge.long_watchdogs permits it, e.g. on a slow test rig)")
+                     for where, value, limit, why in long]  # fmt: skip
+    elif not long:
+        problems.append((("acknowledge", "long_watchdogs"), "acknowledges something that is not "
+                         "configured (every watchdog is within its bound); remove it"))  # fmt: skip
     period = cfg.can.supervisor_heartbeat_period_s
     if period > DRIVE_WATCHDOG_S / 2:
         problems.append((("can", "supervisor_heartbeat_period_s"), f"{period:g} s: the drives' watchdog "

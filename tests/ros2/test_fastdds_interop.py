@@ -138,7 +138,8 @@ def test_fast_dds_sees_commands_and_late_state_and_its_estop_latches(probe: Path
         "  interface: lo\n  multicast: false\n  peers: [127.0.0.1]\n"
         # a loaded 2-core machine can stall the real-time loop for a few hundred ms: the drives'
         # heartbeat watch of the supervisor is not what this test is about
-        "can:\n  drive_heartbeat_timeout_s: 3.0\n  drive_feedback_timeout_s: 3.0\n",
+        "can:\n  drive_heartbeat_timeout_s: 3.0\n  drive_feedback_timeout_s: 3.0\n"
+        "acknowledge:\n  long_watchdogs: a loaded test machine, no robot\n",
         encoding="utf-8",
     )
     early, early_lines = _start_probe(probe, domain, namespace, "--listen", "gesture_commands,state",

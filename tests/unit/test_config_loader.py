@@ -83,8 +83,8 @@ CASES = [
         id="partial-limit-vs-default-home",
     ),
     pytest.param(
-        "control:\n  hand_lost_timeout_s: 2.0\n  max_duration_s: 1.0\n",
-        "c.yaml:3: control.max_duration_s: 1.0 s must be greater than hand_lost_timeout_s (2.0 s)",
+        "control:\n  hand_lost_timeout_s: 0.8\n  max_duration_s: 0.5\n",
+        "c.yaml:3: control.max_duration_s: 0.5 s must be greater than hand_lost_timeout_s (0.8 s)",
         id="timeouts-ordered",
     ),
     pytest.param(

@@ -107,3 +107,12 @@ def test_no_person_detection_is_accepted_only_acknowledged_and_check_config_prin
     assert run.returncode == 0 and f"ACKNOWLEDGED no_person_detection: {reason}" in run.stdout
     with pytest.raises(ConfigError, match="acknowledges something that is not configured"):
         load_config(stray)
+
+
+def test_long_watchdogs_only_with_their_acknowledgement(tmp_path: Path) -> None:
+    slow = "can:\n  drive_heartbeat_timeout_s: 3.0\n"
+    path = tmp_path / "rig.yaml"
+    path.write_text(slow + "acknowledge:\n  long_watchdogs: the vcan VM runs 15x slower\n", encoding="utf-8")
+
+    assert load_config(path).can.drive_heartbeat_timeout_s == 3.0
+    assert any("acknowledge.long_watchdogs permits it" in e for e in errors_of(tmp_path, slow))

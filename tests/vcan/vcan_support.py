@@ -252,6 +252,8 @@ RIG_CONFIG: dict[str, object] = {
     "daemon": {"metrics": {"enabled": False}, "watchdog": {"enabled": False}},
     # the separation distance's reaction time includes one control period (checked at load)
     "proximity": {"separation": {"control_period_s": 0.05}},
+    # the timeouts above are beyond the safety bounds of a robot's config: say so, by name
+    "acknowledge": {"long_watchdogs": "the vcan VM runs Python 10-30x slower; a test rig, no robot"},
 }
 DRIVE_PERIOD_S = 0.02  # firmware cycle of the simulators (a TPDO pair per cycle), 10 ms by default
 PROCESS_START_TIMEOUT_S = 120.0  # a process importing can/canopen/cantools/pydantic in the VM
