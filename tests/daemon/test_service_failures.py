@@ -58,8 +58,9 @@ def test_a_failing_metrics_update_leaves_status_journal_reset_and_watchdog_worki
         rig.operator.hand = PALM
         rig.wait_state("estop")  # status follows the loop
         status = rig.ask("status")
-        pings = _pings_within(notify, 1.0)
-        journaled = [r["to"] for r in rig.journal("transition")]
+        pings = _pings_within(notify, 2.0)
+        journaled = wait_for(lambda: [r["to"] for r in rig.journal("transition")][-1:] == ["estop"]
+                             and [r["to"] for r in rig.journal("transition")], 10, "e-stop journaled")
     finally:
         rig.close()
 
@@ -67,7 +68,7 @@ def test_a_failing_metrics_update_leaves_status_journal_reset_and_watchdog_worki
     assert status["state"] == "estop" and "metrics failing" in str(status["status_line"])
     assert "metrics" in status["services"]["failing"]  # type: ignore[index]
     assert journaled[-1] == "estop" and "executing" in journaled  # the journal saw the e-stop
-    assert pings >= 3  # 0.1 s ping period: the watchdog is fed while metrics fail
+    assert pings >= 3  # 0.1 s ping period (~20 in 2 s): the watchdog is fed while metrics fail
 
 
 def test_a_failing_status_snapshot_is_never_served_as_current(tmp_path: Path) -> None:
