@@ -127,7 +127,6 @@ class _Detector:
 def _records(
     detector: _Detector, path: Path, max_frames: int, smoothed: bool
 ) -> Iterator[dict[str, object]]:
-    from supervisor.perception.errors import SourceError  # noqa: PLC0415
     from supervisor.perception.frames import (  # noqa: PLC0415
         IMAGE_SUFFIXES,
         Frame,

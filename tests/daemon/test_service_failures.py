@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 from harness import wait_for
-from test_services_in_loop import PALM, POINT, Rig
+from test_services_in_loop import PALM, Rig
 
 
 def _broken(*_args: object, **_kwargs: object) -> None:
@@ -53,9 +53,8 @@ def test_a_failing_metrics_update_leaves_status_journal_reset_and_watchdog_worki
     try:
         wait_for(lambda: rig.services.notifier.is_ready, 10, "drives up (READY)")
         reset = rig.ask("reset")
-        rig.operator.hand = POINT
-        rig.wait_state("executing")
-        rig.operator.hand = PALM
+        rig.wait_state("idle")
+        rig.operator.hand = PALM  # e-stop from idle: no drive needs to move for this
         rig.wait_state("estop")  # status follows the loop
         status = rig.ask("status")
         pings = _pings_within(notify, 2.0)
@@ -67,7 +66,7 @@ def test_a_failing_metrics_update_leaves_status_journal_reset_and_watchdog_worki
     assert reset["result"] == "accepted"  # the operator was told what happened
     assert status["state"] == "estop" and "metrics failing" in str(status["status_line"])
     assert "metrics" in status["services"]["failing"]  # type: ignore[index]
-    assert journaled[-1] == "estop" and "executing" in journaled  # the journal saw the e-stop
+    assert journaled[-2:] == ["idle", "estop"]  # the journal saw the reset and the e-stop
     assert pings >= 3  # 0.1 s ping period (~20 in 2 s): the watchdog is fed while metrics fail
 
 
