@@ -17,7 +17,7 @@ import math
 from supervisor.config.gestures import Twist
 from supervisor.config.proximity import ZoneMode, separation_terms
 from supervisor.config.schema import SupervisorConfig
-from supervisor.vocabulary import Action, Gesture
+from supervisor.vocabulary import Gesture, GestureAction
 
 Problem = tuple[tuple[str | int, ...], str]
 
@@ -66,18 +66,18 @@ def safety_design_problems(cfg: SupervisorConfig) -> list[Problem]:
 def _gesture_problems(cfg: SupervisorConfig) -> list[Problem]:
     problems: list[Problem] = []
     bound = [(g, b) for g in Gesture if (b := cfg.gestures.binding(g)) is not None]
-    if not any(b.action is Action.ESTOP for _, b in bound):
+    if not any(b.action is GestureAction.ESTOP for _, b in bound):
         problems.append((("gestures",), "no gesture is mapped to estop: an operator must always be "
                                         "able to stop the robot by hand"))  # fmt: skip
     for gesture, binding in bound:
         where = ("gestures", gesture.value)
-        if binding.action is Action.ESTOP and binding.min_confidence >= MAX_ESTOP_MIN_CONFIDENCE:
+        if binding.action is GestureAction.ESTOP and binding.min_confidence >= MAX_ESTOP_MIN_CONFIDENCE:
             problems.append(((*where, "min_confidence"), f"{binding.min_confidence} makes the estop "
                              f"gesture practically unreachable (must be < {MAX_ESTOP_MIN_CONFIDENCE})"))
-        if binding.action is Action.RESET and binding.hold_s < MIN_RESET_HOLD_S:
+        if binding.action is GestureAction.RESET and binding.hold_s < MIN_RESET_HOLD_S:
             problems.append(((*where, "hold_s"), f"{binding.hold_s} s: a reset must be held at least "
                              f"{MIN_RESET_HOLD_S:g} s, so that a passing hand cannot clear an e-stop"))
-        if binding.action is Action.RESET and binding.min_confidence < MIN_RESET_CONFIDENCE:
+        if binding.action is GestureAction.RESET and binding.min_confidence < MIN_RESET_CONFIDENCE:
             problems.append(((*where, "min_confidence"), f"{binding.min_confidence}: a reset must be "
                              f"seen with at least {MIN_RESET_CONFIDENCE} confidence"))
     return problems
