@@ -13,6 +13,7 @@ config:
     min_speed_scale: 0.2
     separation: {pipeline_latency_s: 0.05, robot_deceleration_mps2: 8.0, human_uncertainty_m: 0.05,
                  robot_uncertainty_m: 0.0}
+  can: {limits: {quick_stop_deceleration_mps2: 8.0}}   # the drives brake that hard too
 steps:
   - t: 0.0
     reset: true

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from unit.core_support import FAST_STOPPING_ROBOT
+from unit.core_support import FAST_STOPPING_ROBOT, HARD_QUICK_STOP
 
 from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
@@ -33,6 +33,7 @@ DT = 0.02
 CONFIG = load_config(overrides={
     "proximity": {"mode": "explicit", "protective_distance_m": 1.2, "warning_distance_m": 2.5,
                   "separation": FAST_STOPPING_ROBOT},
+    "can": HARD_QUICK_STOP,
     # short holds and durations so random timelines reach every state often (a reset is held
     # at least 1 s: shorter is refused by the safety design)
     "gestures": {"pointing": {"hold_s": 0.2}, "fist": {"hold_s": 0.2}, "thumbs_up": {"hold_s": 1.0}},

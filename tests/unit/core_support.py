@@ -26,14 +26,17 @@ from supervisor.vocabulary import (
 )
 
 # explicit zones must still cover the ISO/TS 15066 distance of their separation terms: these
-# describe a low-latency, hard-braking robot whose Sp (1.17 m) fits the pinned 1.2 m
+# describe a low-latency, hard-braking robot (its drives' quick stop too) whose Sp (1.17 m) fits
+# the pinned 1.2 m
 FAST_STOPPING_ROBOT: dict[str, Any] = {
     "pipeline_latency_s": 0.05, "robot_deceleration_mps2": 8.0, "human_uncertainty_m": 0.05,
     "robot_uncertainty_m": 0.0,
 }
+HARD_QUICK_STOP: dict[str, Any] = {"limits": {"quick_stop_deceleration_mps2": 8.0}}
 PINNED_ZONES: dict[str, Any] = {
     "proximity": {"mode": "explicit", "protective_distance_m": 1.2, "warning_distance_m": 2.5,
                   "min_speed_scale": 0.2, "separation": FAST_STOPPING_ROBOT},
+    "can": HARD_QUICK_STOP,
 }
 DT = 0.02  # 50 Hz control ticks
 ORIGIN = Pose2D()
