@@ -14,6 +14,8 @@ import errno
 import stat
 from pathlib import Path
 
+from supervisor.errors import ConfigError
+
 # default.yaml is ~17 KB with all its comments; a config 16 times that is not a config
 MAX_CONFIG_BYTES = 256 * 1024
 
@@ -24,47 +26,52 @@ _KINDS = ((stat.S_ISDIR, "is a directory, expected a YAML file"),
           (stat.S_ISSOCK, "is a socket, expected a regular file"))  # fmt: skip
 
 
-class UnreadableFileError(Exception):
-    """The path cannot be read as a small UTF-8 text file; ``str(exc)`` says why (no file name)."""
-
-
-def read_text_bounded(path: Path | str, max_bytes: int = MAX_CONFIG_BYTES) -> str:
+def read_text_bounded(path: Path | str, source: str, max_bytes: int = MAX_CONFIG_BYTES) -> str:
     """The text of a regular UTF-8 file of at most ``max_bytes``.
 
     The kind of file is judged before it is opened (``stat`` follows symlinks), so a FIFO is
     never opened: opening one for reading waits for a writer. Only ``pathlib`` here: the config
     layer does no OS-level I/O (see the import contracts in ``pyproject.toml``).
 
+    Args:
+        path: the file.
+        source: the file as named in messages.
+        max_bytes: the size bound.
+
     Raises:
-        UnreadableFileError: missing, not a regular file, a symlink loop, a NUL byte in the
-            path, too large, unreadable or not UTF-8.
+        ConfigError: one ``SOURCE: why`` message: missing, not a regular file, a symlink loop, a
+            NUL byte in the path, too large, unreadable or not UTF-8.
     """
     file = Path(path)
     try:
         info = file.stat()
         for test, what in _KINDS:
             if test(info.st_mode):
-                raise UnreadableFileError(what)
+                raise _unreadable(source, what)
         if not stat.S_ISREG(info.st_mode):
-            raise UnreadableFileError("is not a regular file")
+            raise _unreadable(source, "is not a regular file")
         if info.st_size > max_bytes:
-            raise UnreadableFileError(_too_large(max_bytes))
+            raise _unreadable(source, _too_large(max_bytes))
         with file.open("rb") as handle:
             data = handle.read(max_bytes + 1)  # it may have grown since stat
     except ValueError:
-        raise UnreadableFileError("the path contains a NUL byte") from None
+        raise _unreadable(source, "the path contains a NUL byte") from None
     except FileNotFoundError:
-        raise UnreadableFileError("file not found") from None
+        raise _unreadable(source, "file not found") from None
     except OSError as exc:
         if exc.errno == errno.ELOOP:
-            raise UnreadableFileError("symlink loop (too many levels of symbolic links)") from None
-        raise UnreadableFileError(f"cannot read: {exc.strerror or exc}") from None
+            raise _unreadable(source, "symlink loop (too many levels of symbolic links)") from None
+        raise _unreadable(source, f"cannot read: {exc.strerror or exc}") from None
     if len(data) > max_bytes:
-        raise UnreadableFileError(_too_large(max_bytes))
+        raise _unreadable(source, _too_large(max_bytes))
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
-        raise UnreadableFileError("not a UTF-8 text file") from None
+        raise _unreadable(source, "not a UTF-8 text file") from None
+
+
+def _unreadable(source: str, why: str) -> ConfigError:
+    return ConfigError([f"{source}: {why}"])
 
 
 def _too_large(max_bytes: int) -> str:

@@ -9,7 +9,6 @@ with these lines. Setup-path only.
 
 from __future__ import annotations
 
-import contextlib
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -20,7 +19,7 @@ from ruamel.yaml import YAML
 from ruamel.yaml.error import MarkedYAMLError, ReusedAnchorWarning, YAMLError
 from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from supervisor.config.bounded_read import UnreadableFileError, read_text_bounded
+from supervisor.config.bounded_read import read_text_bounded
 from supervisor.errors import ConfigError
 
 Loc = tuple[str | int, ...]
@@ -80,10 +79,7 @@ def load_yaml_with_lines(path: Path | str) -> YamlDocument:
             duplicate key, an unsupported tag or a non-scalar key.
     """
     source = display_path(path)
-    try:
-        text = read_text_bounded(path)
-    except UnreadableFileError as exc:
-        raise ConfigError([f"{source}: {exc}"]) from None
+    text = read_text_bounded(path, source)
     deep = _first_line_nested_deeper(text, _MAX_DEPTH)
     if deep is not None:  # before composing: ruamel's composer recurses once per level
         raise ConfigError([f"{source}:{deep}: (flow collection): nested deeper than {_MAX_DEPTH} levels"])
@@ -103,9 +99,7 @@ def load_yaml_with_lines(path: Path | str) -> YamlDocument:
         raise ConfigError([f"{source}:1: the file is empty (expected a mapping)"])
 
     builder = _Builder(source, yaml)
-    data = None
-    with contextlib.suppress(_TooManyValuesError):  # the error is recorded where it ran out
-        data = builder.build(root, (), 0)
+    data = builder.build(root, (), 0)
     if builder.errors:
         raise ConfigError(builder.errors)
     return YamlDocument(source, data, builder.lines)
@@ -137,10 +131,6 @@ def _first_line_nested_deeper(text: str, limit: int) -> int | None:
     return None
 
 
-class _TooManyValuesError(Exception):
-    """Unwinds the builder when the document expands beyond :data:`MAX_VALUES`."""
-
-
 def _syntax_message(source: str, exc: MarkedYAMLError) -> str:
     mark = exc.problem_mark or exc.context_mark
     line = f"{mark.line + 1}:" if mark is not None else ""
@@ -163,9 +153,10 @@ class _Builder:
 
     def build(self, node: Node, loc: Loc, depth: int) -> Any:
         self._values += 1
-        if self._values > MAX_VALUES:
-            self._error(node, loc, f"aliases expand to more than {MAX_VALUES} values (an alias bomb?)")
-            raise _TooManyValuesError
+        if self._values > MAX_VALUES:  # from here on every call returns at once
+            if self._values == MAX_VALUES + 1:
+                self._error(node, loc, f"aliases expand to more than {MAX_VALUES} values (an alias bomb?)")
+            return None
         self.lines.setdefault(loc, node.start_mark.line + 1)
         if depth > _MAX_DEPTH:
             self._error(node, loc, f"nested deeper than {_MAX_DEPTH} levels (alias loop?)")
