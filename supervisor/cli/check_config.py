@@ -1,12 +1,12 @@
 """``gesture-supervisor check-config FILE [--show]``: validate a configuration file.
 
 Prints one summary line (and one ``ACKNOWLEDGED`` line per acknowledgement in force) and exits
-0, or prints every error (``FILE:LINE: path: message``) on stderr and exits 2. Never a traceback for a bad file. ``--bench JSON`` (a ``bench --json``
-report) adds a warning, still exit 0, for each latency term tighter than measured. ``--show``
-prints the map in force instead: every gesture's action, hold time and minimum confidence,
-every pointing direction's twist or ``disabled``, and the zone distances with the terms they
-are computed from; each value with where it comes from (``FILE:LINE``, or ``default`` when
-the file does not set it).
+0, or prints every error (``FILE:LINE: path: message``) on stderr and exits 2. Never a traceback
+for a bad file. ``--bench JSON`` (a ``bench --json`` report) adds a warning, still exit 0, for
+each latency term tighter than measured. ``--show`` prints the map in force instead: every
+gesture's action, hold time and minimum confidence, every pointing direction's twist or
+``disabled``, and the zone distances with the terms they are computed from; each value with
+where it comes from (``FILE:LINE``, or ``default`` when the file does not set it).
 """
 
 from __future__ import annotations
