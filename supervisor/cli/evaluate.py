@@ -23,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from supervisor.cli._help import add_command
 from supervisor.cli._perception import add_config_argument, load_cli_config
 
 if TYPE_CHECKING:
@@ -32,7 +33,16 @@ if TYPE_CHECKING:
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = sub.add_parser("evaluate", help="score labelled photos: the three rates, recall, confusion")
+    parser = add_command(
+        sub, "evaluate", "score labelled photos: the three rates, recall, confusion",
+        examples=[
+            "gesture-supervisor evaluate my_photos/MANIFEST.csv",
+            "gesture-supervisor evaluate a/MANIFEST.csv b/MANIFEST.csv --loso --rotate-pointing",
+            "gesture-supervisor evaluate MANIFEST.csv --json --plot confusion.png --cache /tmp/seen",
+        ],
+        exit_codes={0: "every photo scored", 1: "MediaPipe failed while running",
+                    2: "an unreadable manifest or photo, or missing or wrong models"},
+    )  # fmt: skip
     parser.add_argument("manifests", nargs="+", type=Path, metavar="MANIFEST.csv",
                         help="labelled photos (file,label[,direction][,source][,notes])")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
