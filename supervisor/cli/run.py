@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     from supervisor.config.schema import SupervisorConfig
     from supervisor.runtime.control_loop import Clock
     from supervisor.runtime.evidence import EvidenceSource
+    from supervisor.runtime.startup_signals import StartupSignals
 
 log = logging.getLogger("supervisor.cli.run")
 
@@ -154,6 +155,16 @@ def _configure_logging(cfg: SupervisorConfig, level: str | None) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from supervisor.runtime.startup_signals import StartupSignals  # noqa: PLC0415
+
+    signals = StartupSignals.install()  # a SIGTERM during set-up ends as one in the loop does
+    try:
+        return _run(args, signals)
+    finally:
+        signals.restore()
+
+
+def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
     from pydantic import ValidationError  # noqa: PLC0415
 
     from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
@@ -239,6 +250,7 @@ def run(args: argparse.Namespace) -> int:
     )  # fmt: skip
     code = 1
     try:
+        signals.hand_over(loop)
         code = loop.run()
     finally:
         if bridge is not None:

@@ -95,11 +95,11 @@ class Daemon:
         )
 
     def start(self, *extra: str, source: str | None = None, env: dict[str, str] | None = None,
-              wait_socket: bool = True) -> Daemon:  # fmt: skip
+              wait_socket: bool = True, launcher: Sequence[str] = CLI) -> Daemon:  # fmt: skip
         source = source or f"scenario:{self.scenario()}"
         with open(self.log, "wb") as log:
             self.proc = subprocess.Popen(
-                [*CLI, "run", "--config", str(self.config), "--source", source, *extra],
+                [*launcher, "run", "--config", str(self.config), "--source", source, *extra],
                 stdout=log, stderr=subprocess.STDOUT, cwd=REPO,
                 env={**os.environ, "PYTHONPATH": str(REPO), **(env or {})},
             )  # fmt: skip

@@ -15,6 +15,7 @@ import signal
 import socket
 import stat
 import subprocess
+import sys
 import tempfile
 import time
 import urllib.request
@@ -136,6 +137,40 @@ def test_sigterm_quick_stops_and_exits_0_with_a_stop_record(daemons: list[Daemon
 
     assert code == 0, daemon.log_text()
     assert "quick stop frames out" in daemon.log_text()
+    last = daemon.journal()[-1]
+    assert last["kind"] == "stop" and last["cause"] == "SIGTERM" and last["exit_code"] == 0
+    assert not daemon.socket.exists()
+
+
+_SIGTERM_AFTER_SOCKET_UP = """
+import os, signal
+from supervisor.runtime.daemon_services import DaemonServices
+from supervisor.cli import main
+
+start = DaemonServices.start
+def start_then_sigterm(self):
+    start(self)
+    os.kill(os.getpid(), signal.SIGTERM)
+DaemonServices.start = start_then_sigterm
+raise SystemExit(main())
+"""
+
+
+def test_sigterm_during_start_up_stops_as_in_the_loop(daemons: list[Daemon], tmp_path: Path) -> None:
+    # The signal is timed by patching, in the daemon's own process (a launcher script), to land
+    # in the gap a race would hit only now and then: socket up, drives configured, loop not yet
+    # running. Python's default action would kill the process (-15) with the socket left behind.
+    launcher = tmp_path / "sigterm_after_socket_up.py"
+    launcher.write_text(_SIGTERM_AFTER_SOCKET_UP)
+    daemon = Daemon(tmp_path)
+    daemons.append(daemon)
+    daemon.start("--simulated-drives", launcher=[sys.executable, str(launcher)], wait_socket=False)
+
+    code = daemon.wait(30)
+
+    log = daemon.log_text()
+    assert code == 0, log
+    assert "SIGTERM during start-up" in log and "quick stop frames out" in log
     last = daemon.journal()[-1]
     assert last["kind"] == "stop" and last["cause"] == "SIGTERM" and last["exit_code"] == 0
     assert not daemon.socket.exists()
