@@ -12,7 +12,7 @@ from collections.abc import Iterator
 
 import can
 import pytest
-from vcan_support import ENV, CanTarget, probe
+from vcan_support import ENV, CanTarget, Recorder, Rig, probe
 
 
 @pytest.fixture(scope="session")
@@ -39,3 +39,16 @@ def bus(vcan: CanTarget) -> Iterator[can.BusABC]:
     """A bus on the channel, closed after the test."""
     with vcan.bus() as b:
         yield b
+
+
+@pytest.fixture
+def rig(vcan: CanTarget, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
+    """A bus recorder and the rig's processes (daemon, drive simulators), stopped after the test."""
+    recorder = Recorder(vcan)
+    rig = Rig(vcan, recorder, tmp_path_factory.mktemp("rig"))
+    try:
+        yield rig
+    finally:
+        rig.stop_all()
+        recorder.close()
+        print(rig.report())  # shown by pytest when the test failed

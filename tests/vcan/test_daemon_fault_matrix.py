@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from vcan_support import REPO, STATE_TIMEOUT_S, Proc, Recorder, Rig, set_link, wait_until
+from vcan_support import REPO, STATE_TIMEOUT_S, Proc, Rig, set_link, wait_until
 
 pytestmark = [pytest.mark.vcan, pytest.mark.slow]
 
@@ -38,17 +38,6 @@ def _start_daemon(rig: Rig, scenario: Path, extra: dict[str, Any] | None = None)
         merged[key] = {**merged.get(key, {}), **value}
     return rig.start_daemon(scenario, merged)
 
-
-@pytest.fixture
-def rig(vcan, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
-    recorder = Recorder(vcan)
-    rig = Rig(vcan, recorder, tmp_path_factory.mktemp("matrix"))
-    try:
-        yield rig
-    finally:
-        rig.stop_all()
-        recorder.close()
-        print(rig.report())
 
 
 def _status(rig: Rig) -> dict[str, Any] | None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 import random
 import signal
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from functools import partial
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -23,8 +23,6 @@ import pytest
 from vcan_support import (
     DRIVE_TIMEOUT_S,
     STATE_TIMEOUT_S,
-    CanTarget,
-    Recorder,
     Rig,
     Stamped,
     set_link,
@@ -45,17 +43,6 @@ OPEN_PALM: Step = {"hand": {"gesture": "open_palm", "confidence": 0.95}}
 RESET: list[Step] = [{"t": 0.0, **NO_HAND}, {"t": 1.0, "reset": True}, {"t": 2.0, "reset": True}]
 LONG = 600.0  # scenario duration for tests that end the daemon themselves
 
-
-@pytest.fixture
-def rig(vcan: CanTarget, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
-    recorder = Recorder(vcan)
-    rig = Rig(vcan, recorder, tmp_path_factory.mktemp("rig"))
-    try:
-        yield rig
-    finally:
-        rig.stop_all()
-        recorder.close()
-        print(rig.report())  # shown by pytest when the test failed
 
 
 def _runs(values: Sequence[V]) -> list[V]:

@@ -15,12 +15,12 @@ import json
 import re
 import signal
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from itertools import pairwise
 from pathlib import Path
 
 import pytest
-from vcan_support import DRIVE_TIMEOUT_S, STATE_TIMEOUT_S, CanTarget, Proc, Recorder, Rig, wait_until
+from vcan_support import DRIVE_TIMEOUT_S, STATE_TIMEOUT_S, Proc, Rig, wait_until
 
 from hil.devices import ADI_BAREBONES_EDS, ADI_FIRMWARE_EDS, ADI_PRODUCT_CODE, ADI_VENDOR_ID, device_eds
 
@@ -33,17 +33,6 @@ RESET = [{"t": 0.0, **NO_HAND}, {"t": 1.0, "reset": True}, {"t": 2.0, "reset": T
 LONG = 600.0
 _CONFIGURED = re.compile(r"drive_config: (left|right) drive \(node (\d+)\): .* configured by SDO in (\d+) ms")
 
-
-@pytest.fixture
-def rig(vcan: CanTarget, tmp_path_factory: pytest.TempPathFactory) -> Iterator[Rig]:
-    recorder = Recorder(vcan)
-    rig = Rig(vcan, recorder, tmp_path_factory.mktemp("boot"))
-    try:
-        yield rig
-    finally:
-        rig.stop_all()
-        recorder.close()
-        print(rig.report())
 
 
 def _adi(name: str, *, external_stop_chain: bool) -> tuple[Path, dict[str, object]]:
