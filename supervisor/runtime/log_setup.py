@@ -60,6 +60,14 @@ def configure_logging(cfg: LogConfig) -> None:
     apply_level(cfg)
 
 
+# libraries that log every step at INFO (canopen: one line per SDO transfer, 60 at a boot, more
+# from the in-process simulated drives); ours log what the boot configured. DEBUG shows them.
+_CHATTY_LIBRARIES = ("canopen",)
+
+
 def apply_level(cfg: LogConfig) -> None:
     """Set the root level (also used by a live reload)."""
-    logging.getLogger().setLevel(cfg.level.value.upper())
+    level = cfg.level.value.upper()
+    logging.getLogger().setLevel(level)
+    for name in _CHATTY_LIBRARIES:
+        logging.getLogger(name).setLevel(logging.DEBUG if level == "DEBUG" else logging.WARNING)

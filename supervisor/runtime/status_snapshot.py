@@ -45,8 +45,10 @@ class StatusBoard:
         inputs = record.inputs
         snapshot: dict[str, object] = {
             "state": result.state.value,
-            "cause": result.causes[0] if result.causes else (
-                last_cause if result.state is State.ESTOP else None),
+            # latched: what latched it (as STATUS= says; `faults` has what is active now);
+            # otherwise the most severe active cause (a slow-down), if any
+            "cause": last_cause if result.state is State.ESTOP and last_cause else (
+                result.causes[0] if result.causes else None),
             "causes": list(result.causes),
             "faults": sorted(f.value for f in inputs.faults),
             "fault_reasons": {f.value: r for f, r in record.feedback.fault_reasons.items()},

@@ -53,11 +53,12 @@ def test_status_shows_latched_state_cause_drives_rates_and_metrics(
     text = cli("status", "--socket", str(daemon.socket))
     metrics = urllib.request.urlopen(status["metrics"], timeout=5).read().decode()
 
-    assert status["state"] == "estop" and status["cause"] == "drive_heartbeat_lost"
+    # latched by the start, as STATUS= says; what is active now is in faults
+    assert status["state"] == "estop" and status["cause"] == "startup"
     assert "drive_heartbeat_lost" in status["faults"] and status["ready"] is False
     assert set(status["drives"]) == {"node1", "node2"}
     assert status["metrics"].startswith("http://127.0.0.1:")
-    assert text.returncode == 0 and "state:    estop (drive_heartbeat_lost)" in text.stdout
+    assert text.returncode == 0 and "state:    estop (startup)" in text.stdout
     assert 'gesture_supervisor_state{gesture_supervisor_state="estop"} 1.0' in metrics
     assert 'gesture_supervisor_fault_active{fault="drive_heartbeat_lost"} 1.0' in metrics
     for stage in ("bus_read", "source_poll", "core", "bus_write", "tick_to_bus"):

@@ -62,3 +62,25 @@ def test_configure_logging_replaces_its_handler_and_sets_the_level(monkeypatch: 
 
     assert len(ours) == 1
     assert [json.loads(x)["msg"] for x in stream.getvalue().splitlines()] == ["shown"]
+
+
+def test_canopen_chatter_is_hidden_at_info_and_shown_at_debug(monkeypatch: pytest.MonkeyPatch) -> None:
+    stream = io.StringIO()
+    monkeypatch.setattr("sys.stderr", stream)
+    root = logging.getLogger()
+    before = list(root.handlers)
+    try:
+        configure_logging(LogConfig.model_validate({"level": "info"}))
+        logging.getLogger("canopen.sdo.server").info("Expedited upload for 0x1000:00")
+        logging.getLogger("supervisor.test").info("ours")
+        configure_logging(LogConfig.model_validate({"level": "debug"}))
+        logging.getLogger("canopen.sdo.server").info("shown when debugging")
+    finally:
+        for handler in list(root.handlers):
+            if handler not in before:
+                root.removeHandler(handler)
+        root.setLevel(logging.WARNING)
+        logging.getLogger("canopen").setLevel(logging.NOTSET)
+
+    lines = stream.getvalue().splitlines()
+    assert [line.split(": ", 1)[1] for line in lines] == ["ours", "shown when debugging"]
