@@ -162,6 +162,8 @@ perception:
     num_hands: 2                   # 1..2
     second_look: true              # pose shows more wrists than hands found: look again in a
                                    #   crop around each such wrist, turned forearm-up (needs pose)
+    zoom_out: true                 # no look found a hand: look again at the frame padded by half
+                                   #   its size (a hand filling or cut by the frame, held up close)
   pose:                            # MediaPipe PoseLandmarker (person distance)
     min_detection_confidence: 0.5
     min_presence_confidence: 0.5

@@ -81,6 +81,12 @@ class HandsConfig(_LandmarkerThresholds):
         description="When the pose shows more wrists than hands were found, look again in a crop "
         "around each such wrist, rotated forearm-up (needs the pose model).",
     )
+    zoom_out: bool = Field(
+        default=True,
+        description="When no look found any hand, look once more at the frame padded by half its "
+        "size on every side: the palm detector misses hands that fill the frame or are cut by it "
+        "(a stop hand held up close to the camera).",
+    )
 
 
 class PoseConfig(_LandmarkerThresholds):

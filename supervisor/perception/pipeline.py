@@ -17,8 +17,11 @@ finished: ``persons_t`` is that frame's capture time, which the core judges for 
 
 Between the hand and pose results and tracking, when the pose of the *same* frame shows a wrist
 with no hand found near it, :mod:`~supervisor.perception.second_look` looks again in a crop
-around that wrist (only then); the faces of the newest pose go to the classifier, so a hand on a
-face is never a motion gesture (:mod:`supervisor.gestures.face`). The operator's hand is chosen by
+around that wrist (only then), and when no look found any hand at all,
+:mod:`~supervisor.perception.zoom_out` looks at the frame padded on every side (a hand too close
+to the camera fills or leaves the frame, and the palm detector misses it). The faces of the
+newest pose go to the classifier, so a hand on a face is never a motion gesture
+(:mod:`supervisor.gestures.face`). The operator's hand is chosen by
 :class:`~supervisor.smoothing.tracking.OperatorSelector` (largest hand; kept while the loop says
 it is executing, ``hold=True``). One exception, for safety: a gesture mapped to ``estop`` (open
 palm by default) is passed on from any hand in view when the operator's hand shows none, so a
@@ -57,6 +60,7 @@ from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarker
 from supervisor.perception.models import ModelKind, resolve_model
 from supervisor.perception.newest_frame_worker import NewestFrameWorker, WorkerStats
 from supervisor.perception.second_look import SecondLook
+from supervisor.perception.zoom_out import ZoomOut
 from supervisor.proximity.camera import CameraGeometry
 from supervisor.proximity.distance import DistanceEstimate
 from supervisor.proximity.landmarks import PoseLandmarks
@@ -80,6 +84,8 @@ _log = logging.getLogger(__name__)
 WAIT_FOR_OWN_POSE_S = 30.0
 #: In a stream, after a second look that found nothing, the next waits this long (capture time).
 SECOND_LOOK_BACKOFF_S = 0.25
+#: The same for the zoom-out look (a frame with no hand in view would otherwise pay for it every time).
+ZOOM_OUT_BACKOFF_S = 0.25
 
 
 @dataclass(frozen=True, slots=True)
@@ -93,7 +99,7 @@ class HandObservation:
     direction_smoothed: Direction | None = None  # Direction after hysteresis (process only)
     angle_smoothed: float | None = None  # newest pointing angle of this track (process only)
     is_operator: bool = False
-    look: str = "first"  # "second": found by the second look around a pose wrist
+    look: str = "first"  # "second": the second look around a pose wrist; "zoom_out": the padded frame
 
     @property
     def bbox(self) -> Box:
@@ -208,16 +214,22 @@ class PerceptionPipeline:
         self._hands = HandLandmarkerEdge(hand_model, perception.hands, mode)
         self._pose: PoseLandmarkerEdge | None = None
         self._second_look: SecondLook | None = None
+        self._zoom_out: ZoomOut | None = None
         try:
             if pose_model is not None and perception.pose.enabled:
                 self._pose = PoseLandmarkerEdge(pose_model, perception.pose, mode)
                 if perception.hands.second_look:
                     backoff = SECOND_LOOK_BACKOFF_S if mode is RunMode.VIDEO else 0.0
                     self._second_look = SecondLook(hand_model, perception.hands, backoff_s=backoff)
-        except BaseException:  # the second look loads last: nothing else to release
+            if perception.hands.zoom_out:
+                backoff = ZOOM_OUT_BACKOFF_S if mode is RunMode.VIDEO else 0.0
+                self._zoom_out = ZoomOut(hand_model, perception.hands, backoff_s=backoff)
+        except BaseException:  # the extra looks load last: nothing else to release
             self._hands.close()
             if self._pose is not None:
                 self._pose.close()
+            if self._second_look is not None:
+                self._second_look.close()
             raise
         self._camera = CameraGeometry.from_config(proximity.camera)
         self._pose_worker: NewestFrameWorker[_PoseReadout] | None = None
@@ -259,6 +271,10 @@ class PerceptionPipeline:
     def has_second_look(self) -> bool:
         return self._second_look is not None
 
+    @property
+    def has_zoom_out(self) -> bool:
+        return self._zoom_out is not None
+
     def pose_worker_stats(self) -> WorkerStats | None:
         """Counters of the pose thread (``None`` when pose runs inline or is disabled)."""
         return None if self._pose_worker is None else self._pose_worker.stats()
@@ -269,6 +285,8 @@ class PerceptionPipeline:
         self._hands.close()
         if self._second_look is not None:
             self._second_look.close()
+        if self._zoom_out is not None:
+            self._zoom_out.close()
         if self._pose is not None and stopped:  # a pose call stuck in native code keeps its model
             self._pose.close()
 
@@ -330,13 +348,17 @@ class PerceptionPipeline:
         self, frame: Frame, hands: tuple[HandLandmarks, ...], persons: tuple[PersonReading, ...],
         timings: dict[str, float],
     ) -> tuple[tuple[HandLandmarks, ...], tuple[str, ...]]:
-        """All hands (the second look's appended) and which look found each."""
+        """All hands (the second look's and zoom-out look's appended) and which look found each."""
         poses = [p.pose for p in persons]
         looks = ("first",) * len(hands)
         if self._second_look is not None:
             with _timed(timings, "second_look"):
                 found = self._second_look.find(frame, hands, poses)
             hands, looks = (*hands, *found), (*looks, *("second",) * len(found))
+        if self._zoom_out is not None and self._zoom_out.due(frame, hands):
+            with _timed(timings, "zoom_out"):
+                found = self._zoom_out.find(frame)
+            hands, looks = found, ("zoom_out",) * len(found)
         return hands, looks
 
     def observe(self, frame: Frame) -> PerceptionResult:

@@ -2,7 +2,8 @@
 
 Field names follow the ``detect`` contract: a hand is
 ``{"gesture", "confidence", "direction", "angle_deg", "handedness", "score", "bbox", "look"}``
-(``look``: ``"first"``, or ``"second"`` when the second look around a pose wrist found it), a person
+(``look``: ``"first"``; ``"second"`` when the second look around a pose wrist found it,
+``"zoom_out"`` when the look at the padded frame did), a person
 ``{"distance_m", "uncertainty_m", "zone", "score", "bbox"}`` (bbox ``[x, y, w, h]`` in pixels).
 """
 

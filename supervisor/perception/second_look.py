@@ -144,9 +144,20 @@ def cut(image: Image, crop: WristCrop, params: SecondLookParams) -> Image:
 
 def to_frame(hand: HandLandmarks, crop: WristCrop, width: int, height: int) -> HandLandmarks:
     """A hand found in the crop, expressed in the frame's coordinates."""
+    return mapped_to_frame(hand, crop.to_frame, width, height)
+
+
+def mapped_to_frame(
+    hand: HandLandmarks, affine: npt.NDArray[np.float64], width: int, height: int
+) -> HandLandmarks:
+    """``hand``, found in an image derived from the frame, in the frame's ``width`` x ``height``.
+
+    ``affine`` (2x3, similarity) takes that image's pixels to the frame's: image landmarks go
+    through it, ``z`` scales like ``x``, world landmarks turn with its rotation.
+    """
     crop_px = hand.image_px
-    linear = crop.to_frame[:, :2]
-    frame_px = crop_px @ linear.T + crop.to_frame[:, 2]
+    linear = affine[:, :2]
+    frame_px = crop_px @ linear.T + affine[:, 2]
     scale = float(np.sqrt(abs(np.linalg.det(linear))))
     image = np.empty((21, 3), dtype=np.float64)
     image[:, 0] = frame_px[:, 0] / width
