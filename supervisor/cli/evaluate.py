@@ -1,11 +1,12 @@
 """``gesture-supervisor evaluate MANIFEST.csv... [--json] [--plot confusion.png]``: score labelled photos.
 
 Every photo listed in the manifest(s) (format: README "Evaluating on your own photos") goes
-through the real perception pipeline (hand and pose landmarkers, the second look, the
-classifier), as ``detect`` runs it on stills. Printed: the three rates the safety policy weighs
-(missed stop, false motion, false stop) per source and pooled, per-class recall, the confusion
-matrix, the worst files, and what the second look added. ``--rotate-pointing`` also scores every
-pointing photo rotated in 45° steps (expected sector = labelled direction + rotation).
+through the real perception pipeline (hand and pose landmarkers, the second and zoom-out looks,
+the classifier), as ``detect`` runs it on stills. Printed: the three rates the safety policy
+weighs (missed stop, false motion, false stop) per source and pooled, per-class recall, the
+confusion matrix, the worst files, and what each extra look added and cost.
+``--rotate-pointing`` also scores every pointing photo rotated in 45° steps (expected sector =
+labelled direction + rotation).
 ``--loso`` chooses the classifier's fitted borders on all sources but one, scores the one left
 out, for each source, and pools: the figure that counts for photos nobody tuned on.
 
@@ -77,49 +78,66 @@ def _pipeline_factory(cfg: SupervisorConfig) -> tuple[Callable[[], PerceptionPip
         return PerceptionPipeline(cfg.perception, cfg.proximity, hand_model=hand, pose_model=pose,
                                   mode=RunMode.IMAGE)
 
-    key = f"{hand}:{hand.stat().st_size}|{pose}|second_look={cfg.perception.hands.second_look}"
+    hands = cfg.perception.hands
+    key = f"{hand}:{hand.stat().st_size}|{pose}|second_look={hands.second_look}|zoom_out={hands.zoom_out}"
     return factory, key
 
 
-def second_look_summary(sightings: list[Sighting]) -> dict[str, object]:
-    """Detection before / after the second look, and its cost per frame it ran on."""
+#: Each extra look: the looks it adds to, and whether it ran / how long it took on a sighting.
+_EXTRA_LOOKS: dict[str, tuple[frozenset[str], Callable[[Sighting], bool], Callable[[Sighting], float]]] = {
+    "second": (frozenset({"first"}), lambda s: s.second_look_ran, lambda s: s.second_look_s),
+    "zoom_out": (frozenset({"first", "second"}), lambda s: s.zoom_out_ran, lambda s: s.zoom_out_s),
+}
+
+
+def look_summary(sightings: list[Sighting], look: str) -> dict[str, object]:
+    """Detection before / after one extra look (``second``, ``zoom_out``), its cost per frame it ran on."""
     from supervisor.evaluation.scoring import NEGATIVE  # noqa: PLC0415
 
-    def found(rows: list[Sighting], with_second: bool) -> int:
-        return sum(bool(s.hands if with_second else s.hands[: s.first_look_hands]) for s in rows)
+    before, ran, spent = _EXTRA_LOOKS[look]
+    after = before | {look}
+
+    def found(rows: list[Sighting], looks: frozenset[str]) -> int:
+        return sum(s.found_by(looks) for s in rows)
 
     upright = [s for s in sightings if s.rotation_deg == 0 and s.sample.label != NEGATIVE]
     rotated = [s for s in sightings if s.sample.label == "pointing" and s.sample.direction is not None]
-    triggered = [s for s in sightings if s.second_look_ran]
-    ms = sorted(s.second_look_s * 1000.0 for s in triggered)
+    negatives = [s for s in sightings if s.rotation_deg == 0 and s.sample.label == NEGATIVE]
+    triggered = [s for s in sightings if ran(s)]
+    ms = sorted(spent(s) * 1000.0 for s in triggered)
     # On a shared machine absolute times are noise; the ratio to the same frame's first look is not.
-    ratios = sorted(s.second_look_s / s.first_look_s for s in triggered if s.first_look_s > 0)
+    ratios = sorted(spent(s) / s.first_look_s for s in triggered if s.first_look_s > 0)
     return {
         "command_photos": len(upright),
-        "command_found_before": found(upright, False),
-        "command_found_after": found(upright, True),
+        "command_found_before": found(upright, before),
+        "command_found_after": found(upright, after),
         "pointing_views": len(rotated),
-        "pointing_found_before": found(rotated, False),
-        "pointing_found_after": found(rotated, True),
+        "pointing_found_before": found(rotated, before),
+        "pointing_found_after": found(rotated, after),
+        "negatives": len(negatives),
+        "negatives_found_before": found(negatives, before),
+        "negatives_found_after": found(negatives, after),
         "frames": len(sightings),
         "frames_triggered": len(triggered),
-        "hands_added": sum(len(s.hands) - s.first_look_hands for s in sightings),
+        "hands_added": sum(s.looks.count(look) for s in sightings),
         "ms_per_triggered_frame_p50": round(statistics.median(ms), 1) if ms else None,
         "ms_per_triggered_frame_p90": round(ms[int(0.9 * (len(ms) - 1))], 1) if ms else None,
         "cost_vs_first_look_p50": round(statistics.median(ratios), 2) if ratios else None,
     }
 
 
-def _second_look_text(summary: dict[str, object]) -> str:
+def _look_text(name: str, summary: dict[str, object]) -> str:
     s = summary
     cost = (f"{s['ms_per_triggered_frame_p50']} ms p50, {s['ms_per_triggered_frame_p90']} ms p90, "
             f"{s['cost_vs_first_look_p50']}x the frame's first look (p50)"
             if s["frames_triggered"] else "never ran")
     lines = [
-        f"second look: ran on {s['frames_triggered']}/{s['frames']} frames, added {s['hands_added']} hands; "
+        f"{name}: ran on {s['frames_triggered']}/{s['frames']} frames, added {s['hands_added']} hands; "
         f"cost per frame it ran on {cost}",
         f"  command-gesture photos with a hand found: {s['command_found_before']} -> "
         f"{s['command_found_after']} of {s['command_photos']}",
+        f"  negatives with a hand found: {s['negatives_found_before']} -> "
+        f"{s['negatives_found_after']} of {s['negatives']}",
     ]
     if s["pointing_views"]:
         lines.append(f"  pointing views with a hand found: {s['pointing_found_before']} -> "
@@ -164,9 +182,9 @@ def run(args: argparse.Namespace) -> int:
     outcomes = runner.classify(cases, DEFAULT_PARAMS)
     report = scoring.report([o for o in outcomes if o.rotation_deg == 0],
                             [o for o in outcomes if args.rotate_pointing and o.sample.direction is not None])
-    summary = second_look_summary(sightings)
-    out: dict[str, object] = {"manifests": [str(m) for m in args.manifests], **report.as_dict(),
-                              "second_look": summary}
+    looks = {"second_look": look_summary(sightings, "second"),
+             "zoom_out": look_summary(sightings, "zoom_out")}
+    out: dict[str, object] = {"manifests": [str(m) for m in args.manifests], **report.as_dict(), **looks}
     held_out = None
     if args.loso:
         held = loso.leave_one_source_out(cases)
@@ -192,7 +210,8 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(text.format_report(report, args.worst))
     print()
-    print(_second_look_text(summary))
+    print(_look_text("second look", looks["second_look"]))
+    print(_look_text("zoom-out look", looks["zoom_out"]))
     if held_out is not None:
         loso_out = out["loso"]
         assert isinstance(loso_out, dict)

@@ -35,7 +35,7 @@ from supervisor.vocabulary import Gesture
 
 Image = npt.NDArray[np.uint8]
 ROTATIONS_DEG = tuple(range(0, 360, 45))
-_CACHE_VERSION = "3"
+_CACHE_VERSION = "4"
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,12 +45,14 @@ class Sighting:
     sample: Sample
     rotation_deg: int
     hands: tuple[HandLandmarks, ...]
-    looks: tuple[str, ...]  # "first" / "second" per hand
+    looks: tuple[str, ...]  # "first" / "second" / "zoom_out" per hand, in that order
     faces: tuple[FaceZone, ...]
     first_look_hands: int
     second_look_ran: bool
     second_look_s: float  # time spent in the second look (0 when it did not run)
     first_look_s: float = 0.0  # time the hand landmarker took on the whole frame
+    zoom_out_ran: bool = False
+    zoom_out_s: float = 0.0  # time spent in the zoom-out look (0 when it did not run)
 
     def operator(self) -> tuple[HandLandmarks, str] | None:
         """The largest hand (the pipeline's operator rule without history) and its look."""
@@ -59,11 +61,9 @@ class Sighting:
         index = max(range(len(self.hands)), key=lambda i: self.hands[i].area_px())
         return self.hands[index], self.looks[index]
 
-    def first_look_only(self) -> Sighting:
-        """This sighting as it would be without the second look."""
-        n = self.first_look_hands
-        return Sighting(self.sample, self.rotation_deg, self.hands[:n], self.looks[:n], self.faces, n,
-                        False, 0.0, self.first_look_s)
+    def found_by(self, looks: frozenset[str]) -> bool:
+        """Whether any of ``looks`` found a hand here (detection with only those looks)."""
+        return any(look in looks for look in self.looks)
 
 
 def rotate_expanded(image: Image, angle_deg: float) -> Image:
@@ -188,7 +188,8 @@ def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation
     result = pipeline.observe(Frame(image, 0.0, 0))
     hands = tuple(h.landmarks for h in result.hands)
     looks = tuple(h.look for h in result.hands)
-    order = sorted(range(len(hands)), key=lambda i: looks[i] != "first")  # first-look hands first
+    rank = {"first": 0, "second": 1, "zoom_out": 2}
+    order = sorted(range(len(hands)), key=lambda i: rank[looks[i]])  # first-look hands first
     spent = result.timings_s.get("second_look", 0.0)
     poses = [p.pose for p in result.persons]
     first = tuple(h.landmarks for h in result.hands if h.look == "first")
@@ -202,6 +203,8 @@ def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation
         second_look_ran=pipeline.has_second_look and bool(crops_needed(first, poses, SecondLookParams())),
         second_look_s=spent,
         first_look_s=result.timings_s.get("hand", 0.0),
+        zoom_out_ran="zoom_out" in result.timings_s,
+        zoom_out_s=result.timings_s.get("zoom_out", 0.0),
     )
 
 

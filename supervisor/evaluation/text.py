@@ -48,7 +48,7 @@ def _outcome_line(o: Outcome) -> str:
     direction = f" {o.direction.value}" if o.direction else ""
     expected = f" (expected {o.expected_direction.value})" if o.expected_direction and o.rotation_deg else ""
     notes = f" [{o.sample.notes}]" if o.sample.notes else ""
-    look = f", {o.look} look" if o.look == "second" else ""
+    look = f", {o.look} look" if o.look not in (None, "first") else ""
     return (f"  {o.sample.file}{where}: {o.sample.label} -> {o.predicted}{direction}{expected} "
             f"{o.confidence:.2f}{look}{notes}")
 
