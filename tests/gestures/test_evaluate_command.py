@@ -82,6 +82,7 @@ def test_json_plot_and_cache_on_a_small_subset(
     assert report["rotated_pointing"]["photos"] == 8 * pointing
     assert set(report["loso"]["chosen_borders"]) == set(report["per_source"])
     assert report["second_look"]["command_photos"] == sum(r["label"] != "negative" for r in subset)
+    assert report["zoom_out"]["command_photos"] == report["second_look"]["command_photos"]
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "photos" in proc.stderr  # progress on stderr, never on stdout
     # The cache gives the same answer the second time, without MediaPipe.
@@ -90,5 +91,6 @@ def test_json_plot_and_cache_on_a_small_subset(
     # The human-readable form names the three rates.
     text = _run(manifest, "--cache", tmp_path / "cache", env=env)
     assert text.returncode == 0
-    for phrase in ("missed stop/detected", "false motion", "false stop", "per-class recall", "second look"):
+    for phrase in ("missed stop/detected", "false motion", "false stop", "per-class recall", "second look",
+                   "zoom-out look"):
         assert phrase in text.stdout

@@ -31,22 +31,32 @@ def rotation(rotated: list[Sighting]) -> Report:
 
 
 def test_right_sector_over_all_rotated_views(rotation: Report) -> None:
-    # Issue target 97 %, undetected counted wrong; measured 85.0 % (README: 52 of the 96 misses
+    # Issue target 97 %, undetected counted wrong; measured 87.7 % (README: 29 of the 79 misses
     # are views in which no hand was found).
     assert len(rotation.rotated) == 80 * 8
-    assert rotation.sector_rate >= 0.84, rotation.as_dict()["rotated_pointing"]
+    assert rotation.sector_rate >= 0.87, rotation.as_dict()["rotated_pointing"]
 
 
 def test_right_sector_on_the_views_where_a_hand_was_found(rotation: Report) -> None:
-    found = [o for o in rotation.rotated if o.detected]
+    # The views the whole frame or the second look found; the zoom-out look's are hands the
+    # detector had missed (close, cut by the frame), read right less often (next test).
+    found = [o for o in rotation.rotated if o.detected and o.look != "zoom_out"]
     assert sum(o.right_sector for o in found) / len(found) >= 0.92
+
+
+def test_the_zoom_out_look_adds_views_read_right(rotation: Report) -> None:
+    added = [o for o in rotation.rotated if o.look == "zoom_out"]
+    assert len(added) >= 20  # measured 23 of the 52 views no other look found a hand in
+    assert sum(o.right_sector for o in added) >= 0.6 * len(added)
 
 
 def test_every_rotation_is_detected_and_counted(rotation: Report) -> None:
     for angle, (images, detected, hits) in rotation.per_rotation().items():
         assert images == 80
-        assert detected >= 70, (angle, detected)
-        assert hits >= 0.9 * detected, (angle, detected, hits)
+        assert detected >= 74, (angle, detected)  # measured 75-77 with the zoom-out look
+        # 0.88: the zoom-out look's hands (close, cut by the frame) are read right less often
+        # (17 of its 23 views); on the other looks' views the pooled figure is 0.92 (above).
+        assert hits >= 0.88 * detected, (angle, detected, hits)
 
 
 def test_rotating_the_photo_ccw_turns_the_angle_ccw(rotated: list[Sighting]) -> None:
