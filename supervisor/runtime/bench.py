@@ -247,7 +247,7 @@ def _record_pipeline(result: PerceptionResult, done: float, t_capture: float, c:
         c.pose_frames += 1
     non_inference = None
     if critical_path:
-        # inference on the frame's path: the hand call, the second look's hand calls on crops, and
+        # inference on the frame's path: the hand call, the second and zoom-out looks' hand calls, and
         # inline the pose call or, concurrent, the wait for the pose thread; the rest (hand-off,
         # ranging, smoothing, classifier) is ours
         inference = sum(timings.get(k, 0.0) for k in ("hand", "second_look", "zoom_out"))
