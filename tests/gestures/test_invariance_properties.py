@@ -184,6 +184,8 @@ def test_thumbs_up_survives_small_tilts_scale_and_mirror(
         and r.confidence >= 0.8
         and r.features is not None
         and angular_distance_deg(r.features.thumb_angle_deg, 90.0) <= 20.0
+        # the knuckle line too: one 25-40° from upright may leave the 40° tolerance when tilted 15°
+        and angular_distance_deg(r.features.knuckle_angle_deg, 90.0) <= 20.0
     ]
     assert len(pool) >= 10
     hand, _ = _pick(pool, index)
