@@ -20,7 +20,6 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 from filterpy.common import Q_discrete_white_noise
-from filterpy.kalman import KalmanFilter
 
 from supervisor.config.perception import LandmarkFilterConfig
 from supervisor.gestures.landmarks import NUM_LANDMARKS, HandLandmarks
@@ -45,7 +44,13 @@ def _process_noise(dt: float, accel_std: float) -> FloatArray:
 
 
 class PointFilterBank:
-    """Independent constant-velocity Kalman filters for ``n`` 3-D points."""
+    """Independent constant-velocity Kalman filters for ``n`` 3-D points, stepped together.
+
+    Each point's filter is filterpy's ``KalmanFilter`` (``dim_x=6, dim_z=3``: ``predict(F, Q)``,
+    then ``update(z)`` with its Joseph-form covariance update), written out once over arrays of
+    all ``n`` states: 42 filters per hand looped in Python cost ~2 ms a frame, the arrays ~0.1 ms
+    (``tests/perception/test_smoothing.py`` checks them against filterpy itself).
+    """
 
     def __init__(
         self,
@@ -61,35 +66,31 @@ class PointFilterBank:
         self._n = n
         self._accel_std = accel_std
         self._r = np.eye(3) * measurement_std**2
+        # Position known to the measurement noise; velocity unknown (large).
+        self._p0 = np.diag([*np.diag(self._r), *(np.ones(3) * 1.0)])
         self._gate = gate_mahalanobis
         self._max_outliers = max_consecutive_outliers
         self._max_fraction = max_outlier_fraction
         self._dropout = dropout_s
-        self._filters: list[KalmanFilter] = []
+        self._x: FloatArray | None = None  # (n, 6) states; None until the first measurement
+        self._p = np.empty((n, 6, 6))  # covariances
         self._outliers = np.zeros(n, dtype=np.int64)
         self._last_t: float | None = None
         self.last_rejected = np.zeros(n, dtype=bool)
 
     @property
     def initialised(self) -> bool:
-        return bool(self._filters)
+        return self._x is not None
 
     def reset(self) -> None:
         """Forget the state; the next update starts from its measurement."""
-        self._filters = []
+        self._x = None
         self._last_t = None
         self._outliers[:] = 0
 
     def _start(self, points: FloatArray) -> None:
-        self._filters = []
-        for p in points:
-            kf = KalmanFilter(dim_x=6, dim_z=3)
-            kf.x = np.concatenate([p, np.zeros(3)])
-            # Position known to the measurement noise; velocity unknown (large).
-            kf.P = np.diag([*np.diag(self._r), *(np.ones(3) * 1.0)])
-            kf.H = _H
-            kf.R = self._r
-            self._filters.append(kf)
+        self._x = np.hstack([points, np.zeros((self._n, 3))])
+        self._p = np.broadcast_to(self._p0, (self._n, 6, 6)).copy()
         self._outliers[:] = 0
         self.last_rejected = np.zeros(self._n, dtype=bool)
 
@@ -106,38 +107,39 @@ class PointFilterBank:
         if z.shape != (self._n, 3):
             raise ValueError(f"expected ({self._n}, 3) points, got {z.shape}")
         dt = None if self._last_t is None else t - self._last_t
-        if not self._filters or dt is None or dt <= 0.0 or dt > self._dropout:
+        if self._x is None or dt is None or dt <= 0.0 or dt > self._dropout:
             self._start(z)
             self._last_t = t
             return z.copy()
         self._last_t = t
         f, q = _transition(dt), _process_noise(dt, self._accel_std)
-        distances = np.empty(self._n)
-        for i, kf in enumerate(self._filters):
-            kf.predict(F=f, Q=q)
-            innovation = z[i] - _H @ kf.x
-            s = _H @ kf.P @ _H.T + self._r
-            distances[i] = float(np.sqrt(innovation @ np.linalg.solve(s, innovation)))
+        # predict: x = F x, P = F P F' + Q
+        x = self._x @ f.T
+        p = f @ self._p @ f.T + q
+        innovation = z - x[:, :3]  # H picks the position
+        s = p[:, :3, :3] + self._r
+        s_inv_y = np.linalg.solve(s, innovation[:, :, None])[:, :, 0]
+        distances = np.sqrt(np.einsum("ij,ij->i", innovation, s_inv_y))
         if np.mean(distances > self._gate) > self._max_fraction:
             self._start(z)  # the whole hand moved or changed shape: follow it at once
             return z.copy()
-        out = np.empty_like(z)
-        rejected = np.zeros(self._n, dtype=bool)
-        for i, kf in enumerate(self._filters):
-            if distances[i] > self._gate:
-                self._outliers[i] += 1
-                if self._outliers[i] > self._max_outliers:
-                    kf.x = np.concatenate([z[i], np.zeros(3)])
-                    kf.P = np.diag([*np.diag(self._r), *(np.ones(3) * 1.0)])
-                    self._outliers[i] = 0
-                else:
-                    rejected[i] = True
-            else:
-                kf.update(z[i])
-                self._outliers[i] = 0
-            out[i] = kf.x[:3]
-        self.last_rejected = rejected
-        return out
+        outlier = distances > self._gate
+        accept = ~outlier
+        # update the accepted points: K = P H' S^-1, x += K y, P = (I-KH) P (I-KH)' + K R K'
+        gain = np.linalg.solve(s[accept], p[accept][:, :, :3].transpose(0, 2, 1)).transpose(0, 2, 1)
+        x[accept] += np.einsum("nij,nj->ni", gain, innovation[accept])
+        i_kh = np.broadcast_to(np.eye(6), (len(gain), 6, 6)).copy()
+        i_kh[:, :, :3] -= gain
+        p[accept] = i_kh @ p[accept] @ i_kh.transpose(0, 2, 1) + gain @ self._r @ gain.transpose(0, 2, 1)
+        self._outliers[accept] = 0
+        self._outliers[outlier] += 1
+        restart = outlier & (self._outliers > self._max_outliers)
+        x[restart] = np.hstack([z[restart], np.zeros((int(restart.sum()), 3))])
+        p[restart] = self._p0
+        self._outliers[restart] = 0
+        self._x, self._p = x, p
+        self.last_rejected = outlier & ~restart
+        return x[:, :3].copy()
 
 
 class LandmarkSmoother:

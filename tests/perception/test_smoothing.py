@@ -29,6 +29,50 @@ def _path(t: float, n: int = 4) -> np.ndarray:
     return np.stack([base + 0.3 * t, base * 0.5 + 0.1 * t, np.zeros(n)], axis=1)
 
 
+def test_the_bank_is_filterpy_kalman_filter_per_point() -> None:
+    # The bank steps all points at once; each must be exactly filterpy's filter, gating included.
+    from filterpy.kalman import KalmanFilter
+
+    from supervisor.smoothing.landmark_filter import _H, _process_noise, _transition
+
+    rng = np.random.default_rng(3)
+    bank = _bank(n=6)
+    r = np.eye(3) * CFG.image_measurement_std**2
+    p0 = np.diag([*np.diag(r), 1.0, 1.0, 1.0])
+    refs = []
+    gated = 0
+    t = 0.0
+    for k in range(60):
+        dt = DT * (1.0 + 0.5 * rng.random())  # uneven frame times
+        t += dt
+        z = _path(t, n=6) + rng.normal(0.0, CFG.image_measurement_std, (6, 3))
+        if k % 7 == 3:
+            z[k % 6] += 0.2  # one landmark jumps: gated, then accepted after repeated jumps
+        out = bank.update(z, t)
+        if k == 0:
+            for point in z:
+                kf = KalmanFilter(dim_x=6, dim_z=3)
+                kf.x, kf.P, kf.H, kf.R = np.concatenate([point, np.zeros(3)]), p0.copy(), _H, r
+                refs.append([kf, 0])
+            continue
+        expected = np.empty((6, 3))
+        for i, ref in enumerate(refs):
+            kf = ref[0]
+            kf.predict(F=_transition(dt), Q=_process_noise(dt, CFG.image_accel_std))
+            y = z[i] - _H @ kf.x
+            if np.sqrt(y @ np.linalg.solve(kf.P[:3, :3] + r, y)) > CFG.gate_mahalanobis:
+                ref[1] += 1
+                gated += 1
+                if ref[1] > CFG.max_consecutive_outliers:
+                    kf.x, kf.P, ref[1] = np.concatenate([z[i], np.zeros(3)]), p0.copy(), 0
+            else:
+                kf.update(z[i])
+                ref[1] = 0
+            expected[i] = kf.x[:3]
+        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-12)
+    assert gated > 0  # the gate was exercised
+
+
 def test_noise_is_reduced_on_a_constant_velocity_track() -> None:
     rng = np.random.default_rng(7)
     bank = _bank()
