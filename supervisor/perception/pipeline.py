@@ -220,7 +220,7 @@ class PerceptionPipeline:
                 self._pose = PoseLandmarkerEdge(pose_model, perception.pose, mode)
                 if perception.hands.second_look:
                     backoff = SECOND_LOOK_BACKOFF_S if mode is RunMode.VIDEO else 0.0
-                    self._second_look = SecondLook(hand_model, perception.hands, backoff_s=backoff)
+                    self._second_look = SecondLook(hand_model, perception.hands, backoff_s=backoff, mode=mode)
             if perception.hands.zoom_out:
                 backoff = ZOOM_OUT_BACKOFF_S if mode is RunMode.VIDEO else 0.0
                 self._zoom_out = ZoomOut(hand_model, perception.hands, backoff_s=backoff)

@@ -204,8 +204,22 @@ def second_look(
     return tuple(found)
 
 
+#: Crops per frame a stream tracks from frame to frame (one person's two arms); more use stills.
+TRACKED_CROPS = 2
+
+
 class SecondLook:
-    """The second look as a pipeline stage: its own hand landmarker (IMAGE mode, one hand per crop).
+    """The second look as a pipeline stage: its own hand landmarkers, one hand per crop.
+
+    For stills (``RunMode.IMAGE``) each crop is looked at on its own: palm detector, then landmarks.
+    In a stream (``RunMode.VIDEO``) the first :data:`TRACKED_CROPS` crops of each frame each go to
+    their own VIDEO-mode landmarker, which, like the main hand landmarker, tracks the hand it found
+    in the previous frame's crop instead of running the palm detector again: every crop is cut
+    forearm-up around its wrist, so a hand sits in the same place in the crop frame after frame
+    (even when the crop's order changes, the crops look alike). It costs ~10 ms a crop instead of
+    ~25 (README "Performance"). A hand so tracked passes the same checks (near its wrist, no
+    overlap) as one detected afresh, and a tracked hand that fades (presence below
+    ``min_tracking_confidence``) sends that landmarker back to its palm detector.
 
     In a stream, a wrist whose hand stays out of sight (an arm hanging at the side, a hand in a
     pocket) would pay for a crop on every frame; after a look that found nothing, the next one
@@ -219,15 +233,24 @@ class SecondLook:
         params: SecondLookParams = SecondLookParams(),
         *,
         backoff_s: float = 0.0,
+        mode: RunMode = RunMode.IMAGE,
     ) -> None:
-        """Load the crop landmarker (setup-path).
+        """Load the crop landmarkers (setup-path).
 
         Raises:
             ModelLoadError: MediaPipe cannot load ``hand_model``.
         """
         self._params = params
         one_hand = hands.model_copy(update={"num_hands": 1})
-        self._edge = HandLandmarkerEdge(hand_model, one_hand, RunMode.IMAGE)
+        self._edges: list[HandLandmarkerEdge] = []
+        try:
+            self._edges.append(HandLandmarkerEdge(hand_model, one_hand, RunMode.IMAGE))
+            if mode is RunMode.VIDEO:
+                for _ in range(TRACKED_CROPS):
+                    self._edges.append(HandLandmarkerEdge(hand_model, one_hand, RunMode.VIDEO))
+        except BaseException:
+            self.close()
+            raise
         self.crops_run = 0  # crops the landmarker has looked at (diagnostics, tests)
         self._backoff_s = backoff_s
         self._quiet_until = -math.inf
@@ -242,13 +265,15 @@ class SecondLook:
         """
         if frame.t_capture < self._quiet_until:
             return ()
-        looked = False
+        looked = 0
 
         def detect(crop: Image) -> Sequence[HandLandmarks]:
             nonlocal looked
-            looked = True
+            # crop k of this frame: its tracking landmarker (streams), else the still one
+            edge = self._edges[1 + looked] if 1 + looked < len(self._edges) else self._edges[0]
+            looked += 1
             self.crops_run += 1
-            return self._edge.detect(Frame(crop, frame.t_capture, self.crops_run))
+            return edge.detect(Frame(crop, frame.t_capture, self.crops_run))
 
         found = second_look(frame.image_bgr, hands, poses, detect, self._params)
         if looked and not found:
@@ -256,4 +281,5 @@ class SecondLook:
         return found
 
     def close(self) -> None:
-        self._edge.close()
+        for edge in self._edges:
+            edge.close()

@@ -130,3 +130,30 @@ def test_in_a_stream_a_fruitless_look_waits_before_the_next(
         assert found
     finally:
         look.close()
+
+
+def test_in_a_stream_the_crops_are_tracked_and_find_what_a_still_look_finds(
+    pipeline: PerceptionPipeline, sightings: list[Sighting], data_dir: Path, hand_model_path: Path
+) -> None:
+    from supervisor.config.perception import HandsConfig
+    from supervisor.gestures.landmarks import Landmark
+    from supervisor.perception.frames import Frame
+    from supervisor.perception.landmarkers import RunMode
+    from supervisor.perception.second_look import SecondLook
+
+    s = _with_a_person(sightings)[0]
+    image, poses = _poses(pipeline, data_dir / s.sample.file)
+    still = SecondLook(hand_model_path, HandsConfig())
+    stream = SecondLook(hand_model_path, HandsConfig(), mode=RunMode.VIDEO)
+    try:
+        expected = still.find(Frame(image, 0.0, 0), (), poses)
+        assert expected
+        for k in range(4):  # the same view frame after frame: tracked from the second frame on
+            found = stream.find(Frame(image, k / 30, k), (), poses)
+            assert len(found) == len(expected)
+            for a, b in zip(found, expected, strict=True):
+                offset = np.linalg.norm(a.image_px[Landmark.WRIST] - b.image_px[Landmark.WRIST])
+                assert offset < 0.25 * np.sqrt(b.area_px())  # the same hand, within a quarter of its size
+    finally:
+        still.close()
+        stream.close()
