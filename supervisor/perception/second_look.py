@@ -216,8 +216,8 @@ class SecondLook:
     their own VIDEO-mode landmarker, which, like the main hand landmarker, tracks the hand it found
     in the previous frame's crop instead of running the palm detector again: every crop is cut
     forearm-up around its wrist, so a hand sits in the same place in the crop frame after frame
-    (even when the crop's order changes, the crops look alike). It costs ~10 ms a crop instead of
-    ~25 (README "Performance"). A hand so tracked passes the same checks (near its wrist, no
+    (even when the crop's order changes, the crops look alike). It costs about half a still look
+    (README "Performance"). A hand so tracked passes the same checks (near its wrist, no
     overlap) as one detected afresh, and a tracked hand that fades (presence below
     ``min_tracking_confidence``) sends that landmarker back to its palm detector.
 
