@@ -164,6 +164,8 @@ perception:
                                    #   crop around each such wrist, turned forearm-up (needs pose)
     zoom_out: true                 # no look found a hand: look again at the frame padded by half
                                    #   its size (a hand filling or cut by the frame, held up close)
+    close_up: true                 # zoomed out still none: the landmark model on the whole frame,
+                                   #   without the palm detector (a hand filling the frame)
   pose:                            # MediaPipe PoseLandmarker (person distance)
     min_detection_confidence: 0.5
     min_presence_confidence: 0.5

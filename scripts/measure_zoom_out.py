@@ -10,9 +10,10 @@ photo rotated in 45° steps, that the hand landmarker finds no hand in is padded
 variant (fraction of the larger side on each side × black or repeated edge × small frames
 first upscaled to 256 px or not) and looked at again. A variant's gain on a set of frames is
 the policy's: +1 for a command gesture now read right, -5 for a negative now read as a motion
-gesture, -1 for one now read as stop. For each source the variant with the best gain on the
-*other* sources is chosen and scored on it; the pooled held-out gain is printed beside each
-fixed variant's.
+gesture, -1 for one now read as stop. A frame the padded look finds no hand in goes on to the
+close-up look, as in the pipeline, so a variant is judged by what the two find together. For
+each source the variant with the best gain on the *other* sources is chosen and scored on it;
+the pooled held-out gain is printed beside each fixed variant's.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from supervisor.evaluation.manifest import load_manifest
 from supervisor.evaluation.runner import ROTATIONS_DEG, rotate_expanded
 from supervisor.evaluation.scoring import NEGATIVE, Sample
 from supervisor.gestures.classifier import classify_hand
+from supervisor.perception.close_up import LandmarkModel, close_up_look
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
 
@@ -60,6 +62,7 @@ def main(argv: list[str]) -> int:
     manifests = [Path(a) for a in argv] or [SHARED / d / "MANIFEST.csv" for d in ("data", "data-extra")]
     model = Path(os.environ.get("GESTURE_SUPERVISOR_HAND_MODEL", SHARED / "models" / "hand_landmarker.task"))
     edge = HandLandmarkerEdge(model, HandsConfig(), RunMode.IMAGE)
+    close_up = LandmarkModel(model)
     missed: list[tuple[Sample, int, np.ndarray]] = []
     for manifest in manifests:
         for sample in load_manifest(manifest):
@@ -73,7 +76,7 @@ def main(argv: list[str]) -> int:
     for variant in VARIANTS:
         rows = []
         for sample, _, view in missed:
-            hands = edge.detect(Frame(zoomed(view, variant), 0.0, 0))
+            hands = edge.detect(Frame(zoomed(view, variant), 0.0, 0)) or close_up_look(view, close_up)
             read = classify_hand(max(hands, key=lambda h: h.area_px())).gesture.value if hands else "no_hand"
             rows.append((sample.source, gain(sample, read)))
         gains[variant] = rows

@@ -79,7 +79,8 @@ def _pipeline_factory(cfg: SupervisorConfig) -> tuple[Callable[[], PerceptionPip
                                   mode=RunMode.IMAGE)
 
     hands = cfg.perception.hands
-    key = f"{hand}:{hand.stat().st_size}|{pose}|second_look={hands.second_look}|zoom_out={hands.zoom_out}"
+    looks = f"second_look={hands.second_look}|zoom_out={hands.zoom_out}|close_up={hands.close_up}"
+    key = f"{hand}:{hand.stat().st_size}|{pose}|{looks}"
     return factory, key
 
 
@@ -87,11 +88,14 @@ def _pipeline_factory(cfg: SupervisorConfig) -> tuple[Callable[[], PerceptionPip
 _EXTRA_LOOKS: dict[str, tuple[frozenset[str], Callable[[Sighting], bool], Callable[[Sighting], float]]] = {
     "second": (frozenset({"first"}), lambda s: s.second_look_ran, lambda s: s.second_look_s),
     "zoom_out": (frozenset({"first", "second"}), lambda s: s.zoom_out_ran, lambda s: s.zoom_out_s),
+    "close_up": (frozenset({"first", "second", "zoom_out"}), lambda s: s.close_up_ran,
+                 lambda s: s.close_up_s),
 }
 
 
 def look_summary(sightings: list[Sighting], look: str) -> dict[str, object]:
-    """Detection before / after one extra look (``second``, ``zoom_out``), its cost per frame it ran on."""
+    """Detection before / after one extra look (``second``, ``zoom_out``, ``close_up``), its cost per
+    frame it ran on."""
     from supervisor.evaluation.scoring import NEGATIVE  # noqa: PLC0415
 
     before, ran, spent = _EXTRA_LOOKS[look]
@@ -183,7 +187,8 @@ def run(args: argparse.Namespace) -> int:
     report = scoring.report([o for o in outcomes if o.rotation_deg == 0],
                             [o for o in outcomes if args.rotate_pointing and o.sample.direction is not None])
     looks = {"second_look": look_summary(sightings, "second"),
-             "zoom_out": look_summary(sightings, "zoom_out")}
+             "zoom_out": look_summary(sightings, "zoom_out"),
+             "close_up": look_summary(sightings, "close_up")}
     out: dict[str, object] = {"manifests": [str(m) for m in args.manifests], **report.as_dict(), **looks}
     held_out = None
     if args.loso:
@@ -212,6 +217,7 @@ def run(args: argparse.Namespace) -> int:
     print()
     print(_look_text("second look", looks["second_look"]))
     print(_look_text("zoom-out look", looks["zoom_out"]))
+    print(_look_text("close-up look", looks["close_up"]))
     if held_out is not None:
         loso_out = out["loso"]
         assert isinstance(loso_out, dict)

@@ -87,6 +87,12 @@ class HandsConfig(_LandmarkerThresholds):
         "size on every side: the palm detector misses hands that fill the frame or are cut by it "
         "(a stop hand held up close to the camera).",
     )
+    close_up: bool = Field(
+        default=True,
+        description="When the zoom-out look found no hand either, give the whole frame to the hand "
+        "landmark model without its palm detector: a hand filling the frame (held up to the camera) "
+        "that the palm detector misses even zoomed out.",
+    )
 
 
 class PoseConfig(_LandmarkerThresholds):

@@ -35,7 +35,7 @@ from supervisor.vocabulary import Gesture
 
 Image = npt.NDArray[np.uint8]
 ROTATIONS_DEG = tuple(range(0, 360, 45))
-_CACHE_VERSION = "4"
+_CACHE_VERSION = "5"
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,7 +45,7 @@ class Sighting:
     sample: Sample
     rotation_deg: int
     hands: tuple[HandLandmarks, ...]
-    looks: tuple[str, ...]  # "first" / "second" / "zoom_out" per hand, in that order
+    looks: tuple[str, ...]  # "first" / "second" / "zoom_out" / "close_up" per hand, in that order
     faces: tuple[FaceZone, ...]
     first_look_hands: int
     second_look_ran: bool
@@ -53,6 +53,8 @@ class Sighting:
     first_look_s: float = 0.0  # time the hand landmarker took on the whole frame
     zoom_out_ran: bool = False
     zoom_out_s: float = 0.0  # time spent in the zoom-out look (0 when it did not run)
+    close_up_ran: bool = False
+    close_up_s: float = 0.0  # time spent in the close-up look (0 when it did not run)
 
     def operator(self) -> tuple[HandLandmarks, str] | None:
         """The largest hand (the pipeline's operator rule without history) and its look."""
@@ -188,7 +190,7 @@ def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation
     result = pipeline.observe(Frame(image, 0.0, 0))
     hands = tuple(h.landmarks for h in result.hands)
     looks = tuple(h.look for h in result.hands)
-    rank = {"first": 0, "second": 1, "zoom_out": 2}
+    rank = {"first": 0, "second": 1, "zoom_out": 2, "close_up": 3}
     order = sorted(range(len(hands)), key=lambda i: rank[looks[i]])  # first-look hands first
     spent = result.timings_s.get("second_look", 0.0)
     poses = [p.pose for p in result.persons]
@@ -205,6 +207,8 @@ def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation
         first_look_s=result.timings_s.get("hand", 0.0),
         zoom_out_ran="zoom_out" in result.timings_s,
         zoom_out_s=result.timings_s.get("zoom_out", 0.0),
+        close_up_ran="close_up" in result.timings_s,
+        close_up_s=result.timings_s.get("close_up", 0.0),
     )
 
 

@@ -53,7 +53,7 @@ class Outcome:
     direction: Direction | None = None
     confidence: float = 0.0
     rotation_deg: int = 0
-    look: str | None = None  # "first", "second" or "zoom_out": which look found the operator hand
+    look: str | None = None  # "first", "second", "zoom_out" or "close_up": the operator hand's look
 
     @property
     def detected(self) -> bool:

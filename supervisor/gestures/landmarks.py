@@ -122,6 +122,12 @@ class HandLandmarks:
         x1, y1 = px.max(axis=0)
         return float(x0), float(y0), float(x1 - x0), float(y1 - y0)
 
+    def inside_fraction(self) -> float:
+        """Fraction of the landmarks inside the image (a hand found in a padded or larger crop)."""
+        x, y = self.image_px[:, 0], self.image_px[:, 1]
+        inside = (x >= 0) & (x < self.image_width) & (y >= 0) & (y < self.image_height)
+        return float(inside.mean())
+
     def area_px(self) -> float:
         """Area in pixels of the landmark bounding box (the operator rule picks the largest)."""
         _, _, w, h = self.bbox_px()

@@ -19,7 +19,9 @@ Between the hand and pose results and tracking, when the pose of the *same* fram
 with no hand found near it, :mod:`~supervisor.perception.second_look` looks again in a crop
 around that wrist (only then), and when no look found any hand at all,
 :mod:`~supervisor.perception.zoom_out` looks at the frame padded on every side (a hand too close
-to the camera fills or leaves the frame, and the palm detector misses it). The faces of the
+to the camera fills or leaves the frame, and the palm detector misses it), and when that finds
+none either, :mod:`~supervisor.perception.close_up` gives the whole frame to the hand landmark
+model without its palm detector. The faces of the
 newest pose go to the classifier, so a hand on a face is never a motion gesture
 (:mod:`supervisor.gestures.face`). The operator's hand is chosen by
 :class:`~supervisor.smoothing.tracking.OperatorSelector` (largest hand; kept while the loop says
@@ -54,6 +56,7 @@ from supervisor.errors import ModelError
 from supervisor.gestures.classifier import GestureResult, classify_hand
 from supervisor.gestures.direction import DirectionTracker
 from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.perception.close_up import CloseUp
 from supervisor.perception.faces import face_zones
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
@@ -86,6 +89,8 @@ WAIT_FOR_OWN_POSE_S = 30.0
 SECOND_LOOK_BACKOFF_S = 0.25
 #: The same for the zoom-out look (a frame with no hand in view would otherwise pay for it every time).
 ZOOM_OUT_BACKOFF_S = 0.25
+#: The same for the close-up look.
+CLOSE_UP_BACKOFF_S = 0.25
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,7 +104,9 @@ class HandObservation:
     direction_smoothed: Direction | None = None  # Direction after hysteresis (process only)
     angle_smoothed: float | None = None  # newest pointing angle of this track (process only)
     is_operator: bool = False
-    look: str = "first"  # "second": the second look around a pose wrist; "zoom_out": the padded frame
+    # "second": the second look around a pose wrist; "zoom_out": the padded frame; "close_up": the
+    # landmark model on the whole frame
+    look: str = "first"
 
     @property
     def bbox(self) -> Box:
@@ -215,6 +222,7 @@ class PerceptionPipeline:
         self._pose: PoseLandmarkerEdge | None = None
         self._second_look: SecondLook | None = None
         self._zoom_out: ZoomOut | None = None
+        self._close_up: CloseUp | None = None
         try:
             if pose_model is not None and perception.pose.enabled:
                 self._pose = PoseLandmarkerEdge(pose_model, perception.pose, mode)
@@ -224,12 +232,17 @@ class PerceptionPipeline:
             if perception.hands.zoom_out:
                 backoff = ZOOM_OUT_BACKOFF_S if mode is RunMode.VIDEO else 0.0
                 self._zoom_out = ZoomOut(hand_model, perception.hands, backoff_s=backoff)
+            if perception.hands.close_up:
+                backoff = CLOSE_UP_BACKOFF_S if mode is RunMode.VIDEO else 0.0
+                self._close_up = CloseUp(hand_model, perception.hands, backoff_s=backoff)
         except BaseException:  # the extra looks load last: nothing else to release
             self._hands.close()
             if self._pose is not None:
                 self._pose.close()
             if self._second_look is not None:
                 self._second_look.close()
+            if self._zoom_out is not None:
+                self._zoom_out.close()
             raise
         self._camera = CameraGeometry.from_config(proximity.camera)
         self._pose_worker: NewestFrameWorker[_PoseReadout] | None = None
@@ -274,6 +287,10 @@ class PerceptionPipeline:
     @property
     def has_zoom_out(self) -> bool:
         return self._zoom_out is not None
+
+    @property
+    def has_close_up(self) -> bool:
+        return self._close_up is not None
 
     def pose_worker_stats(self) -> WorkerStats | None:
         """Counters of the pose thread (``None`` when pose runs inline or is disabled)."""
@@ -348,7 +365,7 @@ class PerceptionPipeline:
         self, frame: Frame, hands: tuple[HandLandmarks, ...], persons: tuple[PersonReading, ...],
         timings: dict[str, float],
     ) -> tuple[tuple[HandLandmarks, ...], tuple[str, ...]]:
-        """All hands (the second look's and zoom-out look's appended) and which look found each."""
+        """All hands (the second look's appended, else the zoom-out's or close-up's) and their looks."""
         poses = [p.pose for p in persons]
         looks = ("first",) * len(hands)
         if self._second_look is not None:
@@ -359,6 +376,10 @@ class PerceptionPipeline:
             with _timed(timings, "zoom_out"):
                 found = self._zoom_out.find(frame)
             hands, looks = found, ("zoom_out",) * len(found)
+        if self._close_up is not None and self._close_up.due(frame, hands):
+            with _timed(timings, "close_up"):
+                found = self._close_up.find(frame)
+            hands, looks = found, ("close_up",) * len(found)
         return hands, looks
 
     def observe(self, frame: Frame) -> PerceptionResult:

@@ -121,25 +121,39 @@ def wrist_crop(
     # Angle of the forearm in the image (CCW from image right, y down); turn it to 90° (up).
     forearm_deg = math.degrees(math.atan2(-unit[1], unit[0]))
     rotation = 90.0 - forearm_deg
-    size = params.crop_size_px
+    to_frame = square_crop(centre, side, rotation, params.crop_size_px)
+    return WristCrop((float(wrist[0]), float(wrist[1])), length, to_frame, rotation)
+
+
+def square_crop(
+    centre: npt.NDArray[np.float64], side: float, rotation_deg: float, size: int
+) -> npt.NDArray[np.float64]:
+    """The 2x3 affine taking a ``size`` px square crop to the frame's pixels.
+
+    The crop covers ``side`` frame pixels around ``centre``, turned CCW by ``rotation_deg``
+    against the frame (what points ``90 - rotation_deg`` degrees in the frame points up in it).
+    """
     scale = side / size
-    theta = math.radians(rotation)
+    theta = math.radians(rotation_deg)
     cos, sin = math.cos(theta), math.sin(theta)
     # Crop pixels (y down) to frame pixels: a rotation that takes the crop's "up" (0, -1) to the
-    # forearm's direction, scaled, centred on ``centre``.
+    # wanted direction, scaled, centred on ``centre``.
     linear = scale * np.array([[cos, -sin], [sin, cos]], dtype=np.float64)
     offset = centre - linear @ np.array([size / 2.0, size / 2.0])
-    to_frame = np.hstack([linear, offset[:, None]])
-    return WristCrop((float(wrist[0]), float(wrist[1])), length, to_frame, rotation)
+    return np.hstack([linear, offset[:, None]])
+
+
+def warp_square(image: Image, to_frame: npt.NDArray[np.float64], size: int) -> Image:
+    """The pixels of the ``size`` px square crop ``to_frame`` describes (black outside the frame)."""
+    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+    out = cv2.warpAffine(image, to_frame, (size, size), flags=flags,
+                         borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
+    return np.asarray(out, dtype=np.uint8)
 
 
 def cut(image: Image, crop: WristCrop, params: SecondLookParams) -> Image:
     """The crop's pixels (black outside the frame)."""
-    size = params.crop_size_px
-    flags = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
-    out = cv2.warpAffine(image, crop.to_frame, (size, size), flags=flags,
-                         borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
-    return np.asarray(out, dtype=np.uint8)
+    return warp_square(image, crop.to_frame, params.crop_size_px)
 
 
 def to_frame(hand: HandLandmarks, crop: WristCrop, width: int, height: int) -> HandLandmarks:

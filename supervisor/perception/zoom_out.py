@@ -8,9 +8,10 @@ larger image, which the detector finds (README "Recognition policy": measured on
 development sets, the fraction and border chosen leave-one-source-out).
 
 It runs only when every earlier look (the whole frame, the second look around the pose's
-wrists) found no hand at all; its landmarks are mapped back into the frame, so everything
-downstream sees an ordinary hand (classified like any other). A hand whose landmarks lie mostly
-in the padding is not in the frame and is dropped.
+wrists) found no hand at all, and the close-up look runs when it finds none either; its
+landmarks are mapped back into the frame, so everything downstream sees an ordinary hand
+(classified like any other). A hand whose landmarks lie mostly in the padding is not in the
+frame and is dropped.
 """
 
 from __future__ import annotations
@@ -65,12 +66,6 @@ def in_frame(hand: HandLandmarks, pad: int, width: int, height: int) -> HandLand
     return mapped_to_frame(hand, shift, width, height)
 
 
-def _mostly_inside(hand: HandLandmarks, params: ZoomOutParams) -> bool:
-    x, y = hand.image_px[:, 0], hand.image_px[:, 1]
-    inside = (x >= 0) & (x < hand.image_width) & (y >= 0) & (y < hand.image_height)
-    return float(inside.mean()) >= params.min_inside_fraction
-
-
 def zoom_out_look(
     image: Image, detect: HandDetector, params: ZoomOutParams = ZoomOutParams()
 ) -> tuple[HandLandmarks, ...]:
@@ -81,7 +76,7 @@ def zoom_out_look(
     height, width = image.shape[:2]
     big, pad = padded(image, params)
     hands = (in_frame(h, pad, width, height) for h in detect(big))
-    return tuple(h for h in hands if _mostly_inside(h, params))
+    return tuple(h for h in hands if h.inside_fraction() >= params.min_inside_fraction)
 
 
 class ZoomOut:

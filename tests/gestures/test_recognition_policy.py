@@ -60,11 +60,12 @@ def test_missed_stop_at_most_1_percent_of_detected_stop_hands(loso: Report) -> N
     assert r.missed_stop_of_detected <= 0.01, loso.as_dict()["worst"]
 
 
-def test_missed_stops_are_all_hands_the_detector_did_not_find(loso: Report) -> None:
-    # 9 of 103 stop photos: close-up grey 128 px crops of one source that no look finds a hand
-    # in (README; the zoom-out look found the 2 others the first look missed).
+def test_missed_stop_at_most_3_percent_of_all_stop_photos(loso: Report) -> None:
+    # Measured 2 of 103, both hands no look finds (grey 128 px close-ups of one source; the
+    # close-up look found the 7 others, README). Every missed stop is a hand not found.
     r = loso.overall
-    assert r.missed_stop == r.missed_stop - r.missed_stop_detected <= 9
+    assert r.missed_stop == r.missed_stop - r.missed_stop_detected
+    assert r.missed_stop <= 0.03 * r.stop_photos, loso.as_dict()["worst"]
 
 
 def test_false_motion_at_most_1_percent_of_negatives(loso: Report) -> None:
@@ -83,12 +84,12 @@ def test_a_gesture_is_almost_never_read_as_another_motion_gesture(loso: Report) 
 
 
 def test_accuracy_on_found_hands(loso: Report) -> None:
-    # Measured 95.6 % (436/456): the stop bias spends a few false stops (README); the issue's
-    # 96 % on all photos (undetected counted wrong, measured 91.6 %) is held at its level.
+    # Measured 95.6 % of found hands: the stop bias spends a few false stops (README); the issue's
+    # 96 % on all photos (undetected counted wrong, measured 94.6 %) is held at its level.
     found = [o for o in loso.errors if o.detected]
     detected = loso.overall.detected
     assert 1 - len(found) / detected >= 0.95, [(o.sample.file, o.predicted) for o in found]
-    assert loso.overall.accuracy >= 0.91
+    assert loso.overall.accuracy >= 0.94
 
 
 @pytest.mark.parametrize("label", LABELS)

@@ -91,9 +91,11 @@ def test_the_zoom_out_look_finds_a_close_up_hand_the_other_looks_miss(
     height, width = image.shape[:2]
     assert hand.landmarks.image_width == width and hand.landmarks.image_height == height
     assert -0.1 * width < x and x + w < 1.1 * width and -0.1 * height < y and y + h < 1.1 * height
-    # Without the zoom-out look the photo has no hand: the look is what finds it.
+    # Without the zoom-out look (and the close-up look after it) the photo has no hand: the look is
+    # what finds it.
     cfg = PerceptionConfig()
-    cfg = cfg.model_copy(update={"hands": cfg.hands.model_copy(update={"zoom_out": False})})
+    later_looks_off = {"zoom_out": False, "close_up": False}
+    cfg = cfg.model_copy(update={"hands": cfg.hands.model_copy(update=later_looks_off)})
     with PerceptionPipeline(cfg, ProximityConfig(), hand_model=hand_model_path, pose_model=pose_model_path,
                             mode=RunMode.IMAGE) as without:
         assert not without.has_zoom_out
