@@ -162,8 +162,8 @@ perception:
     num_hands: 2                   # 1..2
     second_look: true              # pose shows more wrists than hands found: look again in a
                                    #   crop around each such wrist, turned forearm-up (needs pose)
-    zoom_out: true                 # no look found a hand: look again at the frame padded by half
-                                   #   its size (a hand filling or cut by the frame, held up close)
+    zoom_out: true                 # no look found a hand: look again at the frame padded by a
+                                   #   quarter of its size (a hand filling or cut by the frame)
     close_up: true                 # zoomed out still none: the landmark model on the whole frame,
                                    #   without the palm detector (a hand filling the frame)
   pose:                            # MediaPipe PoseLandmarker (person distance)

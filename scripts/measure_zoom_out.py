@@ -72,27 +72,35 @@ def main(argv: list[str]) -> int:
                 if not edge.detect(Frame(view, 0.0, 0)):
                     missed.append((sample, rotation, view))
     print(f"frames without a hand: {len(missed)} ({Counter(s.label for s, _, _ in missed)})")
-    gains: dict[Variant, list[tuple[str, int]]] = {}
+    gains: dict[Variant, list[tuple[str, int, int]]] = {}
     for variant in VARIANTS:
         rows = []
-        for sample, _, view in missed:
+        for sample, rotation, view in missed:
             hands = edge.detect(Frame(zoomed(view, variant), 0.0, 0)) or close_up_look(view, close_up)
             read = classify_hand(max(hands, key=lambda h: h.area_px())).gesture.value if hands else "no_hand"
-            rows.append((sample.source, gain(sample, read)))
+            rows.append((sample.source, rotation, gain(sample, read)))
         gains[variant] = rows
-        print(f"  {variant}: gain {sum(g for _, g in rows)}")
+        print(f"  {variant}: gain {sum(g for _, _, g in rows)}")
     edge.close()
     sources = sorted({s.source for s, _, _ in missed})
 
-    def on(variant: Variant, left_out: str, inside: bool) -> int:
-        return sum(g for source, g in gains[variant] if (source == left_out) == inside)
+    def on(variant: Variant, left_out: str, inside: bool, rotated: bool | None = None) -> int:
+        return sum(g for source, rotation, g in gains[variant] if (source == left_out) == inside
+                   and (rotated is None or (rotation != 0) == rotated))
 
+    everywhere = max(VARIANTS, key=lambda v: sum(g for _, _, g in gains[v]))
+    print(f"chosen on all sources: {everywhere}")
     held_out = 0
     for source in sources:
         chosen = max(VARIANTS, key=lambda v: on(v, source, False))  # first best: the smaller pad
         scored = on(chosen, source, True)
         held_out += scored
-        print(f"  left out {source}: chosen {chosen}, gain there {scored}")
+        print(f"  left out {source}: chosen {chosen}, gain there {scored}", end="")
+        if chosen != everywhere:  # what the per-fold choice costs against the shipped one, by kind
+            upright = [on(v, source, True, False) for v in (chosen, everywhere)]
+            rotated = [on(v, source, True, True) for v in (chosen, everywhere)]
+            print(f" (upright {upright[0]} vs {upright[1]}, rotated {rotated[0]} vs {rotated[1]})", end="")
+        print()
     print(f"pooled held-out gain of the choice made on the other sources: {held_out}")
     return 0
 

@@ -83,9 +83,9 @@ class HandsConfig(_LandmarkerThresholds):
     )
     zoom_out: bool = Field(
         default=True,
-        description="When no look found any hand, look once more at the frame padded by half its "
-        "size on every side: the palm detector misses hands that fill the frame or are cut by it "
-        "(a stop hand held up close to the camera).",
+        description="When no look found any hand, look once more at the frame padded by a quarter "
+        "of its size on every side: the palm detector misses hands that fill the frame or are cut "
+        "by it (a stop hand held up close to the camera).",
     )
     close_up: bool = Field(
         default=True,

@@ -2,10 +2,10 @@
 
 MediaPipe's palm detector misses hands that fill the frame or are cut by its edge: exactly a
 person holding a stop hand up close to a robot's camera. Padding the frame by ``pad_fraction``
-of its larger side on every side (the edge pixels repeated outwards, so a hand cut by the edge
-continues instead of ending at a hard black line) makes the same hand a smaller part of a
-larger image, which the detector finds (README "Recognition policy": measured on both
-development sets, the fraction and border chosen leave-one-source-out).
+of its larger side on every side (black, or the edge pixels repeated outwards) makes the same
+hand a smaller part of a larger image, which the detector finds (README "Recognition policy":
+measured on both development sets, the fraction and border chosen leave-one-source-out with the
+close-up look after this one).
 
 It runs only when every earlier look (the whole frame, the second look around the pose's
 wrists) found no hand at all, and the close-up look runs when it finds none either; its
@@ -48,8 +48,8 @@ _CV_BORDER = {Border.REPLICATE: cv2.BORDER_REPLICATE, Border.BLACK: cv2.BORDER_C
 class ZoomOutParams:
     """How far to zoom out (the choice measured in the README)."""
 
-    pad_fraction: float = 0.5  # padding on each side, in the frame's larger side
-    border: Border = Border.REPLICATE
+    pad_fraction: float = 0.25  # padding on each side, in the frame's larger side
+    border: Border = Border.BLACK
     min_inside_fraction: float = 0.5  # of a found hand's landmarks that must lie in the frame
 
 
