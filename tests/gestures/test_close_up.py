@@ -22,7 +22,7 @@ from supervisor.gestures.landmarks import HandLandmarks, Landmark
 from supervisor.perception.close_up import CloseUp, LandmarkModel, close_up_look, hand_rect
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.landmarkers import RunMode
-from supervisor.perception.pipeline import PerceptionPipeline
+from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S, PerceptionPipeline
 from supervisor.vocabulary import Gesture
 
 #: Grey 128 px close-ups (itzrahuldas, data-extra) in which neither the whole frame, the second
@@ -157,3 +157,26 @@ def test_the_close_up_look_raises_detection_and_finds_no_hand_in_empty_rooms(
     assert before + len(added) >= before + 12, len(added)
     empty = [s for s in sightings if s.sample.label == "negative" and "shilan" in s.sample.source]
     assert empty and not any(s.hands for s in empty)
+
+
+@pytest.mark.models
+@pytest.mark.data
+def test_in_a_stream_a_stop_held_to_the_lens_becomes_stop_evidence(
+    data_extra_dir: Path, hand_model_path: Path, pose_model_path: Path
+) -> None:
+    # The whole stream path (VIDEO-mode landmarkers, tracking, smoothing): a close-up stop that
+    # only this look finds, held for a second at 30 frames/s, is the operator's open palm.
+    image = read_image(data_extra_dir / "gestures/open_palm/itzr__palm__100.jpg")
+    with PerceptionPipeline(PerceptionConfig(), ProximityConfig(), hand_model=hand_model_path,
+                            pose_model=pose_model_path, mode=RunMode.VIDEO) as stream:
+        seen = []
+        for k in range(30):
+            result = stream.process(Frame(image, k / 30, k), pose_wait_s=WAIT_FOR_OWN_POSE_S)
+            assert result.sample is not None
+            hand = result.sample.hand
+            seen.append(None if hand is None else hand.gesture)
+            if result.operator is not None:
+                assert result.operator.look == "close_up"
+    first = seen.index(Gesture.OPEN_PALM)
+    assert first <= 5, seen
+    assert all(g is Gesture.OPEN_PALM for g in seen[first:]), seen  # no back-off while it finds it
