@@ -78,8 +78,11 @@ class HandFeatures:
         shape: the shape numbers the classifier uses (measured in the pixel-scaled image
             landmarks).
         world: the same numbers measured in the world landmarks (diagnostics only).
-        thumb_angle_deg: direction of the thumb (MCP to tip) in the image, counter-clockwise
-            from image right, in pixels (aspect-ratio correct); 90 = thumb up.
+        thumb_angle_deg: direction of the whole thumb (CMC to tip) in the image,
+            counter-clockwise from image right, in pixels (aspect-ratio correct); 90 = thumb up.
+            Measured over its three segments rather than the last two (MCP to tip): a tip or MCP
+            placed a little off on a thumbs up (a thumb against a busy background, a blurred
+            thumb) tilts the short baseline far more than the long one.
         index_angle_deg: direction of the index finger (MCP to tip) in the image, same convention.
         index_length_ratio: projected length of the index finger (MCP to tip) in the image
             divided by the projected palm length; small when the finger points at the camera.
@@ -166,7 +169,7 @@ def compute_features(hand: HandLandmarks) -> HandFeatures:
     return HandFeatures(
         shape=shape_geometry(hand.image_px3),
         world=shape_geometry(hand.world),
-        thumb_angle_deg=image_angle_deg(px[Landmark.THUMB_TIP] - px[Landmark.THUMB_MCP]),
+        thumb_angle_deg=image_angle_deg(px[Landmark.THUMB_TIP] - px[Landmark.THUMB_CMC]),
         index_angle_deg=image_angle_deg(index_px),
         index_length_ratio=float(np.linalg.norm(index_px)) / max(palm_px, _MIN_LENGTH),
         knuckle_angle_deg=image_angle_deg(px[Landmark.INDEX_MCP] - px[Landmark.PINKY_MCP]),
