@@ -21,8 +21,9 @@
 #      only a thumb folded across the palm (a "four") is not a stop;
 #   2. false motion next: a hand read as pointing (navigate), fist (home) or thumbs up (reset)
 #      that is none of them. These are narrow: a fist needs the thumb on the fingers (thumbs
-#      down, pinch: no); thumbs up needs thumb and knuckles upright (sideways thumb: no); an
-#      index aimed at the lens has no direction; no motion gesture from a hand on a face
+#      down, pinch: no); thumbs up needs thumb and knuckles upright (sideways thumb: no);
+#      pointing needs middle and ring folded (only the pinky may be half bent); an index
+#      aimed at the lens has no direction; no motion gesture from a hand on a face
 #      (shush, finger on the chin), found from the pose's face landmarks;
 #   3. a false stop (another flat hand read as stop) is an annoyance, accepted at a modest rate.
 # Keep open_palm bound to estop: a bystander's stop is honoured from any hand in view.

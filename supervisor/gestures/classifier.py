@@ -29,14 +29,20 @@ features are described in :mod:`supervisor.gestures.features`):
    is the one shape decision that depends on image orientation, on purpose: a thumbs-up turned
    upside down is a thumbs-down, and a thumb held sideways ("hitchhiker") turns the knuckles
    sideways too; both are ``unknown``.
-6. **Pointing** is the index extended, the other fingers and the thumb folded, and the index not
-   aimed at the camera (its image length at least ``index_in_plane_ratio`` palm lengths, else it
-   has no image direction). **Peace**: index and middle extended, ring, pinky and thumb folded.
+6. **Pointing** is the index extended, the middle and ring fingers and the thumb folded, and the
+   index not aimed at the camera (its image length at least ``index_in_plane_ratio`` palm
+   lengths, else it has no image direction). **Peace**: index and middle extended, ring and thumb
+   folded. In both the pinky only has to be *not extended*: people leave it half bent beside the
+   folded ring finger (in the ASL "D" the folded fingers round onto the thumb and the pinky
+   curls only 110-120°, inside the band between the borders). The middle and ring fingers must
+   still be folded (an index out beside a half-bent middle finger is a relaxed or "no" hand, not
+   pointing), and a fist still needs every finger folded (half-bent fingers make the "O" hand).
 7. A template's score is the product of the memberships it requires. The best template wins when
    its score is at least ``min_score``; otherwise the hand is ``unknown`` (OK sign, three,
    call-me, I-love-you, thumbs down, pinch, ...). Each extended/folded pair sums to at most 1
-   and any two templates differ in at least one finger, so at most one template can score above
-   0.5: with ``min_score >= 0.5`` the decision never depends on a tie.
+   (and "not extended" is 1 - "extended"), and any two templates require opposite states of at
+   least one finger other than the pinky, so at most one template can score above 0.5: with
+   ``min_score >= 0.5`` the decision never depends on a tie.
 8. A hand on a face (a fingertip, the thumb tip or its centre inside a
    :class:`~supervisor.gestures.face.FaceZone` from the pose) is never a motion gesture: "shush",
    a finger on the chin, a fist against the cheek are ``unknown``. Stop is not vetoed.
@@ -54,6 +60,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
@@ -63,19 +70,39 @@ from supervisor.gestures.features import HandFeatures, compute_features
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
 from supervisor.vocabulary import Direction, Gesture
 
-_EXTENDED = True
-_FOLDED = False
 
-_ANY = None  # the open palm's thumb: see ``thumb_not_across``
+class _Need(Enum):
+    """What a template requires of one finger or the thumb."""
+
+    EXTENDED = "extended"
+    FOLDED = "folded"
+    NOT_EXTENDED = "not extended"  # folded or half bent: the pinky of pointing and peace
+    ANY = "any"  # the open palm's thumb: see ``thumb_not_across``
+
+
+_EXT, _FOLD, _NOT_EXT, _ANY = _Need.EXTENDED, _Need.FOLDED, _Need.NOT_EXTENDED, _Need.ANY
 
 # Required (index, middle, ring, pinky, thumb) states per gesture.
-_TEMPLATES: dict[Gesture, tuple[bool, bool, bool, bool, bool | None]] = {
-    Gesture.OPEN_PALM: (_EXTENDED, _EXTENDED, _EXTENDED, _EXTENDED, _ANY),
-    Gesture.FIST: (_FOLDED, _FOLDED, _FOLDED, _FOLDED, _FOLDED),
-    Gesture.THUMBS_UP: (_FOLDED, _FOLDED, _FOLDED, _FOLDED, _EXTENDED),
-    Gesture.POINTING: (_EXTENDED, _FOLDED, _FOLDED, _FOLDED, _FOLDED),
-    Gesture.PEACE: (_EXTENDED, _EXTENDED, _FOLDED, _FOLDED, _FOLDED),
+_TEMPLATES: dict[Gesture, tuple[_Need, _Need, _Need, _Need, _Need]] = {
+    Gesture.OPEN_PALM: (_EXT, _EXT, _EXT, _EXT, _ANY),
+    Gesture.FIST: (_FOLD, _FOLD, _FOLD, _FOLD, _FOLD),
+    Gesture.THUMBS_UP: (_FOLD, _FOLD, _FOLD, _FOLD, _EXT),
+    Gesture.POINTING: (_EXT, _FOLD, _FOLD, _NOT_EXT, _FOLD),
+    Gesture.PEACE: (_EXT, _EXT, _FOLD, _NOT_EXT, _FOLD),
 }
+
+
+def _met(need: _Need, extended: float, folded: float) -> float:
+    """How far one finger meets ``need``, from its memberships."""
+    if need is _Need.EXTENDED:
+        return extended
+    if need is _Need.FOLDED:
+        return folded
+    if need is _Need.NOT_EXTENDED:
+        return 1.0 - extended
+    return 1.0
+
+
 #: Gestures that move or reset the robot: refused on a hand touching a face.
 MOTION_GESTURES = frozenset({Gesture.POINTING, Gesture.FIST, Gesture.THUMBS_UP})
 
@@ -91,9 +118,10 @@ class ClassifierParams:
     The defaults were set by hand from the geometry (a straight finger curls about 20-60°, a
     curled one 150-250°; a thumb lying on the fingers or the palm reaches below about 0.6 palm
     lengths, an extended one 0.75-1.8) and checked against the development photographs: there no
-    extended finger curls more than 63° and no curled one less than 122°, and the thumb reach
-    of the five gestures leaves a gap between 0.64 (folded) and 0.74 (extended), apart from
-    detector failures. The borders sit in those gaps.
+    extended finger curls more than 63° and no curled one less than 122° (but for a few pinkies
+    left half bent beside pointing and peace, 110-120°: hence "not extended" there, step 6 of the
+    module docstring), and the thumb reach of the five gestures leaves a gap between 0.64
+    (folded) and 0.74 (extended), apart from detector failures. The borders sit in those gaps.
 
     Five borders are instead chosen from data by the policy's cost (``thumb_across_below``,
     ``fist_thumb_gap_max``, ``knuckle_up_tolerance_deg``, ``thumb_up_tolerance_deg``,
@@ -225,9 +253,8 @@ def classify_features(
     scores: list[tuple[Gesture, float]] = []
     for gesture, template in _TEMPLATES.items():
         score = 1.0
-        for required, ext, fold in zip(template, member.extended, member.folded, strict=True):
-            if required is not _ANY:
-                score *= ext if required else fold
+        for need, ext, fold in zip(template, member.extended, member.folded, strict=True):
+            score *= _met(need, ext, fold)
         if gesture is Gesture.OPEN_PALM:
             score *= member.thumb_not_across
         elif gesture is Gesture.FIST:
