@@ -31,8 +31,8 @@ def rotation(rotated: list[Sighting]) -> Report:
 
 
 def test_right_sector_over_all_rotated_views(rotation: Report) -> None:
-    # Issue target 97 %, undetected counted wrong; measured 89.4 % (572/640; README: 29 of the 68
-    # misses are views in which no hand was found; 87.7 % before a half-bent pinky was allowed).
+    # Issue target 97 %, undetected counted wrong; measured 89.7 % (574/640; README: 28 of the 66
+    # misses are views in which no hand was found; 88.0 % before a half-bent pinky was allowed).
     assert len(rotation.rotated) == 80 * 8
     assert rotation.sector_rate >= 0.89, rotation.as_dict()["rotated_pointing"]
 

@@ -84,12 +84,15 @@ def test_a_gesture_is_almost_never_read_as_another_motion_gesture(loso: Report) 
 
 
 def test_accuracy_on_found_hands(loso: Report) -> None:
-    # Measured 95.6 % of found hands: the stop bias spends a few false stops (README); the issue's
-    # 96 % on all photos (undetected counted wrong, measured 94.6 %) is held at its level.
+    # Measured 96.2 % of found hands (455/473): the stop bias spends a few false stops (README);
+    # the 96 % on all photos (undetected counted wrong, measured 95.4 %) is held at its
+    # level. 95.3 % and 94.6 % before a half-bent pinky was allowed in pointing and peace and the
+    # thumbs-up thumb was measured over its whole length (95.8 % and 95.0 % with either alone;
+    # tests/gestures/test_relaxed_shapes.py).
     found = [o for o in loso.errors if o.detected]
     detected = loso.overall.detected
-    assert 1 - len(found) / detected >= 0.95, [(o.sample.file, o.predicted) for o in found]
-    assert loso.overall.accuracy >= 0.94
+    assert 1 - len(found) / detected >= 0.96, [(o.sample.file, o.predicted) for o in found]
+    assert loso.overall.accuracy >= 0.95
 
 
 @pytest.mark.parametrize("label", LABELS)
