@@ -166,7 +166,7 @@ perception:
     zoom_out: true                 # no look found a hand: look again at the frame padded by a
                                    #   quarter of its size (a hand filling or cut by the frame)
     close_up: true                 # zoomed out still none: the landmark model on the whole frame,
-                                   #   without the palm detector (a hand filling the frame)
+                                   #   then on windows of it, without the palm detector
   pose:                            # MediaPipe PoseLandmarker (person distance)
     min_detection_confidence: 0.5
     min_presence_confidence: 0.5

@@ -29,14 +29,13 @@ import numpy as np
 from supervisor.config.perception import HandsConfig
 from supervisor.evaluation.manifest import load_manifest
 from supervisor.evaluation.runner import ROTATIONS_DEG, rotate_expanded
-from supervisor.evaluation.scoring import NEGATIVE, Sample
+from supervisor.evaluation.scoring import Sample, look_gain
 from supervisor.gestures.classifier import classify_hand
 from supervisor.perception.close_up import LandmarkModel, close_up_look
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
-MOTION = {"fist", "pointing", "thumbs_up"}
 Variant = tuple[float, str, int]
 VARIANTS: list[Variant] = [(f, b, u) for f in (0.15, 0.25, 0.5, 0.75, 1.0)
                            for b in ("black", "replicate") for u in (0, 256)]
@@ -50,12 +49,6 @@ def zoomed(image: np.ndarray, variant: Variant) -> np.ndarray:
     pad = round(fraction * max(image.shape[:2]))
     mode = cv2.BORDER_CONSTANT if border == "black" else cv2.BORDER_REPLICATE
     return cv2.copyMakeBorder(image, pad, pad, pad, pad, mode, value=(0, 0, 0))
-
-
-def gain(sample: Sample, read: str) -> int:
-    if sample.label == NEGATIVE:
-        return -5 if read in MOTION else -1 if read == "open_palm" else 0
-    return int(read == sample.label)
 
 
 def main(argv: list[str]) -> int:
@@ -78,7 +71,7 @@ def main(argv: list[str]) -> int:
         for sample, rotation, view in missed:
             hands = edge.detect(Frame(zoomed(view, variant), 0.0, 0)) or close_up_look(view, close_up)
             read = classify_hand(max(hands, key=lambda h: h.area_px())).gesture.value if hands else "no_hand"
-            rows.append((sample.source, rotation, gain(sample, read)))
+            rows.append((sample.source, rotation, look_gain(sample, read)))
         gains[variant] = rows
         print(f"  {variant}: gain {sum(g for _, _, g in rows)}")
     edge.close()

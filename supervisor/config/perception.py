@@ -89,9 +89,9 @@ class HandsConfig(_LandmarkerThresholds):
     )
     close_up: bool = Field(
         default=True,
-        description="When the zoom-out look found no hand either, give the whole frame to the hand "
-        "landmark model without its palm detector: a hand filling the frame (held up to the camera) "
-        "that the palm detector misses even zoomed out.",
+        description="When the zoom-out look found no hand either, give the whole frame, then square "
+        "windows of it, to the hand landmark model without its palm detector: a hand filling the "
+        "frame (held up to the camera) or washed out, that the palm detector misses.",
     )
 
 

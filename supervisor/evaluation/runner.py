@@ -35,7 +35,7 @@ from supervisor.vocabulary import Gesture
 
 Image = npt.NDArray[np.uint8]
 ROTATIONS_DEG = tuple(range(0, 360, 45))
-_CACHE_VERSION = "5"
+_CACHE_VERSION = "6"
 
 
 @dataclass(frozen=True, slots=True)

@@ -229,6 +229,15 @@ def severity(outcome: Outcome) -> int:
     return 0
 
 
+def look_gain(sample: Sample, read: str) -> int:
+    """What a hand an extra look found on a frame without one is worth (choosing a look's
+    parameters): +1 for a command gesture now read right, -5 for a negative now read as a motion
+    gesture, -1 for one now read as stop."""
+    if sample.label == NEGATIVE:
+        return -5 if read in MOTION else -1 if read == STOP else 0
+    return int(read == sample.label)
+
+
 def report(outcomes: Iterable[Outcome], rotated: Iterable[Outcome] = ()) -> Report:
     """Score upright photos (``outcomes``) and rotated pointing photos (``rotated``)."""
     rows = list(outcomes)

@@ -8,16 +8,21 @@ HandLandmarker runs that model only on crops its palm detector (or the previous 
 it, so this look runs the same model from the same ``.task`` bundle directly, through LiteRT
 (Google's TFLite runtime):
 
-1. the frame, letterboxed into a square, is the crop;
-2. the crop MediaPipe's tracking would derive from those landmarks (the hand turned
-   wrist-to-fingers up, twice its size, as its ``HandLandmarksToRectCalculator`` and
-   ``RectTransformationCalculator`` do) is looked at once more, which puts the hand where the
-   model expects it;
+1. the frame, letterboxed into a square, is the first window; then square windows of the frame
+   (``scan_sides`` of its shorter side, overlapping by ``scan_overlap``): the palm detector also
+   misses hands that do not fill the frame (washed out by a bright window behind them), and the
+   landmark model's presence score finds those in a window around them;
+2. in the first window where the model sees a hand, the crop MediaPipe's tracking would derive
+   from those landmarks (the hand turned wrist-to-fingers up, twice its size, as its
+   ``HandLandmarksToRectCalculator`` and ``RectTransformationCalculator`` do) is looked at once
+   more, which puts the hand where the model expects it;
 3. the hand is kept when the model's hand-presence score passes ``min_presence_confidence``
    on both crops and most of its landmarks lie in the frame.
 
 It runs only when every earlier look found no hand at all, and its landmarks are mapped back
-into the frame, so everything downstream sees an ordinary hand, classified like any other.
+into the frame, so everything downstream sees an ordinary hand, classified like any other. A
+still gets every window; in a stream each look scans only a few windows (the next ones each
+time), and a hand once found is tracked: the next look starts with the crop its landmarks give.
 """
 
 from __future__ import annotations
@@ -138,49 +143,94 @@ class LandmarkModel:
         return ModelOutput(hand, min(1.0, max(0.0, presence)))
 
 
+#: A square crop of the frame: the 2x3 affine from the model's input pixels to the frame's.
+Window = npt.NDArray[np.float64]
+
+
 @dataclass(frozen=True, slots=True)
 class CloseUpParams:
-    """When a close-up look's hand is kept."""
+    """Where the close-up look looks and when its hand is kept (the scan chosen in the README)."""
 
     min_presence: float = 0.5  # MediaPipe's default min_hand_presence_confidence
     min_inside_fraction: float = 0.5  # of its landmarks that must lie in the frame
+    scan_sides: tuple[float, ...] = (0.7, 0.5, 0.35)  # scan windows' sides, in the frame's shorter side
+    scan_overlap: float = 1.0 / 3.0  # of a window's side, between neighbours
 
 
-def close_up_look(
-    image_bgr: Image, model: LandmarkModel, params: CloseUpParams = CloseUpParams()
-) -> tuple[HandLandmarks, ...]:
-    """The hand the landmark model sees in the whole frame, in the frame's coordinates (or none).
+def whole_frame(width: int, height: int) -> Window:
+    """The frame letterboxed into one square window."""
+    return square_crop(np.array([width / 2.0, height / 2.0]), float(max(width, height)), 0.0, INPUT_PX)
+
+
+def _centres(extent: float, side: float, step: float) -> npt.NDArray[np.float64]:
+    if extent <= side:
+        return np.array([extent / 2.0])
+    return np.linspace(side / 2.0, extent - side / 2.0, math.ceil((extent - side) / step) + 1)
+
+
+def scan_windows(width: int, height: int, params: CloseUpParams) -> list[Window]:
+    """The scan's square windows over the frame, in the order of ``scan_sides``, row by row."""
+    windows = []
+    for fraction in params.scan_sides:
+        side = fraction * min(width, height)
+        step = side * (1.0 - params.scan_overlap)
+        for y in _centres(height, side, step):
+            for x in _centres(width, side, step):
+                windows.append(square_crop(np.array([x, y]), side, 0.0, INPUT_PX))
+    return windows
+
+
+def find_in_windows(
+    image_bgr: Image, model: LandmarkModel, windows: list[Window], params: CloseUpParams
+) -> tuple[tuple[HandLandmarks, ...], Window | None]:
+    """The hand in the first of ``windows`` the model sees one in, in the frame's coordinates,
+    and the window to track it in next; ``((), None)`` when no window has a hand.
 
     Raises:
         ModelError: the model failed.
     """
     height, width = image_bgr.shape[:2]
     rgb = np.ascontiguousarray(image_bgr[:, :, ::-1])
-    whole = square_crop(np.array([width / 2.0, height / 2.0]), float(max(width, height)), 0.0, INPUT_PX)
-    first = model.run(warp_square(rgb, whole, INPUT_PX))
-    if first.presence < params.min_presence:
-        return ()
-    seen = mapped_to_frame(first.hand, whole, width, height)
-    centre, side, rotation = hand_rect(seen)
-    refined = square_crop(centre, side, rotation, INPUT_PX)
-    second = model.run(warp_square(rgb, refined, INPUT_PX))
-    if second.presence < params.min_presence:
-        return ()
-    hand = mapped_to_frame(second.hand, refined, width, height)
-    if hand.inside_fraction() < params.min_inside_fraction:
-        return ()
-    return (hand,)
+    for window in windows:
+        first = model.run(warp_square(rgb, window, INPUT_PX))
+        if first.presence < params.min_presence:
+            continue
+        refined = square_crop(*hand_rect(mapped_to_frame(first.hand, window, width, height)), INPUT_PX)
+        second = model.run(warp_square(rgb, refined, INPUT_PX))
+        if second.presence < params.min_presence:
+            continue
+        hand = mapped_to_frame(second.hand, refined, width, height)
+        if hand.inside_fraction() < params.min_inside_fraction:
+            continue
+        return (hand,), square_crop(*hand_rect(hand), INPUT_PX)
+    return (), None
+
+
+def close_up_look(
+    image_bgr: Image, model: LandmarkModel, params: CloseUpParams = CloseUpParams()
+) -> tuple[HandLandmarks, ...]:
+    """The hand the landmark model sees in a still: the whole frame first, then every scan window.
+
+    Raises:
+        ModelError: the model failed.
+    """
+    height, width = image_bgr.shape[:2]
+    windows = [whole_frame(width, height), *scan_windows(width, height, params)]
+    return find_in_windows(image_bgr, model, windows, params)[0]
 
 
 class CloseUp:
     """The close-up look as a pipeline stage (its own copy of the landmark model).
 
-    In a stream with no hand in view it would run on every frame; after a look that found
-    nothing, the next one waits ``backoff_s`` of capture time (0 for stills).
+    ``scan_per_look`` ``None`` (stills): every window each look. In a stream, a look tries the
+    window its last hand gives (tracking), the whole frame, and the next ``scan_per_look`` scan
+    windows in turn, so a full scan is spread over several looks; and after a look that found
+    nothing, the next one waits ``backoff_s`` of capture time.
     """
 
     def __init__(
-        self, hand_model: Path, hands: HandsConfig, *, backoff_s: float = 0.0
+        self, hand_model: Path, hands: HandsConfig, *, backoff_s: float = 0.0,
+        scan_per_look: int | None = None, params: CloseUpParams | None = None,
     ) -> None:
         """Load the model (setup-path).
 
@@ -188,7 +238,10 @@ class CloseUp:
             ModelLoadError: the landmark model cannot be loaded from ``hand_model``.
         """
         self._model = LandmarkModel(hand_model)
-        self._params = CloseUpParams(min_presence=hands.min_presence_confidence)
+        self._params = params or CloseUpParams(min_presence=hands.min_presence_confidence)
+        self._scan_per_look = scan_per_look
+        self._scan_next = 0
+        self._track: Window | None = None
         self.looks_run = 0  # frames looked at (diagnostics, tests)
         self._backoff_s = backoff_s
         self._quiet_until = -math.inf
@@ -197,14 +250,29 @@ class CloseUp:
         """Whether this frame gets a close-up look: no hand found yet, and not backing off."""
         return not hands and frame.t_capture >= self._quiet_until
 
+    def _windows(self, width: int, height: int) -> list[Window]:
+        scan = scan_windows(width, height, self._params)
+        if self._scan_per_look is not None and scan:
+            start = self._scan_next % len(scan)
+            count = min(self._scan_per_look, len(scan))
+            scan = [scan[(start + i) % len(scan)] for i in range(count)]
+            self._scan_next = start + count
+        tracked = [] if self._track is None else [self._track]
+        return [*tracked, whole_frame(width, height), *scan]
+
     def find(self, frame: Frame) -> tuple[HandLandmarks, ...]:
-        """The hand filling ``frame``, if there is one (tick-path; call only when :meth:`due`).
+        """The hand in ``frame`` the palm detector missed, if there is one (tick-path; call only
+        when :meth:`due`).
 
         Raises:
             ModelError: the model failed.
         """
         self.looks_run += 1
-        found = close_up_look(frame.image_bgr, self._model, self._params)
+        found, track = find_in_windows(
+            frame.image_bgr, self._model, self._windows(frame.width, frame.height), self._params
+        )
+        if self._scan_per_look is not None:  # a stream: the next frame looks where the hand was
+            self._track = track
         if not found:
             self._quiet_until = frame.t_capture + self._backoff_s
         return found

@@ -91,6 +91,8 @@ SECOND_LOOK_BACKOFF_S = 0.25
 ZOOM_OUT_BACKOFF_S = 0.25
 #: The same for the close-up look.
 CLOSE_UP_BACKOFF_S = 0.25
+#: Scan windows a close-up look tries per frame in a stream (a full scan takes several looks).
+CLOSE_UP_SCAN_PER_LOOK = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -234,7 +236,10 @@ class PerceptionPipeline:
                 self._zoom_out = ZoomOut(hand_model, perception.hands, backoff_s=backoff)
             if perception.hands.close_up:
                 backoff = CLOSE_UP_BACKOFF_S if mode is RunMode.VIDEO else 0.0
-                self._close_up = CloseUp(hand_model, perception.hands, backoff_s=backoff)
+                per_look = CLOSE_UP_SCAN_PER_LOOK if mode is RunMode.VIDEO else None
+                self._close_up = CloseUp(
+                    hand_model, perception.hands, backoff_s=backoff, scan_per_look=per_look
+                )
         except BaseException:  # the extra looks load last: nothing else to release
             self._hands.close()
             if self._pose is not None:

@@ -19,7 +19,15 @@ from supervisor.config.proximity import ProximityConfig
 from supervisor.errors import ModelLoadError
 from supervisor.evaluation.runner import Sighting
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
-from supervisor.perception.close_up import CloseUp, LandmarkModel, close_up_look, hand_rect
+from supervisor.perception.close_up import (
+    INPUT_PX,
+    CloseUp,
+    CloseUpParams,
+    LandmarkModel,
+    close_up_look,
+    hand_rect,
+    scan_windows,
+)
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.landmarkers import RunMode
 from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S, PerceptionPipeline
@@ -180,3 +188,40 @@ def test_in_a_stream_a_stop_held_to_the_lens_becomes_stop_evidence(
     first = seen.index(Gesture.OPEN_PALM)
     assert first <= 5, seen
     assert all(g is Gesture.OPEN_PALM for g in seen[first:]), seen  # no back-off while it finds it
+
+
+def test_the_scan_windows_cover_the_frame_and_overlap() -> None:
+    params = CloseUpParams(scan_sides=(0.5,))
+    windows = scan_windows(640, 480, params)
+    assert len(windows) == 4 * 3  # side 240 px, a step of 160 px: 4 across, 3 down
+    # each window's top-left and bottom-right corner in the frame: (x0, x1), (y0, y1)
+    corners = [w @ np.array([[0, 0, 1], [INPUT_PX, INPUT_PX, 1]]).T for w in windows]
+    assert min(c[0, 0] for c in corners) == pytest.approx(0)
+    assert max(c[0, 1] for c in corners) == pytest.approx(640)
+    assert min(c[1, 0] for c in corners) == pytest.approx(0)
+    assert max(c[1, 1] for c in corners) == pytest.approx(480)
+    assert all(c[0, 1] - c[0, 0] == pytest.approx(240) for c in corners)
+    assert scan_windows(640, 480, CloseUpParams(scan_sides=())) == []
+
+
+@pytest.mark.models
+@pytest.mark.data
+def test_in_a_stream_the_scan_finds_a_washed_out_hand_and_then_tracks_it(
+    data_dir: Path, hand_model_path: Path, pose_model_path: Path
+) -> None:
+    # A pointing hand against a bright window that the palm detector misses in every look and
+    # that does not fill the frame: a stream's looks scan two windows each, 0.25 s apart, so
+    # the scan reaches it within a few looks; from then on each frame looks where it was.
+    image = read_image(data_dir / "gestures/pointing/subhih__1-hand__3_pic00053.jpg")
+    windows = len(scan_windows(image.shape[1], image.shape[0], CloseUpParams()))
+    one_pass = round(30 * 0.25 * (windows / 2 + 1))  # frames until a stream has tried every window
+    with PerceptionPipeline(PerceptionConfig(), ProximityConfig(), hand_model=hand_model_path,
+                            pose_model=pose_model_path, mode=RunMode.VIDEO) as stream:
+        looks = []
+        for k in range(one_pass + 30):
+            result = stream.process(Frame(image, k / 30, k), pose_wait_s=WAIT_FOR_OWN_POSE_S)
+            looks.append(tuple(h.look for h in result.hands))
+    first = next(k for k, found in enumerate(looks) if found)
+    assert first <= one_pass, looks
+    assert looks[first] == ("close_up",)
+    assert all(found == ("close_up",) for found in looks[first:]), looks  # tracked every frame
