@@ -61,8 +61,8 @@ def test_missed_stop_at_most_1_percent_of_detected_stop_hands(loso: Report) -> N
 
 
 def test_missed_stop_at_most_3_percent_of_all_stop_photos(loso: Report) -> None:
-    # Measured 2 of 103, both hands no look finds (grey 128 px close-ups of one source; the
-    # close-up look found the 7 others, README). Every missed stop is a hand not found.
+    # Measured 1 of 103, a hand no look finds (a grey 128 px close-up; the close-up look found
+    # the 8 others of its source, README). Every missed stop is a hand not found.
     r = loso.overall
     assert r.missed_stop == r.missed_stop - r.missed_stop_detected
     assert r.missed_stop <= 0.03 * r.stop_photos, loso.as_dict()["worst"]
@@ -84,15 +84,15 @@ def test_a_gesture_is_almost_never_read_as_another_motion_gesture(loso: Report) 
 
 
 def test_accuracy_on_found_hands(loso: Report) -> None:
-    # Measured 96.2 % of found hands (455/473): the stop bias spends a few false stops (README);
-    # the 96 % on all photos (undetected counted wrong, measured 95.4 %) is held at its
-    # level. 95.3 % and 94.6 % before a half-bent pinky was allowed in pointing and peace and the
+    # Measured 96.2 % of found hands (460/478): the stop bias spends a few false stops (README);
+    # the 96 % on all photos (undetected counted wrong) measured 96.2 %, held with a
+    # photo's margin. 95.3 % and 94.6 % of found hands before a half-bent pinky was allowed in pointing and peace and the
     # thumbs-up thumb was measured over its whole length (95.8 % and 95.0 % with either alone;
     # tests/gestures/test_relaxed_shapes.py).
     found = [o for o in loso.errors if o.detected]
     detected = loso.overall.detected
     assert 1 - len(found) / detected >= 0.96, [(o.sample.file, o.predicted) for o in found]
-    assert loso.overall.accuracy >= 0.95
+    assert loso.overall.accuracy >= 0.958
 
 
 @pytest.mark.parametrize("label", LABELS)
