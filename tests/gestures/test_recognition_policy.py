@@ -86,9 +86,9 @@ def test_a_gesture_is_almost_never_read_as_another_motion_gesture(loso: Report) 
 def test_accuracy_on_found_hands(loso: Report) -> None:
     # Measured 96.2 % of found hands (460/478): the stop bias spends a few false stops (README);
     # the 96 % on all photos (undetected counted wrong) measured 96.2 %, held with a
-    # photo's margin. 95.3 % and 94.6 % of found hands before a half-bent pinky was allowed in pointing and peace and the
-    # thumbs-up thumb was measured over its whole length (95.8 % and 95.0 % with either alone;
-    # tests/gestures/test_relaxed_shapes.py).
+    # photo's margin. 95.3 % and 94.6 % of found hands before a half-bent pinky was allowed in
+    # pointing and peace and the thumbs-up thumb was measured over its whole length (95.8 % and
+    # 95.0 % with either alone; tests/gestures/test_relaxed_shapes.py).
     found = [o for o in loso.errors if o.detected]
     detected = loso.overall.detected
     assert 1 - len(found) / detected >= 0.96, [(o.sample.file, o.predicted) for o in found]
