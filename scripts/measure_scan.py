@@ -24,8 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from supervisor.config.perception import HandsConfig
-from supervisor.evaluation.manifest import load_manifest
-from supervisor.evaluation.runner import ROTATIONS_DEG, rotate_expanded
+from supervisor.evaluation.runner import every_view
 from supervisor.evaluation.scoring import Sample, look_gain
 from supervisor.gestures.classifier import classify_hand
 from supervisor.perception.close_up import (
@@ -35,7 +34,7 @@ from supervisor.perception.close_up import (
     scan_windows,
     whole_frame,
 )
-from supervisor.perception.frames import Frame, read_image
+from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
 from supervisor.perception.zoom_out import ZoomOut
 
@@ -53,16 +52,12 @@ def main(argv: list[str]) -> int:
     zoom_out = ZoomOut(model, HandsConfig())
     landmarks = LandmarkModel(model)
     missed: list[tuple[Sample, int, np.ndarray]] = []
-    for manifest in manifests:
-        for sample in load_manifest(manifest):
-            image = read_image(manifest.parent / sample.file)
-            for rotation in ROTATIONS_DEG if sample.label == "pointing" else (0,):
-                view = rotate_expanded(image, rotation)
-                frame = Frame(view, 0.0, 0)
-                whole = [whole_frame(frame.width, frame.height)]
-                if not (edge.detect(frame) or zoom_out.find(frame)
-                        or find_in_windows(view, landmarks, whole, CloseUpParams())[0]):
-                    missed.append((sample, rotation, view))
+    for sample, rotation, view in every_view(manifests):
+        frame = Frame(view, 0.0, 0)
+        whole = [whole_frame(frame.width, frame.height)]
+        if not (edge.detect(frame) or zoom_out.find(frame)
+                or find_in_windows(view, landmarks, whole, CloseUpParams())[0]):
+            missed.append((sample, rotation, view))
     edge.close()
     zoom_out.close()
     print(f"frames without a hand: {len(missed)} ({Counter(s.label for s, _, _ in missed)})")

@@ -27,12 +27,11 @@ import cv2
 import numpy as np
 
 from supervisor.config.perception import HandsConfig
-from supervisor.evaluation.manifest import load_manifest
-from supervisor.evaluation.runner import ROTATIONS_DEG, rotate_expanded
+from supervisor.evaluation.runner import every_view
 from supervisor.evaluation.scoring import Sample, look_gain
 from supervisor.gestures.classifier import classify_hand
 from supervisor.perception.close_up import LandmarkModel, close_up_look
-from supervisor.perception.frames import Frame, read_image
+from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared"
@@ -57,13 +56,9 @@ def main(argv: list[str]) -> int:
     edge = HandLandmarkerEdge(model, HandsConfig(), RunMode.IMAGE)
     close_up = LandmarkModel(model)
     missed: list[tuple[Sample, int, np.ndarray]] = []
-    for manifest in manifests:
-        for sample in load_manifest(manifest):
-            image = read_image(manifest.parent / sample.file)
-            for rotation in ROTATIONS_DEG if sample.label == "pointing" else (0,):
-                view = rotate_expanded(image, rotation)
-                if not edge.detect(Frame(view, 0.0, 0)):
-                    missed.append((sample, rotation, view))
+    for sample, rotation, view in every_view(manifests):
+        if not edge.detect(Frame(view, 0.0, 0)):
+            missed.append((sample, rotation, view))
     print(f"frames without a hand: {len(missed)} ({Counter(s.label for s, _, _ in missed)})")
     gains: dict[Variant, list[tuple[str, int, int]]] = {}
     for variant in VARIANTS:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import hashlib
 import pickle
 import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
+from supervisor.evaluation.manifest import load_manifest
 from supervisor.evaluation.scoring import NO_HAND, Outcome, Sample
 from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams, classify_features, measure_hand
 from supervisor.gestures.face import FaceZone, touches_face
@@ -82,6 +83,20 @@ def rotate_expanded(image: Image, angle_deg: float) -> Image:
     rotated = cv2.warpAffine(image, matrix, (new_w, new_h), flags=cv2.INTER_LINEAR,
                              borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
     return np.asarray(rotated, dtype=np.uint8)
+
+
+def every_view(manifests: Sequence[Path]) -> Iterator[tuple[Sample, int, Image]]:
+    """Every photo of ``manifests`` as ``(sample, rotation, image)``, each pointing photo also
+    rotated by every angle of :data:`ROTATIONS_DEG` (the measurement scripts' walk).
+
+    Raises:
+        ManifestError: a manifest cannot be read; SourceError: a photo cannot be read.
+    """
+    for manifest in manifests:
+        for sample in load_manifest(manifest):
+            image = read_image(manifest.parent / sample.file)
+            for rotation in ROTATIONS_DEG if sample.label == Gesture.POINTING.value else (0,):
+                yield sample, rotation, rotate_expanded(image, rotation)
 
 
 class Progress:

@@ -39,6 +39,7 @@ import numpy.typing as npt
 from supervisor.config.perception import HandsConfig
 from supervisor.errors import ModelError, ModelLoadError
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
+from supervisor.perception.backoff import Backoff
 from supervisor.perception.frames import Frame
 from supervisor.perception.native_log import quiet_native_stderr
 from supervisor.perception.second_look import Image, mapped_to_frame, square_crop, warp_square
@@ -241,17 +242,19 @@ class CloseUp:
         self._params = params or CloseUpParams(min_presence=hands.min_presence_confidence)
         self._scan_per_look = scan_per_look
         self._scan_next = 0
+        self._scan: tuple[tuple[int, int], list[Window]] = ((0, 0), [])  # the last frame size's
         self._track: Window | None = None
         self.looks_run = 0  # frames looked at (diagnostics, tests)
-        self._backoff_s = backoff_s
-        self._quiet_until = -math.inf
+        self._backoff = Backoff(backoff_s)
 
     def due(self, frame: Frame, hands: tuple[HandLandmarks, ...]) -> bool:
         """Whether this frame gets a close-up look: no hand found yet, and not backing off."""
-        return not hands and frame.t_capture >= self._quiet_until
+        return not hands and self._backoff.ready(frame.t_capture)
 
     def _windows(self, width: int, height: int) -> list[Window]:
-        scan = scan_windows(width, height, self._params)
+        if self._scan[0] != (width, height):  # a stream's frames keep their size
+            self._scan = ((width, height), scan_windows(width, height, self._params))
+        scan = self._scan[1]
         if self._scan_per_look is not None and scan:
             start = self._scan_next % len(scan)
             count = min(self._scan_per_look, len(scan))
@@ -274,5 +277,5 @@ class CloseUp:
         if self._scan_per_look is not None:  # a stream: the next frame looks where the hand was
             self._track = track
         if not found:
-            self._quiet_until = frame.t_capture + self._backoff_s
+            self._backoff.found_nothing(frame.t_capture)
         return found

@@ -31,6 +31,7 @@ import numpy.typing as npt
 
 from supervisor.config.perception import HandsConfig
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
+from supervisor.perception.backoff import Backoff
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
 from supervisor.proximity.landmarks import PoseLandmark, PoseLandmarks
@@ -266,8 +267,7 @@ class SecondLook:
             self.close()
             raise
         self.crops_run = 0  # crops the landmarker has looked at (diagnostics, tests)
-        self._backoff_s = backoff_s
-        self._quiet_until = -math.inf
+        self._backoff = Backoff(backoff_s)
 
     def find(
         self, frame: Frame, hands: Sequence[HandLandmarks], poses: Sequence[PoseLandmarks]
@@ -277,7 +277,7 @@ class SecondLook:
         Raises:
             ModelError: the landmarker failed on a crop.
         """
-        if frame.t_capture < self._quiet_until:
+        if not self._backoff.ready(frame.t_capture):
             return ()
         looked = 0
 
@@ -291,7 +291,7 @@ class SecondLook:
 
         found = second_look(frame.image_bgr, hands, poses, detect, self._params)
         if looked and not found:
-            self._quiet_until = frame.t_capture + self._backoff_s
+            self._backoff.found_nothing(frame.t_capture)
         return found
 
     def close(self) -> None:

@@ -16,7 +16,6 @@ frame and is dropped.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import StrEnum
@@ -27,6 +26,7 @@ import numpy as np
 
 from supervisor.config.perception import HandsConfig
 from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.perception.backoff import Backoff
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
 from supervisor.perception.second_look import Image, mapped_to_frame
@@ -102,12 +102,11 @@ class ZoomOut:
         self._params = params
         self._edge = HandLandmarkerEdge(hand_model, hands, RunMode.IMAGE)
         self.looks_run = 0  # times the landmarker looked at a padded frame (diagnostics, tests)
-        self._backoff_s = backoff_s
-        self._quiet_until = -math.inf
+        self._backoff = Backoff(backoff_s)
 
     def due(self, frame: Frame, hands: Sequence[HandLandmarks]) -> bool:
         """Whether this frame gets a zoom-out look: no hand found yet, and not backing off."""
-        return not hands and frame.t_capture >= self._quiet_until
+        return not hands and self._backoff.ready(frame.t_capture)
 
     def find(self, frame: Frame) -> tuple[HandLandmarks, ...]:
         """Hands in the zoomed-out ``frame`` (tick-path; call only when :meth:`due`).
@@ -122,7 +121,7 @@ class ZoomOut:
 
         found = zoom_out_look(frame.image_bgr, detect, self._params)
         if not found:
-            self._quiet_until = frame.t_capture + self._backoff_s
+            self._backoff.found_nothing(frame.t_capture)
         return found
 
     def close(self) -> None:

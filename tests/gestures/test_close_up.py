@@ -30,7 +30,7 @@ from supervisor.perception.close_up import (
 )
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.landmarkers import RunMode
-from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S, PerceptionPipeline
+from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S, PerceptionPipeline, PerceptionResult
 from supervisor.vocabulary import Gesture
 
 #: Grey 128 px close-ups (itzrahuldas, data-extra) in which neither the whole frame, the second
@@ -63,6 +63,16 @@ def _turned(hand: HandLandmarks, degrees: float, about: tuple[float, float]) -> 
     image = np.hstack([px / [hand.image_width, hand.image_height], hand.image[:, 2:]])
     return HandLandmarks(image, hand.world, hand.handedness, hand.handedness_score,
                          hand.image_width, hand.image_height)
+
+
+def _held_in_front_of_a_stream(
+    image: np.ndarray, frames: int, hand_model: Path, pose_model: Path
+) -> list[PerceptionResult]:
+    """What the stream path (VIDEO mode) sees in ``image`` held still for ``frames`` at 30 fps."""
+    with PerceptionPipeline(PerceptionConfig(), ProximityConfig(), hand_model=hand_model,
+                            pose_model=pose_model, mode=RunMode.VIDEO) as stream:
+        return [stream.process(Frame(image, k / 30, k), pose_wait_s=WAIT_FOR_OWN_POSE_S)
+                for k in range(frames)]
 
 
 def test_the_next_crop_turns_with_the_hand_and_covers_it() -> None:
@@ -160,9 +170,8 @@ def test_the_close_up_look_raises_detection_and_finds_no_hand_in_empty_rooms(
     sightings: list[Sighting],
 ) -> None:
     commands = [s for s in sightings if s.rotation_deg == 0 and s.sample.label != "negative"]
-    before = sum(s.found_by(frozenset({"first", "second", "zoom_out"})) for s in commands)
-    added = [s for s in commands if s.looks[:1] == ("close_up",)]
-    assert before + len(added) >= before + 12, len(added)
+    added = [s for s in commands if s.looks[:1] == ("close_up",)]  # no earlier look found a hand
+    assert len(added) >= 12, len(added)
     empty = [s for s in sightings if s.sample.label == "negative" and "shilan" in s.sample.source]
     assert empty and not any(s.hands for s in empty)
 
@@ -175,16 +184,13 @@ def test_in_a_stream_a_stop_held_to_the_lens_becomes_stop_evidence(
     # The whole stream path (VIDEO-mode landmarkers, tracking, smoothing): a close-up stop that
     # only this look finds, held for a second at 30 frames/s, is the operator's open palm.
     image = read_image(data_extra_dir / "gestures/open_palm/itzr__palm__100.jpg")
-    with PerceptionPipeline(PerceptionConfig(), ProximityConfig(), hand_model=hand_model_path,
-                            pose_model=pose_model_path, mode=RunMode.VIDEO) as stream:
-        seen = []
-        for k in range(30):
-            result = stream.process(Frame(image, k / 30, k), pose_wait_s=WAIT_FOR_OWN_POSE_S)
-            assert result.sample is not None
-            hand = result.sample.hand
-            seen.append(None if hand is None else hand.gesture)
-            if result.operator is not None:
-                assert result.operator.look == "close_up"
+    seen = []
+    for result in _held_in_front_of_a_stream(image, 30, hand_model_path, pose_model_path):
+        assert result.sample is not None
+        hand = result.sample.hand
+        seen.append(None if hand is None else hand.gesture)
+        if result.operator is not None:
+            assert result.operator.look == "close_up"
     first = seen.index(Gesture.OPEN_PALM)
     assert first <= 5, seen
     assert all(g is Gesture.OPEN_PALM for g in seen[first:]), seen  # no back-off while it finds it
@@ -215,12 +221,8 @@ def test_in_a_stream_the_scan_finds_a_washed_out_hand_and_then_tracks_it(
     image = read_image(data_dir / "gestures/pointing/subhih__1-hand__3_pic00053.jpg")
     windows = len(scan_windows(image.shape[1], image.shape[0], CloseUpParams()))
     one_pass = round(30 * 0.25 * (windows / 2 + 1))  # frames until a stream has tried every window
-    with PerceptionPipeline(PerceptionConfig(), ProximityConfig(), hand_model=hand_model_path,
-                            pose_model=pose_model_path, mode=RunMode.VIDEO) as stream:
-        looks = []
-        for k in range(one_pass + 30):
-            result = stream.process(Frame(image, k / 30, k), pose_wait_s=WAIT_FOR_OWN_POSE_S)
-            looks.append(tuple(h.look for h in result.hands))
+    results = _held_in_front_of_a_stream(image, one_pass + 30, hand_model_path, pose_model_path)
+    looks = [tuple(h.look for h in result.hands) for result in results]
     first = next(k for k, found in enumerate(looks) if found)
     assert first <= one_pass, looks
     assert looks[first] == ("close_up",)
