@@ -22,7 +22,8 @@
 #   2. false motion next: a hand read as pointing (navigate), fist (home) or thumbs up (reset)
 #      that is none of them. These are narrow: a fist needs the thumb on the fingers (thumbs
 #      down, pinch: no); thumbs up needs thumb and knuckles upright (sideways thumb: no);
-#      pointing needs middle and ring folded (only the pinky may be half bent); an index
+#      pointing needs a straight index and middle and ring folded (only the pinky may be
+#      half bent), so a half-bent index over the thumb (a "little bit" pinch) is not; an index
 #      aimed at the lens has no direction; no motion gesture from a hand on a face
 #      (shush, finger on the chin), found from the pose's face landmarks;
 #   3. a false stop (another flat hand read as stop) is an annoyance, accepted at a modest rate.

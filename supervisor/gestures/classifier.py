@@ -31,10 +31,14 @@ features are described in :mod:`supervisor.gestures.features`):
    sideways too; both are ``unknown``.
 6. **Pointing** is the index extended, the middle and ring fingers and the thumb folded, and the
    index not aimed at the camera (its image length at least ``index_in_plane_ratio`` palm
-   lengths, else it has no image direction). **Peace**: index and middle extended, ring and thumb
-   folded. In both the pinky only has to be *not extended*: people leave it half bent beside the
-   folded ring finger (in the ASL "D" the folded fingers round onto the thumb and the pinky
-   curls only 110-120°, inside the band between the borders). The middle and ring fingers must
+   lengths, else it has no image direction). The pointing index must also be *straight*
+   (curl below ``pointing_index_straight_below_deg``, stricter than "extended"): an index
+   half bent at its knuckle over a thumb held beside it (a "little bit" pinch) reads as
+   pointing in a stream's tracked frames when only "extended" is asked. **Peace**: index and
+   middle extended, ring and thumb folded. In both the pinky only has to be *not extended*:
+   people leave it half bent beside the folded ring finger (in the ASL "D" the folded fingers
+   round onto the thumb and the pinky curls only 110-120°, inside the band between the
+   borders). The middle and ring fingers must
    still be folded (an index out beside a half-bent middle finger is a relaxed or "no" hand, not
    pointing), and a fist still needs every finger folded (half-bent fingers make the "O" hand).
 7. A template's score is the product of the memberships it requires. The best template wins when
@@ -146,6 +150,10 @@ class ClassifierParams:
     knuckle_up_width_deg: float = 4.0
     index_in_plane_ratio: float = 0.4  # pointing: index image length / palm image length
     index_in_plane_width: float = 0.06
+    # Pointing: the index straight, not just extended. Straight fingers curl 20-60°; every
+    # pointing index read right on the development photos curls at most 64°, the bent index
+    # of a "little bit" pinch that VIDEO tracking read as pointing 83-85°.
+    pointing_index_straight_below_deg: float = 75.0
     min_palm_px: float = 20.0  # smaller hands are unknown
     min_score: float = 0.5  # below: unknown (must be >= 0.5, see the module docstring)
 
@@ -159,6 +167,7 @@ class ClassifierParams:
             if getattr(self, name) <= 0.0:
                 raise ValueError(f"ClassifierParams.{name}: expected > 0")
         for low, high in (
+            ("pointing_index_straight_below_deg", "finger_extended_below_deg"),
             ("finger_extended_below_deg", "finger_folded_above_deg"),
             ("thumb_reach_folded", "thumb_reach_extended"),
         ):
@@ -177,6 +186,7 @@ class Memberships:
     folded: tuple[float, float, float, float, float]
     thumb_up: float  # thumb and knuckle line both upright in the image
     index_in_plane: float
+    index_straight: float  # pointing: the index straight (stricter than extended)
     thumb_not_across: float  # open palm: the thumb is not folded across the palm
     thumb_on_fingers: float  # fist: the thumb tip rests on the folded fingers
 
@@ -228,11 +238,13 @@ def memberships(features: HandFeatures, params: ClassifierParams = DEFAULT_PARAM
     in_plane = _logistic(
         (features.index_length_ratio - params.index_in_plane_ratio) / params.index_in_plane_width
     )
+    index_straight = _logistic((params.pointing_index_straight_below_deg - shape.curl_deg[0]) / width)
     return Memberships(
         extended=(extended[0], extended[1], extended[2], extended[3], extended[4]),
         folded=(folded[0], folded[1], folded[2], folded[3], folded[4]),
         thumb_up=thumb_up,
         index_in_plane=in_plane,
+        index_straight=index_straight,
         thumb_not_across=_logistic(
             (shape.thumb_out - params.thumb_across_below) / params.thumb_across_width
         ),
@@ -262,7 +274,7 @@ def classify_features(
         elif gesture is Gesture.THUMBS_UP:
             score *= member.thumb_up
         elif gesture is Gesture.POINTING:
-            score *= member.index_in_plane
+            score *= member.index_in_plane * member.index_straight
         scores.append((gesture, score))
     best, best_score = max(scores, key=lambda item: item[1])
     gesture, confidence = best, best_score

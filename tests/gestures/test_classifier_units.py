@@ -82,6 +82,7 @@ def test_hand_too_small_to_judge_is_unknown(operator_hands: Any) -> None:
         ({"finger_extended_below_deg": 130.0, "finger_folded_above_deg": 120.0},
          "finger_extended_below_deg"),
         ({"thumb_reach_folded": 0.7, "thumb_reach_extended": 0.6}, "thumb_reach_folded"),
+        ({"pointing_index_straight_below_deg": 95.0}, "pointing_index_straight_below_deg"),
     ],
 )
 def test_inconsistent_params_are_refused(kwargs: dict[str, Any], field: str) -> None:
