@@ -38,9 +38,9 @@ features are described in :mod:`supervisor.gestures.features`):
    middle extended, ring and thumb folded. In both the pinky only has to be *not extended*:
    people leave it half bent beside the folded ring finger (in the ASL "D" the folded fingers
    round onto the thumb and the pinky curls only 110-120°, inside the band between the
-   borders). The middle and ring fingers must
-   still be folded (an index out beside a half-bent middle finger is a relaxed or "no" hand, not
-   pointing), and a fist still needs every finger folded (half-bent fingers make the "O" hand).
+   borders). The middle and ring fingers must still be folded (an index out beside a half-bent
+   middle finger is a relaxed or "no" hand, not pointing), and a fist still needs every finger
+   folded (half-bent fingers make the "O" hand).
 7. A template's score is the product of the memberships it requires. The best template wins when
    its score is at least ``min_score``; otherwise the hand is ``unknown`` (OK sign, three,
    call-me, I-love-you, thumbs down, pinch, ...). Each extended/folded pair sums to at most 1
