@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from supervisor.config.loader import load_config
-from supervisor.evaluation.runner import Progress, every_view
+from supervisor.evaluation.manifest import load_manifest
+from supervisor.evaluation.runner import ROTATIONS_DEG, Progress, every_view
 from supervisor.evaluation.scoring import NO_HAND, Outcome, Sample, report
 from supervisor.evaluation.text import format_report
 from supervisor.gestures.classifier import MOTION_GESTURES
@@ -51,8 +52,9 @@ def main(argv: list[str]) -> int:
     args = parser.parse_args(argv)
     manifests = args.manifests or [SHARED / d / "MANIFEST.csv" for d in ("data", "data-extra")]
     cfg = load_config()
-    views = list(every_view(manifests))
-    progress = Progress(len(views), sys.stderr)
+    pointing = Gesture.POINTING.value
+    total = sum(len(ROTATIONS_DEG) if s.label == pointing else 1 for m in manifests for s in load_manifest(m))
+    progress = Progress(total, sys.stderr)
     held_frames = max(1, round(args.seconds * FPS))
     upright: list[Outcome] = []
     rotated: list[Outcome] = []
@@ -73,7 +75,7 @@ def main(argv: list[str]) -> int:
                 return Outcome(sample, Gesture.UNKNOWN.value, None, hand.confidence, rotation)
             return Outcome(sample, hand.gesture.value, hand.direction, hand.confidence, rotation)
 
-        for sample, rotation, image in views:
+        for sample, rotation, image in every_view(manifests):
             black = np.zeros_like(image)
             for _ in range(GAP_FRAMES):
                 step(sample, rotation, black, 1.0 / 6.0)
@@ -85,7 +87,7 @@ def main(argv: list[str]) -> int:
             last = reads[-1] or Outcome(sample, NO_HAND, rotation_deg=rotation)
             if rotation == 0:
                 upright.append(last)
-            if sample.label == Gesture.POINTING.value:
+            if sample.label == pointing:
                 rotated.append(last)
             progress.step(sample.file)
     print(f"each photo held {held_frames} frames ({held_frames / FPS:.2f} s) in front of the stream path")

@@ -10,6 +10,8 @@ steps, goes through the still pipeline as in ``evaluate --rotate-pointing``. Eac
 classifier gets wrong is put down to one cause:
 
 - *no hand*: no look found one;
+- *too small to judge*: the hand's palm is below ``min_palm_px`` (or its landmarks are
+  degenerate);
 - *index read bent*: the landmark model puts the index at a curl no straight finger has (at or
   above ``finger_extended_below_deg``), so no rule or model on these landmarks can call it
   pointing;
@@ -71,6 +73,7 @@ def main(argv: list[str]) -> int:
     sightings = look_at_photos(photos, pipeline, rotate_pointing=True, cache=cache)
     model = LandmarkModel(hand_model)
     paths = dict(photos)
+    last_read: dict[Sample, np.ndarray] = {}  # the last photo only: its rotations follow it
     causes: Counter[str] = Counter()
     straight_but: Counter[str] = Counter()
     oracle_right = 0
@@ -79,7 +82,9 @@ def main(argv: list[str]) -> int:
         if found is None:
             causes["no hand"] += 1
             continue
-        image = rotate_expanded(read_image(paths[seen.sample]), seen.rotation_deg)
+        if seen.sample not in last_read:
+            last_read = {seen.sample: read_image(paths[seen.sample])}
+        image = rotate_expanded(last_read[seen.sample], seen.rotation_deg)
         reads = [found[0], *_reads_again(image, found[0], model)]
         right = [_right(seen.sample, seen.rotation_deg, hand, seen.faces) for hand in reads]
         oracle_right += any(right)
@@ -87,13 +92,16 @@ def main(argv: list[str]) -> int:
             causes["right"] += 1
             continue
         features = measure_hand(found[0])
-        bent = features is None or features.shape.curl_deg[0] >= DEFAULT_PARAMS.finger_extended_below_deg
-        causes["index read bent" if bent else "index read straight"] += 1
-        if not bent:
+        if features is None:
+            causes["too small to judge"] += 1
+        elif features.shape.curl_deg[0] >= DEFAULT_PARAMS.finger_extended_below_deg:
+            causes["index read bent"] += 1
+        else:
+            causes["index read straight"] += 1
             straight_but[_what_else(classify_hand(found[0], faces=seen.faces))] += 1
     views = len(sightings)
     print(f"rotated pointing views: {views}; right {causes['right']} ({causes['right'] / views:.1%})")
-    for cause in ("no hand", "index read bent", "index read straight"):
+    for cause in ("no hand", "too small to judge", "index read bent", "index read straight"):
         print(f"  wrong, {cause}: {causes[cause]}")
     for what, count in straight_but.most_common():
         print(f"    {what}: {count}")
@@ -122,8 +130,7 @@ def _reads_again(image: np.ndarray, hand: HandLandmarks, model: LandmarkModel) -
 def _what_else(result: GestureResult) -> str:
     """What keeps a hand with a straight index from reading as pointing: the first unmet need."""
     m = result.memberships
-    if m is None:
-        return "too small to judge"
+    assert m is not None  # only asked of hands that were measured
     if result.gesture is Gesture.POINTING:
         return "pointing in the wrong sector"
     needs = [("middle finger read extended or half bent", m.folded[1]),
