@@ -9,7 +9,7 @@ runs ``gesture-supervisor evaluate DATA/MANIFEST.csv EXTRA/MANIFEST.csv --rotate
 with ``DATA`` = ``$GESTURE_SUPERVISOR_DATA`` (default ``../shared/data``) and ``EXTRA`` =
 ``$GESTURE_SUPERVISOR_DATA_EXTRA`` (default ``../shared/data-extra``; left out when missing), and
 the models from ``../shared/models`` unless ``GESTURE_SUPERVISOR_HAND_MODEL`` /
-``GESTURE_SUPERVISOR_POSE_MODEL`` are set. These are the figures in the README.
+``GESTURE_SUPERVISOR_POSE_MODEL`` are set. These are the figures in docs/recognition.md.
 """
 
 from __future__ import annotations

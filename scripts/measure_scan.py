@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The close-up look's scan windows, chosen leave-one-source-out (README "Recognition policy").
+"""The close-up look's scan windows, chosen leave-one-source-out (docs/recognition.md).
 
 Usage::
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""How far the zoom-out look pads, chosen leave-one-source-out (README "Recognition policy").
+"""How far the zoom-out look pads, chosen leave-one-source-out (docs/recognition.md).
 
 Usage::
 

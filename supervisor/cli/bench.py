@@ -122,7 +122,7 @@ def _pair(p: Percentiles | None) -> str:
 
 
 def table(rows: list[RowResult]) -> str:
-    """The side-by-side table (markdown, so the README can show it as printed)."""
+    """The side-by-side table (markdown, so docs/performance.md can show it as printed)."""
     header = (
         "| configuration | frames/s | capture→evidence p50/p99 ms | capture→person p50/p99 ms "
         "| not inference p50/p99 ms | capture→CAN p50/p99 ms | CPU % | RSS MiB |"

@@ -1,6 +1,6 @@
 """``gesture-supervisor evaluate MANIFEST.csv... [--json] [--plot confusion.png]``: score labelled photos.
 
-Every photo listed in the manifest(s) (format: README "Evaluating on your own photos") goes
+Every photo listed in the manifest(s) (format: docs/recognition.md) goes
 through the real perception pipeline (hand and pose landmarkers, the second and zoom-out looks,
 the classifier), as ``detect`` runs it on stills. Printed: the three rates the safety policy
 weighs (missed stop, false motion, false stop) per source and pooled, per-class recall, the

@@ -103,7 +103,7 @@ class PoseConfig(_LandmarkerThresholds):
     input_width_px: int | None = Field(
         default=640, ge=64, le=16384,
         description="Frames wider than this are shrunk to it (area averaging) before the pose model; "
-        "null: full resolution. Measured on 1280x720 video (README: Performance): 640 px finds at "
+        "null: full resolution. Measured on 1280x720 video (docs/performance.md): 640 px finds at "
         "least as many people, for less time.",
     )
     concurrent: bool = Field(

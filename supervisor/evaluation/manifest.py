@@ -1,4 +1,4 @@
-"""Read a labelled-photo ``MANIFEST.csv`` (the format is documented in the README).
+"""Read a labelled-photo ``MANIFEST.csv`` (the format: docs/recognition.md).
 
 Columns (a header row names them; order and extra columns do not matter):
 

@@ -1,6 +1,6 @@
 """Rotation-invariant hand-shape classifier: landmarks in, gesture and a meaningful confidence out.
 
-The safety policy decides the shape of every rule (README "Recognition policy"): a missed stop is
+The safety policy decides the shape of every rule (docs/recognition.md): a missed stop is
 the worst error, a hand wrongly read as a motion gesture (pointing, fist, thumbs up) the next, a
 false stop only an annoyance. So the stop hand is defined broadly and the motion gestures
 narrowly.

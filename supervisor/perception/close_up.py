@@ -150,7 +150,7 @@ Window = npt.NDArray[np.float64]
 
 @dataclass(frozen=True, slots=True)
 class CloseUpParams:
-    """Where the close-up look looks and when its hand is kept (the scan chosen in the README)."""
+    """Where the close-up look looks and when its hand is kept (the scan chosen in docs/recognition.md)."""
 
     min_presence: float = 0.5  # MediaPipe's default min_hand_presence_confidence
     min_inside_fraction: float = 0.5  # of its landmarks that must lie in the frame

@@ -15,7 +15,7 @@ in view, each wrist that has no detected hand near it gets a second look:
 A hand found this way is kept only when its wrist lies within ``max_wrist_offset_forearms``
 forearm lengths of the pose wrist (it is that arm's hand) and it does not overlap a hand already
 found. Nothing runs when every wrist in view already has a hand: the cost is paid only on frames
-that need it (measured in the README).
+that need it (measured in docs/recognition.md).
 """
 
 from __future__ import annotations
@@ -232,7 +232,7 @@ class SecondLook:
     in the previous frame's crop instead of running the palm detector again: every crop is cut
     forearm-up around its wrist, so a hand sits in the same place in the crop frame after frame
     (even when the crop's order changes, the crops look alike). It costs about half a still look
-    (README "Performance"). A hand so tracked passes the same checks (near its wrist, no
+    (docs/performance.md). A hand so tracked passes the same checks (near its wrist, no
     overlap) as one detected afresh, and a tracked hand that fades (presence below
     ``min_tracking_confidence``) sends that landmarker back to its palm detector.
 

@@ -3,7 +3,7 @@
 MediaPipe's palm detector misses hands that fill the frame or are cut by its edge: exactly a
 person holding a stop hand up close to a robot's camera. Padding the frame by ``pad_fraction``
 of its larger side on every side (black, or the edge pixels repeated outwards) makes the same
-hand a smaller part of a larger image, which the detector finds (README "Recognition policy":
+hand a smaller part of a larger image, which the detector finds (docs/recognition.md:
 measured on both development sets, the fraction and border chosen leave-one-source-out with the
 close-up look after this one).
 
@@ -46,7 +46,7 @@ _CV_BORDER = {Border.REPLICATE: cv2.BORDER_REPLICATE, Border.BLACK: cv2.BORDER_C
 
 @dataclass(frozen=True, slots=True)
 class ZoomOutParams:
-    """How far to zoom out (the choice measured in the README)."""
+    """How far to zoom out (the choice measured in docs/recognition.md)."""
 
     pad_fraction: float = 0.25  # padding on each side, in the frame's larger side
     border: Border = Border.BLACK

@@ -31,7 +31,7 @@ def rotation(rotated: list[Sighting]) -> Report:
 
 
 def test_right_sector_over_all_rotated_views(rotation: Report) -> None:
-    # Issue target 97 %, undetected counted wrong; measured 89.7 % (574/640; README: 28 of the 66
+    # Issue target 97 %, undetected counted wrong; measured 89.7 % (574/640; docs/recognition.md: 28 of the 66
     # misses are views in which no hand was found; 88.0 % before a half-bent pinky was allowed).
     assert len(rotation.rotated) == 80 * 8
     assert rotation.sector_rate >= 0.89, rotation.as_dict()["rotated_pointing"]

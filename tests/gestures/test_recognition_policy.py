@@ -6,7 +6,7 @@ pooled. An undetected hand counts as wrong. The three rates are checked separate
 (the worst error), false motion (a negative read as pointing, fist or thumbs up), false stop.
 
 Where the issue's targets are not reached on these photos, the cause is the hand detector
-(photos in which MediaPipe finds no hand at all, see the README), not the classifier; the tests
+(photos in which MediaPipe finds no hand at all, see docs/recognition.md), not the classifier; the tests
 below hold the classifier to the targets on the hands that were found and hold the detection-
 limited figures at their measured level, so a regression in either fails.
 """
@@ -62,7 +62,7 @@ def test_missed_stop_at_most_1_percent_of_detected_stop_hands(loso: Report) -> N
 
 def test_missed_stop_at_most_3_percent_of_all_stop_photos(loso: Report) -> None:
     # Measured 1 of 103, a hand no look finds (a grey 128 px close-up; the close-up look found
-    # the 8 others of its source, README). Every missed stop is a hand not found.
+    # the 8 others of its source, docs/recognition.md). Every missed stop is a hand not found.
     r = loso.overall
     assert r.missed_stop == r.missed_stop - r.missed_stop_detected
     assert r.missed_stop <= 0.03 * r.stop_photos, loso.as_dict()["worst"]
@@ -84,7 +84,7 @@ def test_a_gesture_is_almost_never_read_as_another_motion_gesture(loso: Report) 
 
 
 def test_accuracy_on_found_hands(loso: Report) -> None:
-    # Measured 96.2 % of found hands (460/478): the stop bias spends a few false stops (README);
+    # Measured 96.2 % of found hands (460/478): the stop bias spends a few false stops (docs/recognition.md);
     # the issue's 96 % on all photos (undetected counted wrong) measured 96.2 %, held with a
     # photo's margin. 95.3 % and 94.6 % of found hands before a half-bent pinky was allowed in
     # pointing and peace and the thumbs-up thumb was measured over its whole length (95.8 % and

@@ -53,7 +53,7 @@ def test_other_negatives_are_never_a_motion_gesture(upright: list[Sighting]) -> 
               if s.sample.label == "negative" and kind_of(s.sample) not in KINDS and (op := s.operator())]
     assert others
     motion = [r for r in others if r[1] in MOTION_GESTURES]
-    # Known cost of the zoom-out look (README): one "O" hand (digit 0) no other look finds a hand
+    # Known cost of the zoom-out look (docs/recognition.md): one "O" hand (digit 0) no other look finds a hand
     # in reads as a fist from the padded frame. Hands the other looks find: never.
     assert not [r for r in motion if r[2] != "zoom_out"], motion
     assert len(motion) <= 1, motion
