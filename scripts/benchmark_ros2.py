@@ -23,8 +23,8 @@ from pathlib import Path
 
 import can
 
-from hil.in_process import simulated_drives
 from supervisor.actuation.drive_bus import DriveBus
+from supervisor.actuation.simulated_drives import simulated_drives
 from supervisor.actuation.supervisor_frames import load_codec
 from supervisor.cli.demo import DEFAULT_SCENARIO
 from supervisor.cli.run import with_can_overrides

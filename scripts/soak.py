@@ -3,7 +3,7 @@
 
 What runs (all real code, one process): :class:`~supervisor.runtime.control_loop.ControlLoop` at
 the configured rate on the monotonic clock, :class:`~supervisor.actuation.drive_bus.DriveBus` on
-python-can's ``virtual`` bus, two ``hil.drive_sim.DriveSim`` drives stepped by their own thread
+python-can's ``virtual`` bus, two ``simulated_drive.DriveSim`` drives stepped by their own thread
 (as their own firmware would), and :class:`~supervisor.runtime.daemon_services.DaemonServices`
 (journal on disk, control socket, metrics endpoint). A client thread asks ``status`` over the
 socket and scrapes ``/metrics`` every few seconds, and resets the robot when the script says so.
@@ -37,8 +37,8 @@ sys.path.insert(0, str(REPO))
 
 import can  # noqa: E402
 
-from hil.drive_sim import DriveSim, DriveSimOptions  # noqa: E402
 from supervisor.actuation.drive_bus import DriveBus  # noqa: E402
+from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions  # noqa: E402
 from supervisor.config.loader import load_config  # noqa: E402
 from supervisor.runtime.control_loop import ControlLoop  # noqa: E402
 from supervisor.runtime.control_socket import request  # noqa: E402

@@ -6,7 +6,7 @@ state machine", transition numbers in the comments):
 * the **master side** (what the supervisor sends): :data:`TRANSITION_CONTROLWORD` maps
   ``(from, to)`` to the controlword that causes it, and :func:`next_state_towards` walks the
   tables to reach a target through the allowed intermediate states;
-* the **drive side** (what a drive does, used by ``hil.drive_sim``): :data:`COMMAND_MASKS`
+* the **drive side** (what a drive does, used by ``simulated_drive``): :data:`COMMAND_MASKS`
   decodes a controlword into a :class:`Command`, and :data:`DRIVE_TRANSITIONS` maps
   ``(state, command)`` to the next state.
 

@@ -1,7 +1,7 @@
 """``gesture-supervisor demo``: the whole daemon on a virtual CAN bus, no hardware needed.
 
 The real control loop, core and CANopen edge run on python-can's ``virtual`` bus with the two
-simulated CiA 402 drives of :func:`hil.in_process.simulated_drives` (canopen ``LocalNode``
+simulated CiA 402 drives of :mod:`~supervisor.actuation.simulated_drives` (canopen ``LocalNode``
 devices from their EDS, the same drives as ``run --simulated-drives``). Before the loop starts the
 supervisor configures them by SDO exactly as real drives (every write read back) and says so,
 one line per drive. Then the built-in scenario ``config/scenarios/demo.yaml`` runs
@@ -135,10 +135,10 @@ def _start_ros2(cfg: SupervisorConfig, loop: ControlLoop) -> Ros2Bridge | None:
 def run(args: argparse.Namespace) -> int:
     import can  # noqa: PLC0415
 
-    from hil.in_process import simulated_drives  # noqa: PLC0415
     from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
     from supervisor.actuation.frame_names import FrameDescriber  # noqa: PLC0415
     from supervisor.actuation.kinematics import BaseGeometry  # noqa: PLC0415
+    from supervisor.actuation.simulated_drives import simulated_drives  # noqa: PLC0415
     from supervisor.actuation.supervisor_frames import load_codec  # noqa: PLC0415
     from supervisor.cli.demo_story import FramePrinter, StoryPrinter, Timeline, format_pose  # noqa: PLC0415
     from supervisor.cli.run import with_can_overrides  # noqa: PLC0415

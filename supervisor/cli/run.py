@@ -192,7 +192,7 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         return 1
     simulated = None
     if args.simulated_drives:  # before the boot configuration: they answer its SDO requests
-        from hil.in_process import simulated_drives  # noqa: PLC0415
+        from supervisor.actuation.simulated_drives import simulated_drives  # noqa: PLC0415
 
         simulated = simulated_drives(cfg.can)
         log.info("simulated drives: nodes %d and %d on virtual channel %s",

@@ -389,8 +389,8 @@ def run_full_loop(
     base_rss = rss_mib() if base_rss is None else base_rss
     import can  # noqa: PLC0415 - heavy, only this configuration needs it
 
-    from hil.in_process import simulated_drives  # noqa: PLC0415
     from supervisor.actuation.drive_bus import DriveBus  # noqa: PLC0415
+    from supervisor.actuation.simulated_drives import simulated_drives  # noqa: PLC0415
     from supervisor.actuation.supervisor_frames import load_codec  # noqa: PLC0415
     from supervisor.runtime.camera_source import CameraEvidenceSource  # noqa: PLC0415
     from supervisor.runtime.control_loop import ControlLoop, TickRecord  # noqa: PLC0415

@@ -21,8 +21,6 @@ from hil.devices import (
     ADI_VENDOR_ID,
     device_eds,
 )
-from hil.drive_sim import DriveSim, DriveSimOptions, Profile
-from hil.in_process import sdo_bus
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.drive_setup import (
     DeadManKind,
@@ -31,6 +29,8 @@ from supervisor.actuation.drive_setup import (
     load_od,
     static_errors,
 )
+from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions, Profile
+from supervisor.actuation.simulated_drives import sdo_bus
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import PROJECT_EDS
 

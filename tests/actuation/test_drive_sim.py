@@ -16,9 +16,9 @@ import can
 import pytest
 
 from hil.devices import ADI_FIRMWARE_EDS, device_eds
-from hil.drive_sim import DriveSim, DriveSimOptions, Profile
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import Controlword, DriveState
+from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions, Profile
 
 CW = Controlword
 SUPERVISOR = 127
@@ -92,6 +92,43 @@ def test_boot_up_then_pre_operational_and_no_pdos_until_started(rig: tuple[Drive
     master.cycle(CW.SHUTDOWN)
     sim.step(0.01)
     assert sim.state is DriveState.SWITCH_ON_DISABLED  # RPDOs are ignored in pre-operational
+
+
+def test_a_power_cycle_stops_the_motor_forgets_the_dictionary_and_boots_again(
+    rig: tuple[DriveSim, Master],
+) -> None:
+    sim, master = rig
+    eds_default = sim.get(0x1017)
+    _write(sim, 0x1017, 0, eds_default + 50)
+    t = _enable(sim, master)
+    t = _run(sim, master, t, CW.ENABLE_OPERATION, 20000)
+    assert sim.velocity > 0
+    master.received()
+    sim.power_off()
+    for _ in range(20):  # unpowered: silent, deaf to RPDOs
+        t = _run(sim, master, t, CW.ENABLE_OPERATION, 20000)
+    assert master.received() == []
+    assert (sim.velocity, sim.state, sim.get(0x1017)) == (0.0, DriveState.SWITCH_ON_DISABLED, eds_default)
+    sim.power_on()
+    t = _run(sim, master, t, CW.ENABLE_OPERATION, 20000)
+    frames = [(m.arbitration_id, bytes(m.data)) for m in master.received()]
+    assert frames[0] == (0x701, b"\x00")  # the boot-up message, then pre-operational again
+    assert sim.nmt_state is co.NmtState.PRE_OPERATIONAL and sim.state is DriveState.SWITCH_ON_DISABLED
+
+
+def test_a_drive_switched_on_late_is_silent_until_then(request: pytest.FixtureRequest) -> None:
+    channel = f"late-{os.getpid()}-{request.node.name}"
+    master = Master(channel)
+    sim = _sim(channel, power_on_after=3.0)
+    try:
+        for step in range(30):
+            sim.step(step * 0.1)
+        assert master.received() == [] and not sim.powered
+        sim.step(3.0)
+        assert [(m.arbitration_id, bytes(m.data)) for m in master.received()][0] == (0x701, b"\x00")
+    finally:
+        sim.close()
+        master.bus.shutdown()
 
 
 def test_follows_target_velocity_with_its_profile_ramps_and_integrates_position(

@@ -19,8 +19,8 @@ from typing import Any
 import pytest
 from harness import wait_for, write_yaml
 
-from hil.in_process import simulated_drives
 from supervisor.actuation.drive_bus import DriveBus
+from supervisor.actuation.simulated_drives import simulated_drives
 from supervisor.config.loader import load_config
 from supervisor.runtime.control_loop import ControlLoop, MonotonicClock, TickRecord
 from supervisor.runtime.control_socket import request

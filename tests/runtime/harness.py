@@ -16,10 +16,10 @@ from pathlib import Path
 
 import can
 
-from hil.drive_sim import DriveSim, DriveSimOptions
-from hil.in_process import sdo_bus
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.drive_bus import DriveBus
+from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions
+from supervisor.actuation.simulated_drives import sdo_bus
 from supervisor.actuation.supervisor_frames import SupervisorFrameCodec, load_codec
 from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig

@@ -1,6 +1,6 @@
-"""The two simulated wheel drives in this process (``demo``; ``run --simulated-drives``).
+"""The two simulated wheel drives in this process (``demo``, ``run --simulated-drives``, ``bench``).
 
-One factory, :func:`simulated_drives`: a :class:`~hil.drive_sim.DriveSim` per drive of the config
+One factory, :func:`simulated_drives`: a :class:`~.simulated_drive.DriveSim` per drive of the config
 (its node id, its EDS), on the config's bus (python-can ``virtual`` in-process). Each answers SDO
 at once from canopen's notifier on a bus of its own, so the supervisor's boot configuration
 (``DriveBus.configure_drives``) runs against them exactly as against real drives before the loop
@@ -13,17 +13,31 @@ stepped them.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import can
 
-from hil.drive_sim import DriveSim, DriveSimOptions, Profile
+from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions, Profile
 from supervisor.config.can import CanConfig
 
 if TYPE_CHECKING:
     import threading
 
-    from supervisor.runtime.control_loop import Clock, TickRecord
+
+class Clock(Protocol):
+    """The control loop's clock (``supervisor.runtime.control_loop.Clock``; actuation sits below
+    the runtime, so it is restated here)."""
+
+    def now(self) -> float: ...
+
+    def sleep_until(self, deadline: float, stop: threading.Event) -> None: ...
+
+
+class TickRecord(Protocol):
+    """What a loop observer is given each tick (only its time matters here)."""
+
+    @property
+    def now(self) -> float: ...
 
 
 class SimulatedDrives:
