@@ -125,7 +125,7 @@ def test_a_drive_switched_on_late_is_silent_until_then(request: pytest.FixtureRe
             sim.step(step * 0.1)
         assert master.received() == [] and not sim.powered
         sim.step(3.0)
-        assert [(m.arbitration_id, bytes(m.data)) for m in master.received()][0] == (0x701, b"\x00")
+        assert next((m.arbitration_id, bytes(m.data)) for m in master.received()) == (0x701, b"\x00")
     finally:
         sim.close()
         master.bus.shutdown()
