@@ -12,10 +12,17 @@ Per drive, in this order, every write read back:
    disable (COB-ID bit 31), transmission type, mapping count 0, the entries, the count, event
    timer, enable;
 5. producer heartbeat 0x1017;
-6. where the drive has them: consumer heartbeat 0x1016 on the supervisor's NMT heartbeat,
-   abort connection option 0x6007 = quick stop, quick stop option 0x605A, quick stop
-   deceleration 0x6085, profile acceleration / deceleration 0x6083 / 0x6084, max profile
-   velocity 0x607F; and the RPDO event timer 0x1400:05 when the config asks for it.
+6. the quick stop deceleration (``can.limits.quick_stop_deceleration_mps2``) into the object
+   the drive really quick-stops with (:func:`quick_stop_object`): 0x6085 where the drive has
+   it; on a drive without 0x6085 (the ADI AGV firmware quick-stops on its profile
+   deceleration) 0x6084 gets the harder of the quick stop and the controlled stop deceleration,
+   so a quick stop needs no SDO write at the moment it is commanded (the controlled stop's
+   ramp is the supervisor's acceleration limiter, which the drive follows); a drive with
+   neither is refused;
+7. where the drive has them: consumer heartbeat 0x1016 on the supervisor's NMT heartbeat,
+   abort connection option 0x6007 = quick stop, quick stop option 0x605A, profile acceleration
+   / deceleration 0x6083 / 0x6084, max profile velocity 0x607F; and the RPDO event timer
+   0x1400:05 when the config asks for it.
 
 A write the config needs on an object the EDS lacks, an SDO abort, a timeout, a read-back that
 differs, or a drive with no dead-man of its own and no declared external stop chain refuses
@@ -90,9 +97,13 @@ class Write:
     value: int
     what: str
     required: bool = True  # False: written only where the EDS has the object
+    packed: bool = False  # a COB-ID or a packed entry (mapping, consumer heartbeat): shown in hex
 
     def where(self) -> str:
         return f"0x{self.index:04X}:{self.subindex:02X}"
+
+    def show(self, value: int) -> str:
+        return f"0x{value:08X}" if self.packed else str(value)
 
 
 @dataclass(frozen=True, slots=True)
@@ -164,6 +175,18 @@ def dead_man(setup: DriveSetup, od: ObjectDictionary) -> DeadMan:
     return DeadMan(DeadManKind.NONE)
 
 
+def quick_stop_object(od: ObjectDictionary) -> int | None:
+    """The object this drive's quick stop ramps with: 0x6085, else 0x6084, else ``None``.
+
+    CiA 402 quick-stops on 0x6085; firmware without it (the ADI AGV controller) ramps a quick
+    stop with the profile deceleration 0x6084.
+    """
+    for index in (0x6085, 0x6084):
+        if _has(od, index, 0):
+            return index
+    return None
+
+
 def _counts(geometry: BaseGeometry, linear: float, angular: float) -> int:
     """The larger |wheel value| (counts/s or counts/s²) for a body value (the map is linear)."""
     left, right = geometry.wheel_velocities(linear, angular)
@@ -171,9 +194,14 @@ def _counts(geometry: BaseGeometry, linear: float, angular: float) -> int:
 
 
 def planned_writes(
-    cfg: CanConfig, setup: DriveSetup, node_id: int, max_speed: tuple[float, float]
+    cfg: CanConfig,
+    setup: DriveSetup,
+    node_id: int,
+    max_speed: tuple[float, float],
+    quick_stop_index: int | None = 0x6085,
 ) -> list[Write]:
-    """Every write of step 3 onwards, in order (pure). ``max_speed``: the core's (m/s, rad/s)."""
+    """Every write of step 3 onwards, in order (pure). ``max_speed``: the core's (m/s, rad/s);
+    ``quick_stop_index``: :func:`quick_stop_object` of the drive's dictionary."""
     geometry = BaseGeometry.from_config(cfg)
     limits = cfg.limits
     writes = [Write(0x6060, 0, co.PROFILE_VELOCITY_MODE, "modes of operation")]
@@ -181,42 +209,58 @@ def planned_writes(
         cob_id = co.pdo_cob_id(pdo, node_id)
         extra = TPDO_NO_RTR if pdo != co.Pdo.RPDO1 else 0
         name = pdo.value.upper()
-        writes.append(Write(comm, 1, cob_id | extra | PDO_INVALID, f"{name} disable"))
+        writes.append(Write(comm, 1, cob_id | extra | PDO_INVALID, f"{name} disable", packed=True))
         writes.append(Write(comm, 2, TRANSMISSION_EVENT_DRIVEN, f"{name} transmission type"))
         writes.append(Write(mapping, 0, 0, f"{name} mapping count"))
         layout = co.PDO_LAYOUTS[pdo]
         for sub, (index, subindex, code) in enumerate(layout, start=1):
             entry = index << 16 | subindex << 8 | _BITS[code]
-            writes.append(Write(mapping, sub, entry, f"{name} mapping entry {sub}"))
+            writes.append(Write(mapping, sub, entry, f"{name} mapping entry {sub}", packed=True))
         writes.append(Write(mapping, 0, len(layout), f"{name} mapping count"))
         if pdo == co.Pdo.RPDO1:
             if setup.rpdo_deadline_ms > 0:
                 writes.append(Write(comm, 5, setup.rpdo_deadline_ms, "RPDO1 event timer (receive deadline)"))
         else:
             writes.append(Write(comm, 5, setup.tpdo_event_timer_ms, f"{name} event timer"))
-        writes.append(Write(comm, 1, cob_id | extra, f"{name} enable"))
+        writes.append(Write(comm, 1, cob_id | extra, f"{name} enable", packed=True))
     writes.append(Write(0x1017, 0, setup.producer_heartbeat_ms, "producer heartbeat time"))
     if setup.consumer_heartbeat_ms > 0:
         value = cfg.supervisor_node_id << 16 | setup.consumer_heartbeat_ms
-        writes.append(Write(0x1016, 1, value, "consumer heartbeat time"))
+        writes.append(Write(0x1016, 1, value, "consumer heartbeat time", packed=True))
     max_wheel = math.ceil(_counts(geometry, *max_speed) * MAX_VELOCITY_MARGIN)
     accel = _counts(geometry, limits.max_linear_acceleration_mps2, limits.max_angular_acceleration_radps2)
+    quick = _counts(geometry, limits.quick_stop_deceleration_mps2, 0.0)
+    stop = _counts(geometry, limits.stop_deceleration_mps2, 0.0)
+    if quick_stop_index == 0x6085:
+        writes.append(Write(0x6085, 0, quick, "quick stop deceleration"))
+    elif quick_stop_index == 0x6084:
+        what = "profile deceleration = quick stop deceleration (no 0x6085)"
+        writes.append(Write(0x6084, 0, max(quick, stop), what))
     optional = [
         (0x6007, ABORT_CONNECTION_QUICK_STOP, "abort connection option code"),
         (0x605A, QUICK_STOP_STAY, "quick stop option code"),
-        (0x6085, _counts(geometry, limits.quick_stop_deceleration_mps2, 0.0), "quick stop deceleration"),
         (0x6083, accel, "profile acceleration"),
-        (0x6084, _counts(geometry, limits.stop_deceleration_mps2, 0.0), "profile deceleration"),
+        (0x6084, stop, "profile deceleration"),
         (0x607F, max_wheel, "max profile velocity"),
     ]
-    writes += [Write(index, 0, value, what, required=False) for index, value, what in optional]
+    writes += [
+        Write(index, 0, value, what, required=False)
+        for index, value, what in optional
+        if not (index == 0x6084 and quick_stop_index == 0x6084)
+    ]
     return writes
 
 
 def static_errors(cfg: CanConfig, setup: DriveSetup, node_id: int, od: ObjectDictionary) -> list[str]:
     """What refuses this drive before any bus traffic: required objects the EDS lacks, no dead-man."""
     errors = []
-    for write in planned_writes(cfg, setup, node_id, (1.0, 1.0)):
+    if quick_stop_object(od) is None:
+        errors.append(
+            f"0x6085 quick stop deceleration: not in the EDS {setup.eds_path()}, nor the profile "
+            "deceleration 0x6084 a drive without it quick-stops with: the configured "
+            "can.limits.quick_stop_deceleration_mps2 cannot be set in this drive"
+        )
+    for write in planned_writes(cfg, setup, node_id, (1.0, 1.0), quick_stop_object(od)):
         if write.required and not _has(od, write.index, write.subindex):
             errors.append(f"{write.where()} {write.what}: required, but not in the EDS {setup.eds_path()}")
     for index, what in ((0x1000, "device type"), (0x1018, "identity")):
@@ -280,12 +324,12 @@ class _Sdo:
             self._node.sdo.download(w.index, w.subindex, var.encode_raw(w.value))
         except SdoError as exc:
             raise DriveConfigError(
-                self.node_id, f"writing {w.where()} {w.what} = {w.value}: {describe_abort(exc)}"
+                self.node_id, f"writing {w.where()} {w.what} = {w.show(w.value)}: {describe_abort(exc)}"
             ) from exc
         back = self.read(w.index, w.subindex, w.what)
         if back != w.value:
             raise DriveConfigError(
-                self.node_id, f"{w.where()} {w.what}: wrote {w.value}, read back {back}"
+                self.node_id, f"{w.where()} {w.what}: wrote {w.show(w.value)}, read back {w.show(back)}"
             )
         return back
 
@@ -325,7 +369,7 @@ def configure_drive(
                 wanted = f"the config expects 0x{expected:08X}"
                 raise DriveConfigError(node_id, f"0x1018:{subindex:02X} {what} 0x{found:08X}, {wanted}")
         values: dict[str, int] = {}
-        for write in planned_writes(cfg, setup, node_id, max_speed):
+        for write in planned_writes(cfg, setup, node_id, max_speed, quick_stop_object(od)):
             if not write.required and not _has(od, write.index, write.subindex):
                 continue
             values[f"{write.where()} {write.what}"] = sdo.write(write)

@@ -29,6 +29,7 @@ from supervisor.actuation.drive_setup import (
     load_od,
     static_errors,
 )
+from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions, Profile
 from supervisor.actuation.simulated_drives import sdo_bus
 from supervisor.config.can import CanConfig
@@ -118,7 +119,12 @@ def test_adi_drive_is_configured_from_its_eds_and_has_no_dead_man(name: str) -> 
         assert sim.get(0x1A00, 3) == 0x606C0020 and sim.get(0x1A01, 1) == 0x60640020
         absent = ("0x6007", "0x605A", "0x6085", "0x1016")  # not in its dictionary: not written
         assert not any(k.startswith(absent) for k in report.configured[0].values)
-        assert report.configured[0].values["0x6084:00 profile deceleration"] > 0
+        # no 0x6085: it quick-stops on 0x6084, which gets the quick stop deceleration
+        geometry = BaseGeometry.from_config(CanConfig())
+        quick = round(geometry.counts_per_metre * CanConfig().limits.quick_stop_deceleration_mps2)
+        key = "0x6084:00 profile deceleration = quick stop deceleration (no 0x6085)"
+        assert abs(report.configured[0].values[key] - quick) <= 1
+        assert sim.get(0x6084) == report.configured[1].values[key]  # in the drive, read back
     finally:
         bench.close()
 
@@ -157,6 +163,19 @@ def test_a_required_object_missing_from_the_eds_is_refused_before_any_traffic(tm
     errors = static_errors(cfg, cfg.left_drive, 1, load_od(cfg.left_drive, 1))
     assert errors[0].startswith("0x1016:01 consumer heartbeat time: required, but not in the EDS")
     assert "no dead-man" in errors[1]  # and without it this drive has none
+
+
+def test_a_drive_with_no_quick_stop_deceleration_object_is_refused_before_any_traffic(tmp_path: Path) -> None:
+    text = PROJECT_EDS.read_text()
+    for index in ("[6084]", "[6085]"):  # sections are separated by a blank line
+        start = text.index(index)
+        text = text[:start] + text[text.index("\n\n", start) + 2 :]
+    eds = tmp_path / "no_quick_stop_ramp.eds"
+    eds.write_text(text)
+    cfg = _config("unused", eds=str(eds))
+    errors = static_errors(cfg, cfg.left_drive, 1, load_od(cfg.left_drive, 1))
+    assert errors[0].startswith("0x6085 quick stop deceleration: not in the EDS")
+    assert "quick_stop_deceleration_mps2 cannot be set in this drive" in errors[0]
 
 
 def test_no_answer_is_refused_after_the_sdo_timeout() -> None:
