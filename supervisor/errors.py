@@ -9,6 +9,7 @@
      ├── ModelError                  a MediaPipe model is missing, has the wrong SHA-256, or fails
      │    └── ModelLoadError         MediaPipe rejects the file when loading it (bad input)
      ├── ManifestError               a labelled-photo MANIFEST.csv is unusable (FILE:LINE: column: what)
+     ├── CacheError                  an ``evaluate --cache`` folder others could write (or not a folder)
      ├── BusError                    the CAN bus edge
      │    ├── BusOpenError           the configured interface/channel cannot be opened
      │    └── DriveConfigError       a drive refused by its boot configuration (identity, SDO
@@ -62,6 +63,11 @@ class ModelLoadError(ModelError):
 
 class ManifestError(SupervisorError):
     """A labelled-photo ``MANIFEST.csv`` (``evaluate``) is unusable: the message names file and line."""
+
+
+class CacheError(SupervisorError):
+    """``evaluate --cache DIR`` names a folder that is a symlink, not a directory, not owned by the
+    user, or writable by group or others (its files would be input from someone else)."""
 
 
 class BusError(SupervisorError):

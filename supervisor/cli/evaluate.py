@@ -10,8 +10,9 @@ labelled direction + rotation).
 ``--loso`` chooses the classifier's fitted borders on all sources but one, scores the one left
 out, for each source, and pools: the figure that counts for photos nobody tuned on.
 
-Exit codes: 0 after printing; 2 bad input (manifest, config, missing model or photo); 1 MediaPipe
-failed while running.
+Exit codes: 0 after printing; 2 bad input (manifest, config, missing model or photo, a cache
+folder that is not safely ours); 1 MediaPipe failed while running. Manifests and the cache are
+input, never code (``docs/security.md``).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from supervisor.cli._perception import add_config_argument, load_cli_config
 
 if TYPE_CHECKING:
     from supervisor.config.schema import SupervisorConfig
-    from supervisor.evaluation.runner import Sighting
+    from supervisor.evaluation.sighting import Sighting
     from supervisor.perception.pipeline import PerceptionPipeline
 
 
@@ -39,7 +40,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         examples=[
             "gesture-supervisor evaluate my_photos/MANIFEST.csv",
             "gesture-supervisor evaluate a/MANIFEST.csv b/MANIFEST.csv --loso --rotate-pointing",
-            "gesture-supervisor evaluate MANIFEST.csv --json --plot confusion.png --cache /tmp/seen",
+            "gesture-supervisor evaluate MANIFEST.csv --json --plot confusion.png --cache ~/.cache/seen",
         ],
         exit_codes={0: "every photo scored", 1: "MediaPipe failed while running",
                     2: "an unreadable manifest or photo, or missing or wrong models"},
@@ -54,7 +55,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument("--loso", action="store_true",
                         help="leave-one-source-out: fit borders on the other sources, score the one left out")
     parser.add_argument("--cache", type=Path, metavar="DIR",
-                        help="keep what the pipeline saw in DIR, so re-scoring is fast")
+                        help="keep what the pipeline saw in DIR (JSON; DIR must be yours and not "
+                             "group/world-writable), so re-scoring is fast")
+    parser.add_argument("--allow-outside", action="store_true",
+                        help="accept photos outside the manifest's folder (absolute paths, '..', "
+                             "symlinks leading out); refused by default")
     parser.add_argument("--worst", type=int, default=20, metavar="N", help="worst files listed (default 20)")
     add_config_argument(parser)
     parser.set_defaults(func=run)
@@ -150,9 +155,16 @@ def _look_text(name: str, summary: dict[str, object]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from supervisor.errors import ManifestError, ModelError, ModelLoadError, SourceError  # noqa: PLC0415
+    from supervisor.errors import (  # noqa: PLC0415
+        CacheError,
+        ManifestError,
+        ModelError,
+        ModelLoadError,
+        SourceError,
+    )
     from supervisor.evaluation import loso, runner, scoring, text  # noqa: PLC0415
     from supervisor.evaluation.manifest import load_manifest  # noqa: PLC0415
+    from supervisor.evaluation.sighting_cache import SightingCache  # noqa: PLC0415
     from supervisor.gestures.classifier import DEFAULT_PARAMS  # noqa: PLC0415
 
     cfg = load_cli_config(args, "evaluate")
@@ -160,21 +172,24 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         skipped: list[str] = []
-        photos = [(s, m.parent / s.file) for m in args.manifests for s in load_manifest(m, skipped)]
+        photos = [(s, m.parent / s.file) for m in args.manifests
+                  for s in load_manifest(m, skipped, allow_outside=args.allow_outside)]
         factory, key = _pipeline_factory(cfg)
-    except (ManifestError, ModelError) as exc:
+        cache = SightingCache(args.cache, key)
+    except (ManifestError, ModelError, CacheError) as exc:
         print(f"evaluate: {exc}", file=sys.stderr)
         return 2
     if skipped:
         print(f"evaluate: skipped {len(skipped)} rows with other labels (first: {skipped[0]})",
               file=sys.stderr)
     try:
-        sightings = runner.look_at_photos(
-            photos, factory,
-            rotate_pointing=args.rotate_pointing,
-            cache=runner.SightingCache(args.cache, key),
-            progress=runner.Progress(len(photos)),
-        )
+        with cache:
+            sightings = runner.look_at_photos(
+                photos, factory,
+                rotate_pointing=args.rotate_pointing,
+                cache=cache,
+                progress=runner.Progress(len(photos)),
+            )
     except SourceError as exc:
         print(f"evaluate: {exc}", file=sys.stderr)
         return 2
@@ -182,6 +197,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"evaluate: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, ModelLoadError) else 1
 
+    if cache.refused:
+        print(f"evaluate: --cache {args.cache}: {cache.refused} files were not valid sightings "
+              "(looked at again)", file=sys.stderr)
     cases = runner.cases_of(sightings)
     outcomes = runner.classify(cases, DEFAULT_PARAMS)
     report = scoring.report([o for o in outcomes if o.rotation_deg == 0],

@@ -5,13 +5,12 @@ the classifier's thresholds, so it is kept apart: :func:`look_at_photos` turns e
 each rotated copy of a pointing photo) into a :class:`Sighting` through
 :meth:`PerceptionPipeline.observe`, the same call ``detect`` makes; :func:`classify` turns
 sightings into scored outcomes with any :class:`ClassifierParams`, which is what the
-leave-one-source-out fit needs. ``--cache DIR`` keeps sightings between runs.
+leave-one-source-out fit needs. ``--cache DIR`` keeps sightings between runs
+(:mod:`supervisor.evaluation.sighting_cache`).
 """
 
 from __future__ import annotations
 
-import hashlib
-import pickle
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -24,10 +23,11 @@ import numpy.typing as npt
 
 from supervisor.evaluation.manifest import load_manifest
 from supervisor.evaluation.scoring import NO_HAND, Outcome, Sample
+from supervisor.evaluation.sighting import LOOK_ORDER, Sighting
+from supervisor.evaluation.sighting_cache import SightingCache
 from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams, classify_features, measure_hand
-from supervisor.gestures.face import FaceZone, touches_face
+from supervisor.gestures.face import touches_face
 from supervisor.gestures.features import HandFeatures
-from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.perception.faces import face_zones
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.pipeline import PerceptionPipeline
@@ -36,37 +36,6 @@ from supervisor.vocabulary import Gesture
 
 Image = npt.NDArray[np.uint8]
 ROTATIONS_DEG = tuple(range(0, 360, 45))
-_CACHE_VERSION = "6"
-
-
-@dataclass(frozen=True, slots=True)
-class Sighting:
-    """What the pipeline saw in one photo at one rotation."""
-
-    sample: Sample
-    rotation_deg: int
-    hands: tuple[HandLandmarks, ...]
-    looks: tuple[str, ...]  # "first" / "second" / "zoom_out" / "close_up" per hand, in that order
-    faces: tuple[FaceZone, ...]
-    first_look_hands: int
-    second_look_ran: bool
-    second_look_s: float  # time spent in the second look (0 when it did not run)
-    first_look_s: float = 0.0  # time the hand landmarker took on the whole frame
-    zoom_out_ran: bool = False
-    zoom_out_s: float = 0.0  # time spent in the zoom-out look (0 when it did not run)
-    close_up_ran: bool = False
-    close_up_s: float = 0.0  # time spent in the close-up look (0 when it did not run)
-
-    def operator(self) -> tuple[HandLandmarks, str] | None:
-        """The largest hand (the pipeline's operator rule without history) and its look."""
-        if not self.hands:
-            return None
-        index = max(range(len(self.hands)), key=lambda i: self.hands[i].area_px())
-        return self.hands[index], self.looks[index]
-
-    def found_by(self, looks: frozenset[str]) -> bool:
-        """Whether any of ``looks`` found a hand here (detection with only those looks)."""
-        return any(look in looks for look in self.looks)
 
 
 def rotate_expanded(image: Image, angle_deg: float) -> Image:
@@ -125,39 +94,6 @@ class Progress:
         self._stream.flush()
 
 
-class SightingCache:
-    """Sightings on disk, keyed by photo (path, size, mtime), rotation and the pipeline's models."""
-
-    def __init__(self, folder: Path | None, models_key: str) -> None:
-        self._folder = folder
-        self._models = models_key
-        if folder is not None:
-            folder.mkdir(parents=True, exist_ok=True)
-
-    def _path(self, photo: Path, rotation: int) -> Path | None:
-        if self._folder is None:
-            return None
-        stat = photo.stat()
-        photo_key = f"{photo.resolve()}|{stat.st_size}|{stat.st_mtime_ns}"
-        key = f"{_CACHE_VERSION}|{self._models}|{photo_key}|{rotation}"
-        return self._folder / (hashlib.sha256(key.encode()).hexdigest()[:24] + ".pkl")
-
-    def get(self, photo: Path, rotation: int) -> Sighting | None:
-        path = self._path(photo, rotation)
-        if path is None or not path.is_file():
-            return None
-        try:
-            sighting = pickle.loads(path.read_bytes())  # our own files, written by put()
-        except Exception:  # written by another version of the code: look again
-            return None
-        return sighting if isinstance(sighting, Sighting) else None
-
-    def put(self, photo: Path, sighting: Sighting) -> None:
-        path = self._path(photo, sighting.rotation_deg)
-        if path is not None:
-            path.write_bytes(pickle.dumps(sighting))
-
-
 def look_at_photos(
     samples: Sequence[tuple[Sample, Path]],
     pipeline_factory: Callable[[], PerceptionPipeline],
@@ -205,8 +141,7 @@ def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation
     result = pipeline.observe(Frame(image, 0.0, 0))
     hands = tuple(h.landmarks for h in result.hands)
     looks = tuple(h.look for h in result.hands)
-    rank = {"first": 0, "second": 1, "zoom_out": 2, "close_up": 3}
-    order = sorted(range(len(hands)), key=lambda i: rank[looks[i]])  # first-look hands first
+    order = sorted(range(len(hands)), key=lambda i: LOOK_ORDER.index(looks[i]))  # first-look hands first
     spent = result.timings_s.get("second_look", 0.0)
     poses = [p.pose for p in result.persons]
     first = tuple(h.landmarks for h in result.hands if h.look == "first")

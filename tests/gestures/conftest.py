@@ -19,8 +19,9 @@ import pytest
 from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.evaluation.manifest import load_manifest
-from supervisor.evaluation.runner import Sighting, look_at, look_at_photos, rotate_expanded
+from supervisor.evaluation.runner import look_at, look_at_photos, rotate_expanded
 from supervisor.evaluation.scoring import Sample
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.perception.frames import read_image
 from supervisor.perception.landmarkers import RunMode

@@ -17,7 +17,7 @@ import pytest
 from supervisor.config.perception import HandsConfig, PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.errors import ModelLoadError
-from supervisor.evaluation.runner import Sighting
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
 from supervisor.perception.close_up import (
     INPUT_PX,

@@ -68,7 +68,9 @@ def test_json_plot_and_cache_on_a_small_subset(
     env = {"GESTURE_SUPERVISOR_HAND_MODEL": str(hand_model_path),
            "GESTURE_SUPERVISOR_POSE_MODEL": str(pose_model_path)}
     plot = tmp_path / "confusion.png"
-    args = (manifest, "--json", "--cache", tmp_path / "cache", "--rotate-pointing", "--loso", "--plot", plot)
+    # the photos are symlinks to the shared data set, outside the manifest's folder
+    args = (manifest, "--json", "--cache", tmp_path / "cache", "--rotate-pointing", "--loso", "--plot", plot,
+            "--allow-outside")
     proc = _run(*args, env=env)
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout)
@@ -89,7 +91,7 @@ def test_json_plot_and_cache_on_a_small_subset(
     again = _run(*args, env=env)
     assert json.loads(again.stdout) == report
     # The human-readable form names the three rates.
-    text = _run(manifest, "--cache", tmp_path / "cache", env=env)
+    text = _run(manifest, "--cache", tmp_path / "cache", "--allow-outside", env=env)
     assert text.returncode == 0
     for phrase in ("missed stop/detected", "false motion", "false stop", "per-class recall", "second look",
                    "zoom-out look"):

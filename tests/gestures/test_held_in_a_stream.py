@@ -19,8 +19,8 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.perception import HandsConfig
-from supervisor.evaluation.runner import Sighting
 from supervisor.evaluation.scoring import Sample
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.classifier import MOTION_GESTURES, classify_hand
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode

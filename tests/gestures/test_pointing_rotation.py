@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from supervisor.evaluation.runner import Sighting, cases_of, classify
+from supervisor.evaluation.runner import cases_of, classify
 from supervisor.evaluation.scoring import Outcome, Report, Sample, report
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.classifier import classify_hand
 from supervisor.gestures.direction import angular_distance_deg
 from supervisor.vocabulary import Direction

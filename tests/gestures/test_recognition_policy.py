@@ -19,8 +19,9 @@ from typing import Any
 import pytest
 
 from supervisor.evaluation.loso import HeldOut, borders_of, fit_borders, leave_one_source_out
-from supervisor.evaluation.runner import Case, Sighting, cases_of, classify
+from supervisor.evaluation.runner import Case, cases_of, classify
 from supervisor.evaluation.scoring import GESTURE_LABELS, LABELS, NEGATIVE, PREDICTIONS, Report, report
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.classifier import DEFAULT_PARAMS
 
 pytestmark = [pytest.mark.models, pytest.mark.data]

@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from supervisor.evaluation.runner import Sighting
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.classifier import DEFAULT_PARAMS, classify_hand
 from supervisor.gestures.direction import angular_distance_deg
 from supervisor.gestures.features import compute_features, image_angle_deg

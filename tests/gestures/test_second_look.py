@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from supervisor.evaluation.runner import Sighting
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.classifier import classify_hand
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
 from supervisor.perception.frames import read_image

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from supervisor.evaluation.runner import Sighting
 from supervisor.evaluation.scoring import Sample
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.classifier import MOTION_GESTURES, classify_hand
 from supervisor.gestures.face import FaceZone
 from supervisor.gestures.landmarks import HandLandmarks, Landmark

@@ -14,7 +14,7 @@ import pytest
 
 from supervisor.config.perception import HandsConfig, PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
-from supervisor.evaluation.runner import Sighting
+from supervisor.evaluation.sighting import Sighting
 from supervisor.gestures.classifier import classify_hand
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
 from supervisor.perception.frames import Frame, read_image

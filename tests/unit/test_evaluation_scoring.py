@@ -8,8 +8,8 @@ import pytest
 
 from supervisor.errors import ManifestError
 from supervisor.evaluation.manifest import load_manifest
-from supervisor.evaluation.runner import SightingCache
 from supervisor.evaluation.scoring import Outcome, Sample, rates, report
+from supervisor.evaluation.sighting_cache import SightingCache
 from supervisor.vocabulary import Direction
 
 
@@ -70,7 +70,6 @@ def test_a_cache_file_from_another_version_is_a_miss(tmp_path: Path) -> None:
     photo.write_bytes(b"x")
     cache = SightingCache(tmp_path / "cache", "models")
     assert cache.get(photo, 0) is None
-    path = cache._path(photo, 0)
-    assert path is not None
-    path.write_bytes(b"not a pickle")
+    (tmp_path / "cache" / cache._name(cache._key(photo, 0))).write_bytes(b"not JSON")
     assert cache.get(photo, 0) is None
+    assert cache.refused == 1

@@ -1,0 +1,42 @@
+"""What the pipeline saw in one labelled photo at one rotation (``evaluate``'s unit of work)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from supervisor.evaluation.scoring import Sample
+from supervisor.gestures.face import FaceZone
+from supervisor.gestures.landmarks import HandLandmarks
+
+LOOK_ORDER = ("first", "second", "zoom_out", "close_up")  # the pipeline's looks, in the order they run
+LOOKS = frozenset(LOOK_ORDER)
+
+
+@dataclass(frozen=True, slots=True)
+class Sighting:
+    """What the pipeline saw in one photo at one rotation."""
+
+    sample: Sample
+    rotation_deg: int
+    hands: tuple[HandLandmarks, ...]
+    looks: tuple[str, ...]  # "first" / "second" / "zoom_out" / "close_up" per hand, in that order
+    faces: tuple[FaceZone, ...]
+    first_look_hands: int
+    second_look_ran: bool
+    second_look_s: float  # time spent in the second look (0 when it did not run)
+    first_look_s: float = 0.0  # time the hand landmarker took on the whole frame
+    zoom_out_ran: bool = False
+    zoom_out_s: float = 0.0  # time spent in the zoom-out look (0 when it did not run)
+    close_up_ran: bool = False
+    close_up_s: float = 0.0  # time spent in the close-up look (0 when it did not run)
+
+    def operator(self) -> tuple[HandLandmarks, str] | None:
+        """The largest hand (the pipeline's operator rule without history) and its look."""
+        if not self.hands:
+            return None
+        index = max(range(len(self.hands)), key=lambda i: self.hands[i].area_px())
+        return self.hands[index], self.looks[index]
+
+    def found_by(self, looks: frozenset[str]) -> bool:
+        """Whether any of ``looks`` found a hand here (detection with only those looks)."""
+        return any(look in looks for look in self.looks)
