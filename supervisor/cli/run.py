@@ -244,6 +244,8 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         bridge = Ros2Bridge(cfg, journal_health=journal.health if journal is not None else None)
         bridge.attach(loop)
         bridge.start()
+        if services is not None:
+            services.remote_counters["ros2"] = bridge.stats
     log.info(
         "control loop at %.0f Hz on %s %s, source %s; latched until the drives are healthy and reset",
         cfg.control.rate_hz, cfg.can.interface, cfg.can.channel, args.source,

@@ -34,13 +34,14 @@ module wires them to the loop: start, stop, and :meth:`DaemonServices.on_tick`.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import os
 import signal
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -114,6 +115,10 @@ class DaemonServices:
         self.board = StatusBoard()
         self.resets = SocketResets(self.metrics, self._record)
         self.health = ServiceHealth(on_change=lambda: self.notifier.status(self._status_line()))
+        # cumulative counts of what others can cause, per source (metrics ``remote_events``, status)
+        self.remote_counters: dict[str, Callable[[], Mapping[str, int]]] = {
+            "control_socket": lambda: dataclasses.asdict(self.socket.counters),
+        }
         self._started_wall = time.time()
         self._state: State = State.ESTOP
         self._last_cause: str | None = "startup"
@@ -160,6 +165,7 @@ class DaemonServices:
         self._loop = loop
         if self not in loop.observers:
             loop.observers.append(self)
+        self.remote_counters["can"] = lambda: loop.drives.counters
         report = loop.drives.setup_report
         if report is not None:  # the boot configuration ran before the loop: journal what it set
             self._record("drive_config", None, **report.as_dict())
@@ -210,6 +216,7 @@ class DaemonServices:
                 self.board.failed = None
             else:
                 self.board.failed = self.health.failing.get("status")
+            duty("metrics", self._remote_metrics)
         duty("journal", self._check_journal)
         duty("services", self._check_threads)
         self.notifier.tick(now, self._status_line())  # the loop runs: WATCHDOG=1, whatever failed
@@ -217,6 +224,14 @@ class DaemonServices:
     def _poll_reload(self, state: State, now: float) -> None:
         for report in self.reload.poll(state):
             self._on_reload(report, now)
+
+    def _remote_metrics(self) -> None:
+        for source, counts in self.remote_counts().items():
+            self.metrics.set_remote(source, counts)
+
+    def remote_counts(self) -> dict[str, dict[str, int]]:
+        """What each remote-facing source has counted so far (thread-safe reads of counters)."""
+        return {source: dict(read()) for source, read in self.remote_counters.items()}
 
     def _check_threads(self) -> None:
         # a server thread that died anyway (they catch everything per turn) is a fault we see
@@ -337,6 +352,7 @@ class DaemonServices:
                 else None
             ),
             reload_pending=self.reload.pending,
+            remote=self.remote_counts(),
             services=self.health.as_dict(),
         )
         return snapshot

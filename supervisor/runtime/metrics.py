@@ -15,7 +15,7 @@ from __future__ import annotations
 import ipaddress
 import logging
 import socket
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 from prometheus_client import (
     CONTENT_TYPE_LATEST,
@@ -98,6 +98,12 @@ class DaemonMetrics:
             f"{PREFIX}_journal_healthy", "1 while the journal is writable.", registry=r
         )
         self.up = Gauge(f"{PREFIX}_ready", "1 once start-up finished (READY=1).", registry=r)
+        self.remote_events = Counter(
+            f"{PREFIX}_remote_events",
+            "What a remote peer or a local client can cause (DDS samples, QoS mismatches, socket "
+            "connections and refusals, CAN frames), counted whether it was logged or not.",
+            ["source", "kind"], registry=r,
+        )  # fmt: skip
         self.state.state(State.ESTOP.value)
         self.journal_healthy.set(1)
         self._server: BoundedServer | None = None
@@ -159,6 +165,12 @@ class DaemonMetrics:
         if total > previous:
             counter.inc(total - previous)
             self._counter_marks[key] = total
+
+    def set_remote(self, source: str, totals: Mapping[str, int]) -> None:
+        """Advance ``remote_events{source, kind}`` to the cumulative ``totals`` of one source."""
+        for kind, total in totals.items():
+            counter = self.remote_events.labels(source=source, kind=kind)
+            self.set_total(counter, total, f"remote:{source}:{kind}")
 
     def set_faults(self, active: Iterable[str], known: Iterable[str]) -> None:
         """1 for each active fault, 0 for the other known ones."""

@@ -40,6 +40,7 @@ from supervisor.config.ros2 import Ros2Config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.zones import separation_distances
 from supervisor.errors import Ros2Error
+from supervisor.log_limit import LogLimiter, suffix
 from supervisor.ros2.topics import (
     DIAGNOSTICS,
     GESTURE_COMMANDS,
@@ -83,6 +84,8 @@ class Ros2Link(Protocol):
     def publish_persons(self, text: str) -> None: ...
 
     def publish_diagnostics(self, statuses: Iterable[Diagnostic], wall_time: float) -> None: ...
+
+    def counters(self) -> dict[str, int]: ...
 
     def close(self) -> None: ...
 
@@ -154,6 +157,7 @@ class Ros2Bridge:
         self._estop_arrivals: deque[tuple[float, int]] = deque(maxlen=64)  # (monotonic, loop.ticks)
         self.last_estop_latch: EstopLatch | None = None
         self._last_error_log = float("-inf")
+        self._estop_log = LogLimiter()  # a host on the domain decides how often a sample comes
         self._persons_evidence_t: float | None = None
         self._persons_at = float("-inf")
         self._diagnostics_at = float("-inf")
@@ -220,9 +224,18 @@ class Ros2Bridge:
             log.info("ros2: %s", ", ".join(f"{k} {v}" for k, v in sorted(stats.items())))
 
     def stats(self) -> dict[str, int]:
-        """Counters: ``published_<topic>``, ``errors``, ``dropped``, ``remote_estops`` (thread-safe)."""
+        """Counters: ``published_<topic>``, ``errors``, ``dropped``, ``remote_estops``,
+        ``log_suppressed``, and the DDS edge's own (``estop_samples``, ``estop_incompatible_qos``,
+        ``estop_publishers``, ...; :meth:`DdsLink.counters`). Thread-safe."""
         with self._counts_lock:
-            return dict(self._counts)
+            counts = dict(self._counts)
+        link = self._link
+        if link is not None:
+            try:
+                counts.update(link.counters())
+            except Exception:  # counters are a report: never let them fail the caller
+                counts["errors"] = counts.get("errors", 0) + 1
+        return counts
 
     # --- tick path -------------------------------------------------------------------------
     def on_tick(self, record: TickRecord) -> None:
@@ -243,10 +256,13 @@ class Ros2Bridge:
         self._estop_arrivals.clear()
         latch = EstopLatch(record.index, record.index - ticks_then, time.monotonic() - arrived)
         self.last_estop_latch = latch
-        log.warning(
-            "ros2: remote e-stop latched by tick %d (%d tick(s) in between, %.1f ms after it arrived)",
-            latch.tick, latch.ticks_in_between, latch.delay_s * 1000,
-        )  # fmt: skip
+        with self._counts_lock:
+            left_out = self._estop_log.admit("remote_estop_latched", time.monotonic())
+        if left_out is not None:
+            log.warning(
+                "ros2: remote e-stop latched by tick %d (%d tick(s) in between, %.1f ms after it arrived)%s",
+                latch.tick, latch.ticks_in_between, latch.delay_s * 1000, suffix(left_out),
+            )  # fmt: skip
 
     # --- DDS listener thread ---------------------------------------------------------------
     def _on_estop(self, arrived: float) -> None:
@@ -256,7 +272,13 @@ class Ros2Bridge:
             return  # nothing to stop yet: the core boots latched anyway
         self._estop_arrivals.append((arrived, loop.ticks))
         loop.request_remote_estop()
-        log.warning("ros2: remote e-stop received on %s", dds_topic(self.cfg.namespace, "estop"))
+        with self._counts_lock:  # DDS's thread; the count above is kept whether logged or not
+            left_out = self._estop_log.admit("remote_estop", time.monotonic())
+            if left_out is None:
+                self._counts["log_suppressed"] += 1
+        if left_out is not None:
+            log.warning("ros2: remote e-stop received on %s%s", dds_topic(self.cfg.namespace, "estop"),
+                        suffix(left_out))
 
     # --- publisher thread ------------------------------------------------------------------
     def _work(self) -> None:

@@ -183,6 +183,8 @@ def diagnostics(
                          str(journal.get("path", "")), **journal))  # fmt: skip
     rows.append(_row(ok, "control loop", "ok", "", loop_hz=round(facts.loop_hz, 1), overruns=facts.overruns))
     dds_bad = facts.dds.get("errors", 0) > 0 or facts.dds.get("dropped", 0) > 0
-    rows.append(_row(warn if dds_bad else ok, "ros2", "errors or drops counted" if dds_bad else "ok",
-                     "", **facts.dds))  # fmt: skip
+    incompatible = facts.dds.get("estop_incompatible_qos", 0) > 0
+    message = ("an estop publisher with incompatible QoS cannot reach us" if incompatible
+               else "errors or drops counted" if dds_bad else "ok")
+    rows.append(_row(warn if dds_bad or incompatible else ok, "ros2", message, "", **facts.dds))
     return rows

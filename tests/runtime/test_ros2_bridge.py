@@ -61,6 +61,9 @@ class RecordingLink:
         self._maybe_fail()
         self.diagnostics.append(list(statuses))
 
+    def counters(self) -> dict[str, int]:
+        return {}
+
     def close(self) -> None:
         self.closed = True
 
@@ -126,6 +129,26 @@ def test_a_remote_estop_from_another_thread_latches_in_the_next_tick() -> None:
         source.reset_next = True
         h.run_ticks(2)
         assert h.records[-1].result.state is State.IDLE  # the normal reset clears it
+    finally:
+        bridge.stop()
+        h.close()
+
+
+def test_a_flood_of_remote_estops_is_counted_each_but_logged_a_few_times(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    # a host on the domain sent 74 200 samples in 10 s: one WARNING each drowned the daemon's own lines
+    h = build_harness(StaticSource())
+    bridge = _bridge(h, RecordingLink())
+    try:
+        with caplog.at_level("WARNING", logger="supervisor.runtime.ros2_bridge"):
+            for _ in range(10_000):
+                bridge._on_estop(time.monotonic())
+        lines = [r.getMessage() for r in caplog.records if "remote e-stop received" in r.getMessage()]
+        assert 1 <= len(lines) <= 6
+        stats = bridge.stats()
+        assert stats["remote_estops"] == 10_000
+        assert stats["log_suppressed"] == 10_000 - len(lines)
     finally:
         bridge.stop()
         h.close()
