@@ -43,6 +43,10 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--show", action="store_true",
         help="print the gesture map, pointing twists and zones in force, each with where it comes from",
     )  # fmt: skip
+    parser.add_argument(
+        "--unit-drop-in", action="store_true",
+        help="print the systemd drop-in that lets the shipped unit carry this config's ROS 2 traffic",
+    )  # fmt: skip
     parser.set_defaults(func=run)
 
 
@@ -169,6 +173,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"{display_path(args.file)}:{at}: {format_loc(loc)}: {message}", file=sys.stderr)
         print(f"{display_path(args.file)}: {len(refusals)} error(s)", file=sys.stderr)
         return 2
+    from supervisor.runtime.unit_needs import drop_in, unit_needs  # noqa: PLC0415
+
+    needs = unit_needs(cfg.ros2)
+    if args.unit_drop_in:
+        already = "# the shipped unit allows this config's traffic as it is"
+        print(drop_in(needs) if needs is not None else already)
+        return 0
     if args.show:
         print(f"{display_path(args.file)}: OK; in force:")
         print("\n".join(show(cfg, load_yaml_with_lines(args.file).origins())))
@@ -181,6 +192,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {line}")
     for line in acknowledged(cfg):
         print(f"{display_path(args.file)}: ACKNOWLEDGED {line}")
+    if needs is not None:
+        print(f"{display_path(args.file)}: {needs.summary()}")
     if args.bench is not None:
         from supervisor.cli.latency_budget import budget_warnings  # noqa: PLC0415
 
