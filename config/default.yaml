@@ -85,22 +85,24 @@ control:
     timeout_s: 60.0                # homing longer than this stops (cause home_timeout)
 
 # --- proximity section: see supervisor/config/proximity.py ---
-# Separation zones, measured from the camera to the nearest person (distance minus its
-# uncertainty). Inside the protective distance: stop (person_in_protective_zone, latched).
-# Between protective and warning distance: the speed scale falls linearly from 1.0 at the
-# warning distance to min_speed_scale at the protective distance.
-# `gesture-supervisor check-config` prints the resolved distances.
+# Speed and separation monitoring (ISO/TS 15066), measured from the camera to the nearest person
+# (distance less 2 sigma beyond Zd, less the walk since the frame beyond the latency). iso_ts_15066:
+# the allowed speed is the largest v whose Sp(v) fits that separation, so the base slows as a
+# person nears; inside Sp(0) it may not move at all: a protective stop (person_in_protective_zone,
+# latched). explicit: inside protective_distance_m stop; up to warning_distance_m the speed scale
+# falls linearly to min_speed_scale. `check-config --show` prints the distances and the envelope
+# (docs/safety-envelope.md).
 proximity:
   mode: iso_ts_15066               # iso_ts_15066: protective distance from `separation` below;
                                    # explicit: protective_distance_m / warning_distance_m as given
   protective_distance_m: 1.2       # explicit mode only
   warning_distance_m: 2.5          # explicit mode only; must be greater than protective_distance_m
-  warning_margin_m: 1.5            # iso_ts_15066 mode: warning = protective + this
-  min_speed_scale: 0.2             # speed scale at the protective distance
+  warning_margin_m: 1.5            # iso_ts_15066 mode: warning = Sp(full speed) + this
+  min_speed_scale: 0.2             # explicit mode: speed scale at the protective distance
   auto_clear_after_s: null         # seconds the zone must stay empty for the stop to clear by
-                                   # itself; null: it needs a reset like any other e-stop
+                                   # itself (>= 1); null: it needs a reset like any other e-stop
   lost_in_zone_timeout_s: null     # a person lost from view inside the zone counts as there
-                                   # until seen outside it, or (if set) nobody seen this long
+                                   # until seen outside it, or (if set, >= 5) nobody seen this long
   # The separation terms hold in both modes: explicit distances must be at least the Sp they
   # give. Safety bounds (ISO 13855): human_speed_mps >= 1.6, intrusion_distance_m >= 0.85,
   # pipeline_latency_s >= 1/30 (one frame), bus_latency_s >= 0.001, deceleration <= 9.81 (1 g);
@@ -112,7 +114,8 @@ proximity:
     control_period_s: 0.02         # one control tick (1 / control.rate_hz)
     bus_latency_s: 0.005           # decision -> drives acting on the stop frame
     robot_max_speed_mps: 0.5       # fastest approach of the robot (largest navigate speed)
-    robot_deceleration_mps2: 1.0   # guaranteed braking deceleration (quick stop)
+    robot_deceleration_mps2: 1.0   # guaranteed braking deceleration (quick stop); at most what the
+                                   # drives really brake; SSM slows with min(this, stop ramp)
     intrusion_distance_m: 0.85     # C: reach beyond the measured position (ISO 13855 arm reach)
     human_uncertainty_m: 0.25      # Zd: person position uncertainty
     robot_uncertainty_m: 0.02      # Zr: robot position uncertainty
@@ -150,6 +153,7 @@ perception:
   source: "camera:0"               # camera:INDEX | video:PATH | images:DIR | stream:URL | gst:PIPELINE
   mirror: false                    # flip frames horizontally (selfie-style camera)
   camera_timeout_s: 0.5            # no frame for this long -> camera_stall (a stop)
+  frame_rate_hz: 30                # the camera's rate: the envelope runs the evidence filter at it
   models:                          # env GESTURE_SUPERVISOR_HAND_MODEL / _POSE_MODEL override the paths
     hand_model_path: null          # local hand_landmarker.task; null: verified copy in cache_dir
     hand_model_sha256: null        # if set, the local hand model must have this SHA-256

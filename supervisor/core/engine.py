@@ -34,12 +34,11 @@ from supervisor.core.observation import (
     HoldTracker,
     Observation,
     ZoneMemory,
-    nearest_distance,
     zone_flags,
 )
 from supervisor.core.reset_request import ResetRequests
 from supervisor.core.rules import PROXIMITY_STOP, STARTUP, Rule, evaluate
-from supervisor.core.zones import ZoneDistances, separation_distances
+from supervisor.core.zones import ZoneDistances, effective_separation, separation_distances
 from supervisor.vocabulary import (
     CommandAction,
     Direction,
@@ -64,7 +63,7 @@ class SupervisorCore:
 
     def __init__(self, config: SupervisorConfig) -> None:
         self.config = config
-        self.zones: ZoneDistances = separation_distances(config.proximity)
+        self.zones: ZoneDistances = separation_distances(config.proximity, config.can.limits)
         self._model = FsmModel()
         self._machine = build_machine(self._model)
         self._holds = HoldTracker(config.gestures)
@@ -111,7 +110,7 @@ class SupervisorCore:
         if not self.at_safe_point:
             raise RuntimeError(f"cannot change the configuration while {self.state.value}")
         self.config = config
-        self.zones = separation_distances(config.proximity)
+        self.zones = separation_distances(config.proximity, config.can.limits)
         self._holds.use(config.gestures)
         self._zone.use(config.proximity.lost_in_zone_timeout_s)
 
@@ -180,14 +179,16 @@ class SupervisorCore:
         fresh = clock_ok and recent(t) and recent(persons_t)
         held = self._holds.update(inputs.hand if fresh else None, now)
         if fresh:
-            nearest = nearest_distance(inputs.persons)
+            assert persons_t is not None  # recent(None) is False
+            nearest = effective_separation(inputs.persons, now - persons_t, self.zones)
             inside = self._zone.update(nearest, self.zones.protective_m, now)
         else:
             nearest, inside = None, self._zone.inside
         was_warning = "person_in_warning_zone" in self._latches.active
-        warning, scale = zone_flags(nearest, inside, self.zones, was_warning)
+        warning, scale, limit = zone_flags(nearest, inside, self.zones, was_warning)
         return Observation(
-            now, t, fresh, inputs.faults, held, nearest, inside, warning, scale, inputs.remote_estop is True
+            now, t, fresh, inputs.faults, held, nearest, inside, warning, scale, inputs.remote_estop is True,
+            limit,
         )
 
     # --- 3. e-stop and reset --------------------------------------------------------------
@@ -293,6 +294,10 @@ class SupervisorCore:
             return MotionCommand(action, speed_scale=scale, cause=cause)
         if state in (State.EXECUTING, State.HOME):
             ctl = self.config.control
+            if obs.speed_limit_mps is not None:  # SSM: the fastest wheel within the allowed speed
+                lin, ang = self._motion.twist
+                wheel = abs(lin) + abs(ang) * self.config.can.track_width_m / 2.0
+                scale = 1.0 if wheel <= obs.speed_limit_mps else obs.speed_limit_mps / wheel
             linear = clamp(self._motion.twist[0] * scale, ctl.max_linear_mps)
             angular = clamp(self._motion.twist[1] * scale, ctl.max_angular_radps)
             action = CommandAction.NAVIGATE if state is State.EXECUTING else CommandAction.HOME

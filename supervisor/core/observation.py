@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass
 
 from supervisor.config.gestures import GestureBinding, GesturesConfig
-from supervisor.core.zones import ZoneDistances, speed_scale
+from supervisor.core.zones import ZoneDistances, speed_limit, speed_scale
 from supervisor.vocabulary import (
     Direction,
     Fault,
@@ -122,11 +122,12 @@ class Observation:
     evidence_fresh: bool
     faults: frozenset[Fault]
     held: Held | None  # the held mapped gesture (fresh evidence only)
-    nearest_m: float | None  # nearest person, distance minus one sigma; None: nobody in view
+    nearest_m: float | None  # nearest person's separation (zones.effective_separation); None: nobody
     in_protective_zone: bool  # inside now, or lost from view inside
     in_warning_zone: bool
-    speed_scale: float  # 1.0 clear .. min_speed_scale at the protective distance, 0 inside
+    speed_scale: float  # for the fastest twist: 1.0 clear .. 0 inside the protective zone
     remote_estop: bool = False  # TickInputs.remote_estop
+    speed_limit_mps: float | None = None  # SSM: fastest wheel speed allowed; None: no limit
 
     @property
     def estop_gesture(self) -> bool:
@@ -151,13 +152,14 @@ def _effective(person: PersonEvidence) -> float:
 
 def zone_flags(
     nearest_m: float | None, inside: bool, zones: ZoneDistances, was_warning: bool = False
-) -> tuple[bool, float]:
-    """(in warning zone, speed scale) for the nearest distance, the zone memory and last tick's flag.
+) -> tuple[bool, float, float | None]:
+    """(in warning zone, speed scale, SSM speed limit) for the nearest separation, the zone memory
+    and last tick's flag.
 
-    The speed scale follows the distance exactly; only the warning flag has hysteresis.
+    The speed scale and limit follow the distance exactly; only the warning flag has hysteresis.
     """
     if inside:
-        return False, 0.0
+        return False, 0.0, (None if zones.ssm is None else 0.0)
     scale = speed_scale(nearest_m, zones)
     edge = zones.warning_m + (ZONE_HYSTERESIS_M if was_warning else 0.0)
-    return nearest_m is not None and nearest_m < edge, scale
+    return nearest_m is not None and nearest_m < edge, scale, speed_limit(nearest_m, zones)
