@@ -2,26 +2,28 @@
 
 Prints one summary line (and one ``ACKNOWLEDGED`` line per acknowledgement in force) and exits
 0, or prints every error (``FILE:LINE: path: message``) on stderr and exits 2. Never a traceback
-for a bad file. ``--bench JSON`` (a ``bench --json`` report) adds a warning, still exit 0, for
-each latency term tighter than measured. ``--show`` prints the map in force instead: every
+for a bad file. The checks are the ones ``run`` and a reload make
+(:func:`~supervisor.runtime.config_checks.load_checked_config`), the safety envelope among them.
+``--bench JSON`` (a ``bench --json`` report) refuses a latency term tighter than measured, and
+computes the envelope with the measured p99. ``--show`` prints the map in force instead: every
 gesture's action, hold time and minimum confidence, every pointing direction's twist or
-``disabled``, and the zone distances with the terms they are computed from; each value with
-where it comes from (``FILE:LINE``, or ``default`` when the file does not set it).
+``disabled``, the zone distances with the terms they are computed from, each value with where it
+comes from (``FILE:LINE``, or ``default`` when the file does not set it); then the safety
+envelope table (hazard, chain, worst-case time and distance, bound, margin).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from supervisor.cli._help import add_command
-from supervisor.config.loader import load_config
 from supervisor.config.safety_design import acknowledged
 from supervisor.config.schema import SupervisorConfig
 from supervisor.config.yaml_lines import Loc, Origins, display_path, format_loc, load_yaml_with_lines
 from supervisor.errors import ConfigError, SourceError
-from supervisor.runtime.host_checks import host_problems
 from supervisor.vocabulary import Direction, Gesture, GestureAction
 
 
@@ -37,11 +39,13 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument("file", metavar="FILE", help="the YAML configuration to check")
     parser.add_argument(
         "--bench", metavar="JSON", type=Path, default=None,
-        help="a `bench --json` report: warn when the latency budget is tighter than it measured",
+        help="a `bench --json` report: refuse a latency budget tighter than it measured; the envelope "
+        "uses the measured p99",
     )
     parser.add_argument(
         "--show", action="store_true",
-        help="print the gesture map, pointing twists and zones in force, each with where it comes from",
+        help="print the gesture map, pointing twists and zones in force, each with where it comes from, "
+        "and the safety envelope",
     )  # fmt: skip
     parser.add_argument(
         "--unit-drop-in", action="store_true",
@@ -61,7 +65,7 @@ def summary(cfg: SupervisorConfig) -> str:
         if (b := cfg.gestures.binding(g)) is not None and b.action is not GestureAction.NONE
     ]
     enabled = sum(1 for twist in cfg.gestures.pointing.directions.values() if twist != "disabled")
-    zones = separation_distances(cfg.proximity)
+    zones = separation_distances(cfg.proximity, cfg.can.limits)
     ctl = cfg.control
     return (
         f"gestures {', '.join(mapped)} ({enabled}/8 directions enabled); "
@@ -127,39 +131,58 @@ def show(cfg: SupervisorConfig, origins: Origins) -> list[str]:
         text = "disabled" if isinstance(twist, str) else f"{twist.linear:+.2f} m/s {twist.angular:+.2f} rad/s"
         where = origin("gestures", "pointing", "directions", direction.value)
         lines.append(f"  {direction.value:<2} {text} [{where}]")
-    zones = separation_distances(cfg.proximity)
+    zones = separation_distances(cfg.proximity, cfg.can.limits)
     prox = cfg.proximity
     lines.append(f"zones (proximity.*): mode {prox.mode.value} [{origin('proximity', 'mode')}]")
-    if zones.terms is None:
+    if zones.terms is None or zones.ssm is None:
         protective = origin("proximity", "protective_distance_m")
         warning = origin("proximity", "warning_distance_m")
         lines.append(f"  protective {zones.protective_m:.2f} m [{protective}]")
         lines.append(f"  warning    {zones.warning_m:.2f} m [{warning}]")
-    else:
-        t, sep = zones.terms, prox.separation
-        lines.append(f"  protective {zones.protective_m:.2f} m = Sh + Sr + Ss + C + Zd + Zr (ISO/TS 15066)")
         lines.append(
-            f"    Sh {t.human_m:.2f} = human speed x (Tr + Ts); Sr {t.robot_reaction_m:.2f} = robot speed"
-            f" x Tr; Ss {t.robot_stopping_m:.2f} = speed^2 / (2 decel)"
+            f"  speed scale {zones.min_speed_scale:g} at the protective distance, 1.0 from the warning one "
+            f"[{origin('proximity', 'min_speed_scale')}]"
         )
-        lines.append(f"    Tr {t.reaction_time_s:.3f} s = pipeline latency + control period + bus latency; "
-                     f"Ts {t.stopping_time_s:.3f} s = speed / decel")  # fmt: skip
-        for name in type(sep).model_fields:
-            where = origin("proximity", "separation", name)
-            lines.append(f"    separation.{name} = {getattr(sep, name):g} [{where}]")
-        margin = origin("proximity", "warning_margin_m")
-        lines.append(f"  warning    {zones.warning_m:.2f} m = protective + warning_margin_m "
-                     f"{prox.warning_margin_m:g} [{margin}]")  # fmt: skip
+        return lines
+    t, sep, ssm = zones.terms, prox.separation, zones.ssm
+    lines.append(f"  protective {zones.protective_m:.2f} m = Sp(0) = human speed x Tr + C + Zd + Zr "
+                 "(ISO/TS 15066 SSM: inside it no motion, a protective stop)")  # fmt: skip
+    lines.append(f"  full speed from {zones.full_speed_m:.2f} m = Sp(v max) = Sh + Sr + Ss + C + Zd + Zr; "
+                 "between the two the speed is the largest v whose Sp(v) fits the separation")  # fmt: skip
     lines.append(
-        f"  speed scale {zones.min_speed_scale:g} at the protective distance, 1.0 from the warning one "
-        f"[{origin('proximity', 'min_speed_scale')}]"
+        f"    Sh {t.human_m:.2f} = human speed x (Tr + Ts); Sr {t.robot_reaction_m:.2f} = robot speed"
+        f" x Tr; Ss {t.robot_stopping_m:.2f} = speed^2 / (2 decel)"
     )
+    lines.append(f"    Tr {t.reaction_time_s:.3f} s = pipeline latency + control period + bus latency; "
+                 f"Ts {t.stopping_time_s:.3f} s = speed / decel, decel {ssm.deceleration_mps2:g} m/s² = "
+                 "min(robot_deceleration_mps2, can.limits.stop_deceleration_mps2)")  # fmt: skip
+    for name in type(sep).model_fields:
+        where = origin("proximity", "separation", name)
+        lines.append(f"    separation.{name} = {getattr(sep, name):g} [{where}]")
+    speeds = ", ".join(f"{d:g} m: {ssm.allowed_speed(d):.2f} m/s" for d in (1.5, 2.0, 3.0))
+    lines.append(f"    allowed speed (separation as measured, less 2 sigma beyond Zd): {speeds}")
+    margin = origin("proximity", "warning_margin_m")
+    lines.append(f"  warning    {zones.warning_m:.2f} m = full speed + warning_margin_m "
+                 f"{prox.warning_margin_m:g} [{margin}]")  # fmt: skip
     return lines
 
 
+def _refuse(file: Path, refusals: Sequence[tuple[Loc, str]]) -> int:
+    """Each refusal as ``FILE:LINE: path: message`` at the deepest key of the path the file has."""
+    key_lines = load_yaml_with_lines(file).lines
+    for loc, message in refusals:
+        at = next((key_lines[loc[:n]] for n in range(len(loc), 0, -1) if loc[:n] in key_lines), 1)
+        print(f"{display_path(file)}:{at}: {format_loc(loc)}: {message}", file=sys.stderr)
+    print(f"{display_path(file)}: {len(refusals)} error(s)", file=sys.stderr)
+    return 2
+
+
 def run(args: argparse.Namespace) -> int:
+    # the one validation path of run and reload too; imported here so the CLI starts fast
+    from supervisor.runtime.config_checks import envelope_of, load_checked_config  # noqa: PLC0415
+
     try:
-        cfg = load_config(args.file, checks=[host_problems])  # what `run` will check too
+        cfg = load_checked_config(args.file)
     except ConfigError as exc:
         for line in exc.errors:
             print(line, file=sys.stderr)
@@ -167,12 +190,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     drives, refusals = drive_lines(cfg)
     if refusals:  # the daemon would start latched on drive_config with this file
-        key_lines = load_yaml_with_lines(args.file).lines
-        for loc, message in refusals:  # at the deepest key of the path the file has
-            at = next((key_lines[loc[:n]] for n in range(len(loc), 0, -1) if loc[:n] in key_lines), 1)
-            print(f"{display_path(args.file)}:{at}: {format_loc(loc)}: {message}", file=sys.stderr)
-        print(f"{display_path(args.file)}: {len(refusals)} error(s)", file=sys.stderr)
-        return 2
+        return _refuse(args.file, refusals)
     from supervisor.runtime.unit_needs import drop_in, unit_needs  # noqa: PLC0415
 
     needs = unit_needs(cfg.ros2)
@@ -180,12 +198,28 @@ def run(args: argparse.Namespace) -> int:
         already = "# the shipped unit allows this config's traffic as it is"
         print(drop_in(needs) if needs is not None else already)
         return 0
+    measured = None
+    if args.bench is not None:
+        from supervisor.cli.latency_budget import budget_problems, measured_latency_s  # noqa: PLC0415
+
+        try:
+            over = budget_problems(cfg, args.bench)
+            measured = measured_latency_s(args.bench)
+        except SourceError as exc:
+            print(exc, file=sys.stderr)
+            return 2
+        if over:
+            return _refuse(args.file, over)
+        over = envelope_of(cfg, measured).problems()
+        if over:  # within budget, and still the measured latency breaks a bound
+            return _refuse(args.file, over)
     if args.show:
         print(f"{display_path(args.file)}: OK; in force:")
         print("\n".join(show(cfg, load_yaml_with_lines(args.file).origins())))
         print("drives (can.*):")
         for line in drives:
             print(f"  {line}")
+        print("\n".join(envelope_of(cfg, measured).table()))
         return 0
     print(f"{display_path(args.file)}: OK: {summary(cfg)}")
     for line in drives:
@@ -195,15 +229,5 @@ def run(args: argparse.Namespace) -> int:
     if needs is not None:
         print(f"{display_path(args.file)}: {needs.summary()}")
     if args.bench is not None:
-        from supervisor.cli.latency_budget import budget_warnings  # noqa: PLC0415
-
-        try:
-            warnings = budget_warnings(cfg, args.bench)
-        except SourceError as exc:
-            print(exc, file=sys.stderr)
-            return 2
-        for line in warnings:
-            print(f"{display_path(args.file)}: warning: {line}", file=sys.stderr)
-        if not warnings:
-            print(f"{display_path(args.file)}: latency budget covers {args.bench}")
+        print(f"{display_path(args.file)}: latency budget covers {args.bench}")
     return 0

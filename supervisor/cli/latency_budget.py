@@ -7,7 +7,8 @@ the budget is ``pipeline_latency_s + control_period_s`` (``bus_latency_s`` comes
 (capture→evidence for the hands, capture→person for the distances: the pose may come from an
 earlier frame) and how long from capture to the first CAN frame that reflects it. A budget
 tighter than the measured p99 means the computed protective distance is too short: each such
-term is a warning, with the protective distance the measurement would give.
+term is refused (exit 2), with the protective distance the measurement would give; the envelope
+(``--show``) is then computed with the measured p99.
 """
 
 from __future__ import annotations
@@ -49,8 +50,22 @@ def read_bench(path: Path) -> tuple[str, dict[str, Any]]:
     )
 
 
-def budget_warnings(cfg: SupervisorConfig, bench: Path) -> list[str]:
-    """One line per configured term that is tighter than ``bench`` measured (empty: all fit).
+def measured_latency_s(bench: Path) -> float | None:
+    """The measured p99 age of the evidence the core decides on (hands or persons, the older).
+
+    Raises:
+        SourceError: see :func:`read_bench`.
+    """
+    _, row = read_bench(bench)
+    evidence = [v for v in (_p99_s(row, "capture_to_evidence"), _p99_s(row, "capture_to_person")) if v]
+    return max(evidence) if evidence else None
+
+
+def budget_problems(cfg: SupervisorConfig, bench: Path) -> list[tuple[tuple[str | int, ...], str]]:
+    """(YAML path, message) per configured term tighter than ``bench`` measured (empty: all fit).
+
+    The latency term is what the robot measured, not a guess: a budget below the measured p99
+    makes every protective distance too short, so ``check-config --bench`` refuses it.
 
     Raises:
         SourceError: see :func:`read_bench`.
@@ -59,27 +74,30 @@ def budget_warnings(cfg: SupervisorConfig, bench: Path) -> list[str]:
 
     name, row = read_bench(bench)
     sep = cfg.proximity.separation
-    warnings = []
-    evidence = [v for v in (_p99_s(row, "capture_to_evidence"), _p99_s(row, "capture_to_person")) if v]
-    if evidence and max(evidence) > sep.pipeline_latency_s:
-        measured = max(evidence)
+    key: tuple[str | int, ...] = ("proximity", "separation", "pipeline_latency_s")
+    problems: list[tuple[tuple[str | int, ...], str]] = []
+    measured = measured_latency_s(bench)
+    if measured is not None and measured > sep.pipeline_latency_s:
         what = "capture→person" if measured == _p99_s(row, "capture_to_person") else "capture→evidence"
         slower = cfg.proximity.model_copy(
             update={"separation": sep.model_copy(update={"pipeline_latency_s": measured})}
         )
-        now, then = separation_distances(cfg.proximity), separation_distances(slower)
-        warnings.append(
-            f"proximity.separation.pipeline_latency_s {sep.pipeline_latency_s:g} s is tighter than the "
-            f"measured {what} p99 {measured:.3f} s ({bench}, row {name}): the protective distance "
-            f"would be {then.protective_m:.2f} m, not {now.protective_m:.2f} m"
-            + ("" if cfg.proximity.mode.value == "iso_ts_15066" else " (mode explicit: set it by hand)")
-        )
+        now = separation_distances(cfg.proximity, cfg.can.limits)
+        then = separation_distances(slower, cfg.can.limits)
+        problems.append((key,
+            f"{sep.pipeline_latency_s:g} s is tighter than the measured {what} p99 {measured:.3f} s "
+            f"({bench}, row {name}): the protective distance would be {then.protective_m:.2f} m, not "
+            f"{now.protective_m:.2f} m (full speed from {then.full_speed_m:.2f} m, not "
+            f"{now.full_speed_m:.2f} m); set it to at least {measured:.3f}"
+            + ("" if cfg.proximity.mode.value == "iso_ts_15066" else " (explicit zones: set them by hand)"),
+        ))  # fmt: skip
     # up to the frame leaving: the evidence budget plus one control period (the bus term is after)
     to_frame = sep.pipeline_latency_s + sep.control_period_s
     to_can = _p99_s(row, "capture_to_can")
     if to_can is not None and to_can > to_frame:
-        warnings.append(
-            f"pipeline_latency_s + control_period_s = {to_frame:.3f} s is tighter than the measured "
-            f"capture→CAN p99 {to_can:.3f} s ({bench}, row {name})"
-        )
-    return warnings
+        problems.append((key,
+            f"{sep.pipeline_latency_s:g} s: pipeline_latency_s + control_period_s = {to_frame:.3f} s is "
+            f"tighter than the measured capture→CAN p99 {to_can:.3f} s ({bench}, row {name}); set it to "
+            f"at least {to_can - sep.control_period_s:.3f}",
+        ))  # fmt: skip
+    return problems

@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from supervisor.cli._help import add_command
-from supervisor.config.loader import load_config
 from supervisor.errors import BusOpenError, ConfigError, DaemonStartError, SupervisorError
 
 if TYPE_CHECKING:
@@ -123,17 +122,16 @@ def _bus_overrides(args: argparse.Namespace, cfg: SupervisorConfig) -> Superviso
 
 def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
     """Config and source (set-up path). Raises ConfigError / SourceError for bad input."""
-    from supervisor.runtime.host_checks import host_problems  # noqa: PLC0415
+    from supervisor.runtime.config_checks import load_checked_config  # noqa: PLC0415
     from supervisor.runtime.sources import ScenarioSource, open_source  # noqa: PLC0415
 
     spec: str = args.source
     if spec.startswith("scenario:"):
         source = ScenarioSource.from_file(Path(spec.partition(":")[2]))
         scenario = source.scenario
-        cfg = load_config(args.config, overrides=scenario.config, overrides_origins=scenario.config_origins,
-                          checks=[host_problems])  # fmt: skip
+        cfg = load_checked_config(args.config, scenario.config, overrides_origins=scenario.config_origins)
         return _bus_overrides(args, cfg), source
-    cfg = _bus_overrides(args, load_config(args.config, checks=[host_problems]))
+    cfg = _bus_overrides(args, load_checked_config(args.config))
     kind = spec.partition(":")[0]
     if kind in _FRAME_KINDS:
         from supervisor.runtime.camera_source import CameraEvidenceSource  # noqa: PLC0415

@@ -214,6 +214,11 @@ class PerceptionConfig(StrictModel):
         default=0.5, gt=0.0, le=30.0,
         description="A live source that delivers no frame for this long raises camera_stall.",
     )
+    frame_rate_hz: float = Field(
+        default=30.0, ge=1.0, le=240.0,
+        description="Frames per second the camera delivers: the safety envelope runs the evidence "
+        "filter at this rate to compute how long the e-stop gesture takes (check-config --show).",
+    )
     models: ModelsConfig = Field(default_factory=ModelsConfig)
     hands: HandsConfig = Field(default_factory=HandsConfig)
     pose: PoseConfig = Field(default_factory=PoseConfig)

@@ -44,7 +44,13 @@ WATCHDOG_LIMITS: dict[tuple[str, str], tuple[float, str]] = {
     ("can", "drive_heartbeat_timeout_s"): (1.0, "a silent drive goes unnoticed this long"),
     ("can", "drive_feedback_timeout_s"): (1.0, "a drive's state is unknown this long"),
     ("can", "quick_stop_confirm_timeout_s"): (0.5, "a drive that ignores a quick stop is found this late"),
+    ("can", "stop_timeout_s"): (2.0, "a drive that does not brake in a stop is found this late"),
+    ("perception", "camera_timeout_s"): (1.0, "a camera that stopped delivering is found this late"),
 }
+# a drive's own dead-man (CiA 301 consumer heartbeat 0x1016 / RPDO deadline 0x1400:05): how long
+# it runs on by itself when the supervisor dies; the same bound as any watchdog
+MAX_DEAD_MAN_MS = 1000
+DEAD_MAN_KEYS = ("consumer_heartbeat_ms", "rpdo_deadline_ms")
 # the drives' own watchdog on the SupervisorHeartbeat (hil/drive_sim; configure a real drive's
 # command timeout the same): two heartbeats must fit into it, so one lost frame does not stop it
 DRIVE_WATCHDOG_S = 0.2
@@ -148,16 +154,38 @@ def _motion_problems(cfg: SupervisorConfig) -> list[Problem]:
     return problems
 
 
+def _dead_man_problems(cfg: SupervisorConfig) -> list[Problem]:
+    """Each drive's dead-man period beyond its bound, with what it means in seconds and metres."""
+    v = cfg.proximity.separation.robot_max_speed_mps
+    problems: list[Problem] = []
+    for side in ("left", "right"):
+        setup = getattr(cfg.can, f"{side}_drive")
+        for key in DEAD_MAN_KEYS:
+            ms = getattr(setup, key)
+            if ms > MAX_DEAD_MAN_MS:
+                s = ms / 1000.0
+                problems.append((("can", f"{side}_drive", key),
+                                 f"{ms}: if the supervisor dies the base runs on for {s:g} s ({v * s:.1f} m "
+                                 f"at {v:g} m/s) before this drive's dead-man stops it; at most "
+                                 f"{MAX_DEAD_MAN_MS} ms (acknowledge.long_watchdogs permits more, e.g. on "
+                                 "a slow test rig)"))  # fmt: skip
+    return problems
+
+
 def _watchdog_problems(cfg: SupervisorConfig) -> list[Problem]:
     problems: list[Problem] = []
+    v = cfg.proximity.separation.robot_max_speed_mps
     long = [((section, name), value, limit, why)
             for (section, name), (limit, why) in WATCHDOG_LIMITS.items()
             if (value := getattr(getattr(cfg, section), name)) > limit]  # fmt: skip
+    dead_men = _dead_man_problems(cfg)
     if not cfg.acknowledge.long_watchdogs:
-        problems += [(where, f"{value:g} s is too long for a watchdog (at most {limit:g} s: {why}; "
-                      "acknowledge.long_watchdogs permits it, e.g. on a slow test rig)")
+        problems += [(where, f"{value:g} s is too long for a watchdog ({why}: {value * v:.1f} m at "
+                      f"{v:g} m/s; at most {limit:g} s; acknowledge.long_watchdogs permits it, e.g. on "
+                      "a slow test rig)")
                      for where, value, limit, why in long]  # fmt: skip
-    elif not long:
+        problems += dead_men
+    elif not long and not dead_men:
         problems.append((("acknowledge", "long_watchdogs"), "acknowledges something that is not "
                          "configured (every watchdog is within its bound); remove it"))  # fmt: skip
     period = cfg.can.supervisor_heartbeat_period_s

@@ -45,11 +45,10 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.errors import ConfigError, ControlSocketError, DaemonStartError
+from supervisor.runtime.config_checks import load_checked_config
 from supervisor.runtime.control_socket import ControlSocketServer, PeerCredentials
-from supervisor.runtime.host_checks import host_problems
 from supervisor.runtime.journal import EventJournal, last_recorded_state
 from supervisor.runtime.log_setup import apply_level
 from supervisor.runtime.metrics import DaemonMetrics
@@ -73,7 +72,7 @@ _COMMAND_JOURNAL_MIN_GAP_S = 0.5  # same action+direction: at most two journal l
 
 def load_config_here(path: Path) -> SupervisorConfig:
     """A config file as ``run`` and ``check-config`` judge it on this machine (reloads too)."""
-    return load_config(path, checks=[host_problems])
+    return load_checked_config(path)
 
 
 def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorConfig:

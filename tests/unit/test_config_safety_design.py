@@ -60,7 +60,8 @@ REFUSED = [
     pytest.param("can:\n  standstill_counts_per_s: 1000000\n",
                  "c.yaml:2: can.standstill_counts_per_s: 1000000 counts/s is 12.3 m/s", id="standstill"),
     pytest.param("can:\n  drive_heartbeat_timeout_s: 10\n",
-                 "c.yaml:2: can.drive_heartbeat_timeout_s: 10 s is too long for a watchdog (at most 1 s",
+                 "c.yaml:2: can.drive_heartbeat_timeout_s: 10 s is too long for a watchdog (a silent drive "
+                 "goes unnoticed this long: 5.0 m at 0.5 m/s; at most 1 s",
                  id="drive-heartbeat-timeout"),
     pytest.param("control:\n  hand_lost_timeout_s: 5\n  max_duration_s: 30\n",
                  "c.yaml:2: control.hand_lost_timeout_s: 5 s is too long for a watchdog", id="hand-lost"),

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-PURE_PACKAGES = ("core", "smoothing", "gestures", "proximity")
+PURE_PACKAGES = ("core", "smoothing", "gestures", "proximity", "safety")
 
 FORBIDDEN = {
     # perception and bus edges
