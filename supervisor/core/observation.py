@@ -11,7 +11,6 @@ Tick-path: no allocation beyond a few small values, no I/O.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from supervisor.config.gestures import GestureBinding, GesturesConfig
@@ -22,7 +21,6 @@ from supervisor.vocabulary import (
     Gesture,
     GestureAction,
     HandEvidence,
-    PersonEvidence,
     elapsed,
 )
 
@@ -133,21 +131,6 @@ class Observation:
     def estop_gesture(self) -> bool:
         held = self.held
         return held is not None and held.action is GestureAction.ESTOP and held.hold_elapsed(self.now)
-
-
-def nearest_distance(persons: tuple[PersonEvidence, ...]) -> float | None:
-    """Distance of the nearest person, taken one standard deviation closer (conservative).
-
-    A distance that is not a finite number counts as 0 m: a person we cannot place is close.
-    """
-    if not persons:
-        return None
-    return min(_effective(p) for p in persons)
-
-
-def _effective(person: PersonEvidence) -> float:
-    d = person.distance_m - abs(person.uncertainty_m)
-    return max(0.0, d) if math.isfinite(d) else 0.0
 
 
 def zone_flags(

@@ -138,7 +138,7 @@ class Ros2Bridge:
             echo: called with (topic, text) after each gesture_commands message (the demo prints them).
         """
         self.cfg = config.ros2
-        self._zones = separation_distances(config.proximity)
+        self._zones = separation_distances(config.proximity, config.can.limits)
         self._channel = channel or config.can.channel
         self._journal_health = journal_health
         self._link_factory = link_factory

@@ -20,8 +20,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from supervisor.core.observation import nearest_distance
-from supervisor.core.zones import ZoneDistances, zone_of
+from supervisor.core.zones import ZoneDistances, effective_separation, zone_of
 from supervisor.ros2.topics import Diagnostic, DiagnosticLevel
 from supervisor.vocabulary import Event, Fault, PersonEvidence, StepResult, TickInputs
 
@@ -85,8 +84,9 @@ def state_json(result: StepResult, inputs: TickInputs, now: float, wall_time: fl
 
 
 def person_zone(person: PersonEvidence, zones: ZoneDistances) -> str:
-    """``protective``, ``warning`` or ``clear``, judged as the core does (distance less one sigma)."""
-    effective = nearest_distance((person,))
+    """``protective``, ``warning`` or ``clear``, judged as the core does (its uncertainty taken in,
+    as for a fresh measurement)."""
+    effective = effective_separation((person,), 0.0, zones)
     assert effective is not None  # one person in, one distance out
     return zone_of(effective, zones).value
 

@@ -54,7 +54,8 @@ MAX_ESTOP_REPEAT_S = DRIVE_WATCHDOG_S
 # IEC 60204-1 9.2.3 / ISO 12100 6.2.11.4: no unintended start. A motion gesture is held and seen
 MIN_MOTION_HOLD_S = 0.5
 MIN_MOTION_CONFIDENCE = MIN_RESET_CONFIDENCE
-# a pose threshold above this misses real people (MediaPipe scores a clear person ~0.9)
+# a pose threshold above this drops people the model does see (a design bound: MediaPipe's own
+# default is 0.5; scores of real people were not measured for it)
 MAX_POSE_THRESHOLD = 0.8
 MIN_POSES = 2  # the operator and at least one other person
 # a proximity stop clears by itself only after the zone was seen empty for a while, and a person
@@ -686,11 +687,9 @@ def _person_detection(cfg: SupervisorConfig) -> Hazard:
                     f"{MAX_POSE_THRESHOLD - value:.2f}",
                     value <= MAX_POSE_THRESHOLD,
                     ("perception", "pose", name),
-                    f"{value:g}: a person the pose model sees clearly (~0.9) is "
-                    "dropped, so nobody is "
-                    f"ever in the protective zone; at most {MAX_POSE_THRESHOLD} "
-                    "(pose.enabled: false "
-                    "needs acknowledge.no_person_detection)",
+                    f"{value:g}: every person the pose model scores below {value:g} is dropped "
+                    "(at 1: everyone), so they are never in the protective zone; at most "
+                    f"{MAX_POSE_THRESHOLD} (pose.enabled: false needs acknowledge.no_person_detection)",
                 )
             )
         bounds.append(

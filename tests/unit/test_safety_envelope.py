@@ -74,13 +74,13 @@ ISSUE_ROWS = [
     ),
     pytest.param(
         "perception:\n  pose: {min_detection_confidence: 1.0}\n",
-        "c.yaml:2: perception.pose.min_detection_confidence: 1: a person the pose model sees "
-        "clearly (~0.9) is dropped, so nobody is ever in the protective zone; at most 0.8",
+        "c.yaml:2: perception.pose.min_detection_confidence: 1: every person the pose model scores "
+        "below 1 is dropped (at 1: everyone), so they are never in the protective zone; at most 0.8",
         id="pose-detection-1.0",
     ),
     pytest.param(
         "perception:\n  pose: {min_presence_confidence: 1.0}\n",
-        "c.yaml:2: perception.pose.min_presence_confidence: 1: a person",
+        "c.yaml:2: perception.pose.min_presence_confidence: 1: every person",
         id="pose-presence-1.0",
     ),
     pytest.param(
