@@ -33,7 +33,7 @@ import can  # noqa: E402
 from supervisor.actuation.drive_bus import DriveBus  # noqa: E402
 from supervisor.actuation.kinematics import BaseGeometry  # noqa: E402
 from supervisor.actuation.simulated_drives import simulated_drives  # noqa: E402
-from supervisor.config.loader import load_config  # noqa: E402
+from supervisor.files.config_file import load_config  # noqa: E402
 from supervisor.runtime.control_loop import ControlLoop  # noqa: E402
 from supervisor.vocabulary import (  # noqa: E402
     Direction,

@@ -29,13 +29,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from supervisor.config.loader import load_config  # noqa: E402
 from supervisor.core.engine import SupervisorCore  # noqa: E402
 from supervisor.errors import (  # noqa: E402
     ConfigError,
     SourceError,
     SupervisorError,
 )
+from supervisor.files.config_file import load_config  # noqa: E402
 from supervisor.perception.frames import Frame  # noqa: E402
 from supervisor.perception.landmarkers import RunMode  # noqa: E402
 from supervisor.perception.pipeline import PerceptionPipeline  # noqa: E402

@@ -28,8 +28,8 @@ from supervisor.actuation.simulated_drives import simulated_drives
 from supervisor.actuation.supervisor_frames import load_codec
 from supervisor.cli.demo import DEFAULT_SCENARIO
 from supervisor.cli.run import with_can_overrides
-from supervisor.config.loader import load_config
 from supervisor.config.ros2 import Ros2Config
+from supervisor.files.config_file import load_config
 from supervisor.runtime.control_loop import ControlLoop, TickRecord
 from supervisor.runtime.ros2_bridge import Ros2Bridge
 from supervisor.runtime.sources import ScenarioSource

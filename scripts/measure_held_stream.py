@@ -29,11 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
-from supervisor.config.loader import load_config
 from supervisor.evaluation.manifest import load_manifest
 from supervisor.evaluation.runner import ROTATIONS_DEG, Progress, every_view
 from supervisor.evaluation.scoring import NO_HAND, Outcome, Sample, report
 from supervisor.evaluation.text import format_report
+from supervisor.files.config_file import load_config
 from supervisor.gestures.classifier import MOTION_GESTURES
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import RunMode

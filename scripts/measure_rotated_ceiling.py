@@ -34,11 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
-from supervisor.config.loader import load_config
 from supervisor.evaluation.manifest import load_manifest
 from supervisor.evaluation.runner import look_at_photos, rotate_expanded
 from supervisor.evaluation.scoring import Outcome, Sample
 from supervisor.evaluation.sighting_cache import SightingCache
+from supervisor.files.config_file import load_config
 from supervisor.gestures.classifier import DEFAULT_PARAMS, GestureResult, classify_hand, measure_hand
 from supervisor.gestures.face import FaceZone
 from supervisor.gestures.landmarks import HandLandmarks

@@ -39,7 +39,7 @@ import can  # noqa: E402
 
 from supervisor.actuation.drive_bus import DriveBus  # noqa: E402
 from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions  # noqa: E402
-from supervisor.config.loader import load_config  # noqa: E402
+from supervisor.files.config_file import load_config  # noqa: E402
 from supervisor.runtime.control_loop import ControlLoop  # noqa: E402
 from supervisor.runtime.control_socket import request  # noqa: E402
 from supervisor.runtime.daemon_services import DaemonServices  # noqa: E402
@@ -217,9 +217,10 @@ def main(argv: list[str] | None = None) -> int:
     config = base.model_copy(update={
         "can": base.can.model_copy(update={"interface": "virtual", "channel": channel}),
         "daemon": base.daemon.model_copy(update={
-            "socket": base.daemon.socket.model_copy(update={"path": work / "control.sock"}),
+            "socket": base.daemon.socket.model_copy(update={"path": str(work / "control.sock")}),
             "metrics": base.daemon.metrics.model_copy(update={"port": 0}),
-            "journal": base.daemon.journal.model_copy(update={"dir": work / "journal", "max_bytes": 1 << 20}),
+            "journal": base.daemon.journal.model_copy(
+                update={"dir": str(work / "journal"), "max_bytes": 1 << 20}),
         }),
     })  # fmt: skip
 

@@ -175,7 +175,7 @@ class DriveBus:
         taps: list[FrameTap] = []
         if cfg.bus_log is not None:
             try:
-                taps.append(open_bus_log(cfg.bus_log, cfg.bus_log_format, cfg.channel))
+                taps.append(open_bus_log(Path(cfg.bus_log), cfg.bus_log_format, cfg.channel))
             except OSError:
                 bus.shutdown()
                 raise

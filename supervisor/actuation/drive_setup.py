@@ -42,6 +42,7 @@ from enum import StrEnum
 from typing import TYPE_CHECKING
 
 from supervisor.actuation import canopen_frames as co
+from supervisor.actuation.eds import eds_path
 from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import DriveSetup
@@ -152,7 +153,7 @@ def load_od(setup: DriveSetup, node_id: int) -> ObjectDictionary:
     """
     import canopen  # noqa: PLC0415
 
-    path = setup.eds_path()
+    path = eds_path(setup)
     try:
         return canopen.import_od(str(path), node_id)
     except (OSError, ValueError, KeyError) as exc:
@@ -256,16 +257,16 @@ def static_errors(cfg: CanConfig, setup: DriveSetup, node_id: int, od: ObjectDic
     errors = []
     if quick_stop_object(od) is None:
         errors.append(
-            f"0x6085 quick stop deceleration: not in the EDS {setup.eds_path()}, nor the profile "
+            f"0x6085 quick stop deceleration: not in the EDS {eds_path(setup)}, nor the profile "
             "deceleration 0x6084 a drive without it quick-stops with: the configured "
             "can.limits.quick_stop_deceleration_mps2 cannot be set in this drive"
         )
     for write in planned_writes(cfg, setup, node_id, (1.0, 1.0), quick_stop_object(od)):
         if write.required and not _has(od, write.index, write.subindex):
-            errors.append(f"{write.where()} {write.what}: required, but not in the EDS {setup.eds_path()}")
+            errors.append(f"{write.where()} {write.what}: required, but not in the EDS {eds_path(setup)}")
     for index, what in ((0x1000, "device type"), (0x1018, "identity")):
         if index not in od:
-            errors.append(f"0x{index:04X} {what}: required, but not in the EDS {setup.eds_path()}")
+            errors.append(f"0x{index:04X} {what}: required, but not in the EDS {eds_path(setup)}")
     if dead_man(setup, od).kind == DeadManKind.NONE and not setup.external_stop_chain:
         errors.append(
             "no dead-man: nothing on this drive stops it when the supervisor dies (no consumer "

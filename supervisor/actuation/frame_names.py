@@ -14,9 +14,10 @@ import canopen
 
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.cia402 import Controlword, decode_statusword
+from supervisor.actuation.eds import PROJECT_EDS
 from supervisor.actuation.supervisor_frames import SupervisorFrameCodec
 
-DEFAULT_EDS = Path(__file__).resolve().parents[2] / "config" / "cia402_drive.eds"
+DEFAULT_EDS = PROJECT_EDS
 SDO_RESPONSE_BASE = 0x580  # server -> client
 SDO_REQUEST_BASE = 0x600  # client -> server
 

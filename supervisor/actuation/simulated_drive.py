@@ -68,7 +68,7 @@ from supervisor.actuation.cia402 import (
     decode_controlword,
     encode_statusword,
 )
-from supervisor.config.drives import PROJECT_EDS
+from supervisor.actuation.eds import PROJECT_EDS
 
 EMCY_HEARTBEAT_ERROR = 0x8130  # "life guard error or heartbeat error"
 EMCY_RPDO_TIMEOUT = 0x8250  # "RPDO timeout"

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Protocol
 
 import can
 
+from supervisor.actuation.eds import eds_path
 from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions, Profile
 from supervisor.config.can import CanConfig
 
@@ -87,7 +88,7 @@ def simulated_drives(cfg: CanConfig, *, profile: Profile = Profile.FULL) -> Simu
     sims = [
         DriveSim(
             can.Bus(interface=cfg.interface, channel=cfg.channel),
-            DriveSimOptions(node_id=node_id, profile=profile, eds=setup.eds),
+            DriveSimOptions(node_id=node_id, profile=profile, eds=eds_path(setup)),
             sdo_bus=sdo_bus(cfg, node_id),
         )
         for node_id, setup in ((cfg.left_node_id, cfg.left_drive), (cfg.right_node_id, cfg.right_drive))

@@ -14,8 +14,8 @@ from typing import Any
 
 from supervisor.cli._help import add_command
 from supervisor.config.daemon import DaemonConfig
-from supervisor.config.loader import load_daemon_section
 from supervisor.errors import ConfigError, ControlSocketError
+from supervisor.files.config_file import load_daemon_section
 from supervisor.runtime.control_socket import request
 from supervisor.runtime.paths import socket_candidates
 

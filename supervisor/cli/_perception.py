@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import load_config
 
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:

@@ -1,7 +1,7 @@
 """``gesture-supervisor bench [--video V | --camera N] [--seconds S] [--json]``: size a computer.
 
 Runs the perception path in several configurations, one after the other on the same source, and
-prints a side-by-side table (see :mod:`supervisor.runtime.bench` for what each row and column
+prints a side-by-side table (see :mod:`supervisor.benchmarking.bench` for what each row and column
 means). Without ``--video`` or ``--camera`` it plays the built-in 1280×720 clip. ``--json``
 prints the same figures as one JSON object, which ``check-config FILE --bench JSON`` compares
 with the configured latency budget. A progress bar goes to stderr.
@@ -26,8 +26,8 @@ from supervisor.cli._help import add_command
 from supervisor.cli._perception import add_config_argument, load_cli_config
 
 if TYPE_CHECKING:
+    from supervisor.benchmarking.bench import Percentiles, RowResult
     from supervisor.perception.frames import FrameSource
-    from supervisor.runtime.bench import Percentiles, RowResult
 
 _BAR_WIDTH = 30
 
@@ -154,7 +154,7 @@ def ratios(rows: list[RowResult]) -> dict[str, float]:
 
 
 def _opener(args: argparse.Namespace, seconds: float) -> tuple[str, Callable[[], FrameSource]]:
-    from supervisor.perception.bench_sources import BuiltinClip, LoopingSource  # noqa: PLC0415
+    from supervisor.benchmarking.frame_sources import BuiltinClip, LoopingSource  # noqa: PLC0415
     from supervisor.perception.frames import open_source  # noqa: PLC0415
 
     if args.camera is not None:
@@ -183,8 +183,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_cli_config(args, "bench")
     if cfg is None:
         return 2
+    from supervisor.benchmarking.bench import CONFIGURATIONS, rss_mib, run_full_loop, run_side_by_side  # noqa: PLC0415
     from supervisor.errors import ModelError, SourceError  # noqa: PLC0415
-    from supervisor.runtime.bench import CONFIGURATIONS, rss_mib, run_full_loop, run_side_by_side  # noqa: PLC0415
 
     names = tuple(CONFIGURATIONS) if args.only is None else tuple(n.strip() for n in args.only.split(","))
     unknown = [n for n in names if n not in CONFIGURATIONS]

@@ -19,11 +19,13 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from supervisor.actuation.eds import eds_path
 from supervisor.cli._help import add_command
+from supervisor.config.document import Loc, Origins, format_loc
 from supervisor.config.safety_design import acknowledged
 from supervisor.config.schema import SupervisorConfig
-from supervisor.config.yaml_lines import Loc, Origins, display_path, format_loc, load_yaml_with_lines
 from supervisor.errors import ConfigError, SourceError
+from supervisor.files.yaml_reader import display_path, load_yaml_with_lines
 from supervisor.vocabulary import Direction, Gesture, GestureAction
 
 
@@ -94,7 +96,7 @@ def drive_lines(cfg: SupervisorConfig) -> tuple[list[str], list[tuple[Loc, str]]
             continue
         chain = "; external stop chain declared (external_stop_chain: true)" * setup.external_stop_chain
         lines.append(
-            f"{side} drive (node {node_id}): EDS {display_path(setup.eds_path())}, "
+            f"{side} drive (node {node_id}): EDS {display_path(eds_path(setup))}, "
             f"dead-man {dead_man(setup, od).describe()}{chain}"
         )
         where: Loc = ("can", f"{side}_drive")

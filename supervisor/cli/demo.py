@@ -28,8 +28,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from supervisor.cli._help import add_command
-from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError, SourceError
+from supervisor.files.config_file import load_config
 
 if TYPE_CHECKING:
     from collections.abc import Callable

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from supervisor.cli._control import add_config_arguments, daemon_config
 from supervisor.cli._help import add_command
-from supervisor.runtime.journal import (
+from supervisor.files.journal import (
     JOURNAL_FILE,
     RECORD_KINDS,
     journal_files,

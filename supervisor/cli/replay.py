@@ -111,7 +111,6 @@ def replay_events(
     """
 
     from supervisor.core.engine import SupervisorCore  # noqa: PLC0415
-    from supervisor.core.simulation import integrate  # noqa: PLC0415
     from supervisor.perception.annotate import annotate  # noqa: PLC0415
     from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S  # noqa: PLC0415
     from supervisor.vocabulary import CommandAction, Fault, MotionCommand, Pose2D, State, TickInputs  # noqa: PLC0415
@@ -129,7 +128,7 @@ def replay_events(
             frames += 1
             t = frame.t_capture
             if command.action in (CommandAction.NAVIGATE, CommandAction.HOME):
-                pose = integrate(pose, command.linear, command.angular, t - last_t)
+                pose = pose.moved(command.linear * (t - last_t), command.angular * (t - last_t))
             last_t = t
             reset = bool(pending_resets) and t >= pending_resets[0]
             while pending_resets and t >= pending_resets[0]:

@@ -103,7 +103,7 @@ def with_can_overrides(
     if channel:
         update["channel"] = channel
     if bus_log is not None:
-        update["bus_log"] = bus_log
+        update["bus_log"] = str(bus_log)
         if bus_log.suffix.lower() == ".asc":
             update["bus_log_format"] = "asc"
     if not update:

@@ -12,8 +12,9 @@ import json
 import sys
 
 from supervisor.cli._help import add_command
-from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import load_config
+from supervisor.files.scenario import load_scenario
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -34,7 +35,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 def run(args: argparse.Namespace) -> int:
     # the core pulls in `transitions`: imported when the command runs, not at CLI start
-    from supervisor.core.simulation import load_scenario, run_scenario  # noqa: PLC0415
+    from supervisor.simulation import run_scenario  # noqa: PLC0415
 
     try:
         scenario = load_scenario(args.scenario)

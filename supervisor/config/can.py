@@ -9,7 +9,6 @@ the supervisor's frame ids collide with none of them, nor with NMT (0x000) and S
 from __future__ import annotations
 
 from enum import StrEnum
-from pathlib import Path
 
 from pydantic import Field, model_validator
 
@@ -194,7 +193,7 @@ class CanConfig(StrictModel):
         description="The right motor is mounted mirrored: positive motor velocity drives that wheel "
         "backwards.",
     )
-    bus_log: Path | None = Field(
+    bus_log: str | None = Field(
         default=None, description="Record every frame sent and received to this file; null: no recording."
     )
     bus_log_format: BusLogFormat = Field(

@@ -13,7 +13,6 @@ from __future__ import annotations
 import ipaddress
 import re
 from enum import StrEnum
-from pathlib import Path
 
 from pydantic import Field, field_validator, model_validator
 
@@ -23,7 +22,7 @@ from supervisor.config.base import StrictModel
 class SocketConfig(StrictModel):
     """``daemon.socket``: the local control socket used by ``status``, ``reset`` and ``reload``."""
 
-    path: Path | None = Field(
+    path: str | None = Field(
         default=None,
         description="Unix socket path; null: $RUNTIME_DIRECTORY/control.sock under systemd, "
         "/run/gesture-supervisor/control.sock as root, else in $XDG_RUNTIME_DIR/gesture-supervisor.",
@@ -93,7 +92,7 @@ class JournalConfig(StrictModel):
     """``daemon.journal``: the append-only event journal on disk (JSON lines)."""
 
     enabled: bool = Field(default=True, description="Write the event journal.")
-    dir: Path | None = Field(
+    dir: str | None = Field(
         default=None,
         description="Journal directory; null: $STATE_DIRECTORY/journal under systemd, "
         "/var/lib/gesture-supervisor/journal as root, else ~/.local/state/gesture-supervisor/journal.",

@@ -9,14 +9,10 @@ the drives (:mod:`supervisor.actuation.accel_limit`) and the drives' own ramps (
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from pydantic import Field
 
 from supervisor.config.base import StrictModel
 
-#: the project's own drive description (the simulator's default dictionary)
-PROJECT_EDS = Path(__file__).resolve().parents[2] / "config" / "cia402_drive.eds"
 PROJECT_VENDOR_ID = 0x00000000  # no CiA vendor id: a development device
 PROJECT_PRODUCT_CODE = 0x00000402
 
@@ -24,7 +20,7 @@ PROJECT_PRODUCT_CODE = 0x00000402
 class DriveSetup(StrictModel):
     """One drive: its EDS, its identity and the dead-man the supervisor configures in it."""
 
-    eds: Path | None = Field(
+    eds: str | None = Field(
         default=None,
         description="EDS file of this drive (CiA 306); null: config/cia402_drive.eds, the project's "
         "simulated drive. A relative path is taken from the working directory.",
@@ -63,9 +59,6 @@ class DriveSetup(StrictModel):
         "supervisor dies (e.g. safe torque off wired to a hardware e-stop). Required to power a drive "
         "that has no dead-man of its own (no consumer heartbeat, no RPDO deadline); printed at start-up.",
     )
-
-    def eds_path(self) -> Path:
-        return self.eds if self.eds is not None else PROJECT_EDS
 
 
 class MotionLimits(StrictModel):

@@ -1,6 +1,6 @@
 """pydantic validation errors → one ``FILE:LINE: yaml.path: message`` per problem.
 
-The lines come from :class:`~supervisor.config.yaml_lines.YamlDocument`; a message names the YAML
+The lines come from :class:`~supervisor.config.document.YamlDocument`; a message names the YAML
 path as the user wrote it (union tags and pydantic's ``[key]`` markers dropped) and, for an
 unknown key, the keys that are allowed there. Setup-path only.
 """
@@ -12,7 +12,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from supervisor.config.yaml_lines import Loc, Origins, display_path, format_loc
+from supervisor.config.document import Loc, Origins, format_loc
 from supervisor.errors import ConfigError
 
 
@@ -53,7 +53,7 @@ def validation_messages(
                 message += f" (expected one of: {', '.join(allowed)})"
         if err["type"] == "value_error" and loc and loc not in origins:
             # a check across fields failed on a block the file leaves to its defaults
-            message += f" ({format_loc(loc)} is the default: not set in {display_path(where)})"
+            message += f" ({format_loc(loc)} is the default: not set in {where})"
         located.append((where, line, f"{where}:{line}: {format_loc(loc)}: {message}"))
     return [m for _, _, m in sorted(located, key=lambda x: (x[0], x[1]))]
 

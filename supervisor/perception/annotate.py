@@ -15,7 +15,8 @@ import numpy as np
 from mediapipe.tasks.python import vision
 
 from supervisor.perception.frames import ImageBGR
-from supervisor.perception.pipeline import HandObservation, PerceptionResult, PersonReading
+from supervisor.perception.hand_tracks import HandObservation
+from supervisor.perception.pipeline import PerceptionResult, PersonReading
 from supervisor.vocabulary import MotionCommand, State
 
 _HAND_EDGES = tuple((c.start, c.end) for c in vision.HandLandmarksConnections.HAND_CONNECTIONS)

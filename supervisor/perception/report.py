@@ -10,7 +10,8 @@ the whole frame did), a person
 
 from __future__ import annotations
 
-from supervisor.perception.pipeline import HandObservation, PerceptionResult, PersonReading
+from supervisor.perception.hand_tracks import HandObservation
+from supervisor.perception.pipeline import PerceptionResult, PersonReading
 
 
 def _r(value: float | None, digits: int = 3) -> float | None:

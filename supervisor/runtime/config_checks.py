@@ -1,6 +1,6 @@
 """The one validation path of ``check-config``, ``run`` and a reload: what they all refuse.
 
-:func:`load_checked_config` is :func:`~supervisor.config.loader.load_config` with every check
+:func:`load_checked_config` is :func:`~supervisor.files.config_file.load_config` with every check
 that needs more than the file: what this machine cannot honour (:mod:`.host_checks`) and the
 safety envelope, computed with what each drive will really do (its EDS,
 :mod:`supervisor.actuation.drive_capabilities`). A config one of them refuses is refused by all
@@ -15,9 +15,9 @@ from pathlib import Path
 from typing import Any
 
 from supervisor.actuation.drive_capabilities import drive_models
-from supervisor.config.loader import load_config
+from supervisor.config.document import Origins
 from supervisor.config.schema import SupervisorConfig
-from supervisor.config.yaml_lines import Origins
+from supervisor.files.config_file import load_config
 from supervisor.runtime.host_checks import host_problems
 from supervisor.safety.envelope import Envelope, Problem, compute_envelope
 

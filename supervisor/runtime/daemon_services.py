@@ -47,9 +47,10 @@ from typing import TYPE_CHECKING
 
 from supervisor.config.schema import SupervisorConfig
 from supervisor.errors import ConfigError, ControlSocketError, DaemonStartError
+from supervisor.files.journal import last_recorded_state
 from supervisor.runtime.config_checks import load_checked_config
 from supervisor.runtime.control_socket import ControlSocketServer, PeerCredentials
-from supervisor.runtime.journal import EventJournal, last_recorded_state
+from supervisor.runtime.journal import EventJournal
 from supervisor.runtime.log_setup import apply_level
 from supervisor.runtime.metrics import DaemonMetrics
 from supervisor.runtime.paths import socket_path

@@ -3,7 +3,7 @@
 A config can be valid as a file and still unusable here: ``daemon.socket.group`` naming a group
 this machine does not have once passed ``check-config`` and then killed ``run`` with a
 traceback. Whatever ``check-config`` accepts, ``run`` can start with, so both pass these checks
-to :func:`~supervisor.config.loader.load_config`, which reports them like any other error
+to :func:`~supervisor.files.config_file.load_config`, which reports them like any other error
 (``file:line: path: message``).
 """
 

@@ -1,4 +1,4 @@
-"""The event journal: append-only JSON lines on disk, fsynced at a bounded interval, rotated by size.
+"""The event journal's writer: append-only JSON lines on disk, fsynced at a bounded interval, rotated.
 
 Every transition, command change, fault, reset, reload and start/stop is one line::
 
@@ -19,7 +19,8 @@ replaced journal (or directory) is re-created, and the records that went into th
 since the last check are counted as lost and named in the ``journal_recovered`` record. No
 exception ends the writer thread; each one is counted as an error.
 
-Files: ``journal.jsonl`` is current, ``journal.jsonl.1`` the newest rotated, up to ``.N``.
+Files: ``journal.jsonl`` is current, ``journal.jsonl.1`` the newest rotated, up to ``.N``. The
+format (file names, record kinds, ``ts``) and the readers are :mod:`supervisor.files.journal`.
 """
 
 from __future__ import annotations
@@ -33,52 +34,16 @@ import os
 import queue
 import threading
 import time
-from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from datetime import UTC, datetime
-from pathlib import Path
 
 from supervisor.config.daemon import JournalConfig
+from supervisor.files.journal import JOURNAL_FILE, format_ts
 from supervisor.runtime.paths import journal_dir
 
 log = logging.getLogger(__name__)
 
-JOURNAL_FILE = "journal.jsonl"
-# every kind of record the daemon writes, and what it is (``journal --help`` lists them)
-RECORD_KINDS: dict[str, str] = {
-    "start": "the daemon started (config, source, state and cause, the previous run's last state)",
-    "ready": "bus, models and source open, both drives healthy (READY=1)",
-    "stop": "the daemon stopped (reason, state, exit code)",
-    "drive_config": "a drive's boot configuration by SDO (configured: dead-man, objects; or refused: why)",
-    "transition": "the state machine moved (from, to, cause)",
-    "command": "the motion command changed (action, direction, twist, speed scale)",
-    "fault": "a stop cause became active (cause, severity)",
-    "fault_cleared": "a stop cause went away",
-    "latch_cleared": "a latched cause was cleared",
-    "reset": "the core judged a reset (source, accepted, cleared or reason)",
-    "reset_request": "an operator reset over the socket (user, uid, result)",
-    "reload": "a config reload (outcome, changed keys, errors)",
-    "journal_recovered": "the journal could be written again (records lost meanwhile)",
-}
 _RETRY_S = 2.0  # how often an unwritable journal is tried again
 _STOP = object()
-
-
-def format_ts(epoch_s: float) -> str:
-    """ISO 8601 UTC with milliseconds, e.g. ``2026-12-12T06:40:01.123Z``."""
-    return datetime.fromtimestamp(epoch_s, UTC).strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
-
-
-def parse_ts(text: str) -> float:
-    """Inverse of :func:`format_ts`; also accepts any ISO 8601 form (naive means UTC).
-
-    Raises:
-        ValueError: ``text`` is not an ISO 8601 time.
-    """
-    stamp = datetime.fromisoformat(text.replace("Z", "+00:00"))
-    if stamp.tzinfo is None:
-        stamp = stamp.replace(tzinfo=UTC)
-    return stamp.timestamp()
 
 
 @dataclass(frozen=True, slots=True)
@@ -355,73 +320,3 @@ class EventJournal:
                 os.close(self._fd)
             self._fd = None
         self._unsynced = False
-
-
-# -- reading -----------------------------------------------------------------------------------
-def journal_files(directory: Path) -> list[Path]:
-    """Journal files in ``directory``, oldest first (``.N`` … ``.1``, then the current file)."""
-    rotated = []
-    for path in directory.glob(f"{JOURNAL_FILE}.*"):
-        suffix = path.name.rsplit(".", 1)[1]
-        if suffix.isdigit():
-            rotated.append((int(suffix), path))
-    files = [path for _, path in sorted(rotated, reverse=True)]
-    current = directory / JOURNAL_FILE
-    if current.exists():
-        files.append(current)
-    return files
-
-
-def parse_lines(lines: Iterable[str]) -> Iterator[dict[str, object]]:
-    """Records from journal lines; a torn or foreign line (e.g. after a power cut) is skipped."""
-    for line in lines:
-        try:
-            entry = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(entry, dict) and "kind" in entry:
-            yield entry
-
-
-def read_journal(directory: Path) -> Iterator[dict[str, object]]:
-    """Every record in ``directory``, oldest first.
-
-    Raises:
-        OSError: a journal file exists but cannot be read.
-    """
-    for path in journal_files(directory):
-        with open(path, encoding="utf-8", errors="replace") as handle:
-            yield from parse_lines(handle)
-
-
-def matches(entry: dict[str, object], since: float | None, kinds: frozenset[str] | None) -> bool:
-    """Whether a record passes the ``--since`` / ``--kind`` filters."""
-    if kinds is not None and entry.get("kind") not in kinds:
-        return False
-    if since is not None:
-        try:
-            return parse_ts(str(entry.get("ts", ""))) >= since
-        except ValueError:
-            return False
-    return True
-
-
-def last_recorded_state(directory: Path) -> dict[str, object] | None:
-    """The newest record that names a state (a transition's ``to``, or a clean stop's ``state``).
-
-    Returns ``None`` when there is no journal or it holds no state. Unreadable files count as empty.
-    """
-    for path in reversed(journal_files(directory)):
-        last: dict[str, object] | None = None
-        try:
-            with open(path, encoding="utf-8", errors="replace") as handle:
-                for entry in parse_lines(handle):
-                    if entry.get("kind") == "transition" and "to" in entry:
-                        last = {"state": entry["to"], "cause": entry.get("cause"), "ts": entry.get("ts")}
-                    elif entry.get("kind") == "stop" and "state" in entry:
-                        last = {"state": entry["state"], "cause": entry.get("cause"), "ts": entry.get("ts")}
-        except OSError:
-            continue
-        if last is not None:
-            return last
-    return None

@@ -48,7 +48,7 @@ def socket_path(cfg: SocketConfig) -> Path:
 def socket_candidates(cfg: SocketConfig) -> list[Path]:
     """Where a client looks for the socket, in order (the daemon binds the first)."""
     if cfg.path is not None:
-        return [cfg.path]
+        return [Path(cfg.path)]
     paths = []
     if os.environ.get(_RUNTIME_DIR_ENV):
         paths.append(_systemd_dir(_RUNTIME_DIR_ENV, _DEFAULT_RUNTIME_DIR) / "control.sock")
@@ -66,7 +66,7 @@ def socket_candidates(cfg: SocketConfig) -> list[Path]:
 def journal_dir(cfg: JournalConfig) -> Path:
     """The journal directory, with the systemd state directory applied when ``dir`` is null."""
     if cfg.dir is not None:
-        return cfg.dir
+        return Path(cfg.dir)
     if os.environ.get(_STATE_DIR_ENV) or _is_root():
         return _systemd_dir(_STATE_DIR_ENV, _DEFAULT_STATE_DIR) / "journal"
     return _user_state_dir() / "journal"

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
-from supervisor.core.simulation import Scenario, load_scenario
 from supervisor.errors import ConfigError, SourceError
+from supervisor.files.scenario import Scenario, load_scenario
 from supervisor.runtime.control_loop import TickRecord
 from supervisor.runtime.evidence import EvidenceSource
 from supervisor.vocabulary import Direction, EvidenceSample, Fault, Gesture, HandEvidence, PersonEvidence
@@ -225,7 +225,7 @@ class EvidenceLogRecorder:
 
 # --- scenario ---------------------------------------------------------------------------------
 class ScenarioSource:
-    """Replays a scenario file's inputs (``supervisor.core.simulation`` format) on the loop clock.
+    """Replays a scenario file's inputs (``supervisor.files.scenario`` format) on the loop clock.
 
     The scenario's own timeline (:meth:`Scenario.inputs_at`) decides hand, persons, faults,
     stalled frames and reset pulses, so ``run --source scenario:`` and ``simulate`` read the

@@ -12,8 +12,8 @@ from supervisor.actuation.accel_limit import AccelerationLimiter, max_wheel_step
 from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import MotionLimits
-from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import load_config
 
 LIMITS = MotionLimits()
 PERIOD = 0.02

@@ -8,8 +8,8 @@ import pytest
 from pydantic import ValidationError
 
 from supervisor.config.can import CanConfig, canopen_cob_ids
-from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import load_config
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -29,11 +29,11 @@ from supervisor.actuation.drive_setup import (
     load_od,
     static_errors,
 )
+from supervisor.actuation.eds import PROJECT_EDS
 from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions, Profile
 from supervisor.actuation.simulated_drives import sdo_bus
 from supervisor.config.can import CanConfig
-from supervisor.config.drives import PROJECT_EDS
 
 MAX_SPEED = (0.5, 1.5)
 _channels = itertools.count()

@@ -10,7 +10,6 @@ from hypothesis import strategies as st
 
 from supervisor.actuation.kinematics import BaseGeometry, Odometry
 from supervisor.config.can import CanConfig
-from supervisor.core.simulation import integrate
 from supervisor.vocabulary import Pose2D
 
 GEOMETRY = BaseGeometry.from_config(CanConfig())
@@ -69,6 +68,6 @@ def test_wheel_counts_integrated_give_the_ideal_base_motion(
         pos_l += left_v * dt
         pos_r += right_v * dt
         pose = odo.update(round(pos_l), round(pos_r))
-        ideal = integrate(ideal, linear, angular, dt)
+        ideal = ideal.moved(linear * dt, angular * dt)
     assert pose.distance_to(ideal) < 0.01
     assert math.remainder(pose.theta - ideal.theta, 2 * math.pi) == pytest.approx(0.0, abs=0.01)

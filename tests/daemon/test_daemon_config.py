@@ -48,4 +48,4 @@ def test_systemd_directories_are_used_when_paths_are_null(monkeypatch: pytest.Mo
 
     assert socket_path(SocketConfig()) == Path("/run/gs/control.sock")
     assert journal_dir(JournalConfig()) == Path("/var/lib/gs/journal")
-    assert socket_path(SocketConfig(path=Path("/x.sock"))) == Path("/x.sock")
+    assert socket_path(SocketConfig(path="/x.sock")) == Path("/x.sock")

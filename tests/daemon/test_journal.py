@@ -14,15 +14,15 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.daemon import JournalConfig
-from supervisor.runtime.journal import (
+from supervisor.files.journal import (
     JOURNAL_FILE,
-    EventJournal,
     journal_files,
     last_recorded_state,
     matches,
     parse_ts,
     read_journal,
 )
+from supervisor.runtime.journal import EventJournal
 
 
 def _journal(directory: Path, **overrides: object) -> EventJournal:

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 from harness import Daemon, cli, wait_for
 
-from supervisor.runtime.journal import RECORD_KINDS
+from supervisor.files.journal import RECORD_KINDS
 
 pytestmark = pytest.mark.slow
 

@@ -21,10 +21,10 @@ import numpy as np
 import pytest
 
 from perception.helpers import first_image
-from supervisor.config.loader import load_config
 from supervisor.config.perception import PerceptionConfig, PoseConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.core.engine import SupervisorCore
+from supervisor.files.config_file import load_config
 from supervisor.perception.frames import Frame, open_source
 from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S, PerceptionPipeline, PerceptionResult
 from supervisor.runtime.camera_source import CameraEvidenceSource

@@ -20,8 +20,9 @@ from supervisor.errors import ModelError, ModelLoadError
 from supervisor.gestures.classifier import classify_hand
 from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.perception.frames import Frame, open_source, read_image
+from supervisor.perception.hand_tracks import stop_gestures_of
 from supervisor.perception.landmarkers import HandLandmarkerEdge, PoseLandmarkerEdge, RunMode
-from supervisor.perception.pipeline import PerceptionPipeline, stop_gestures_of
+from supervisor.perception.pipeline import PerceptionPipeline
 from supervisor.runtime.camera_source import CameraEvidenceSource
 from supervisor.smoothing.landmark_filter import LandmarkSmoother
 from supervisor.vocabulary import Fault, Gesture

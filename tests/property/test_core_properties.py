@@ -12,9 +12,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from unit.core_support import FAST_STOPPING_ROBOT, HARD_QUICK_STOP
 
-from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.engine import SupervisorCore
+from supervisor.files.config_file import load_config
 from supervisor.vocabulary import (
     CommandAction,
     Direction,

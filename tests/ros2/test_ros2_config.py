@@ -6,8 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import ConfigError, load_config
 from supervisor.config.ros2 import Ros2Config, namespace_error
+from supervisor.errors import ConfigError
+from supervisor.files.config_file import load_config
 from supervisor.ros2.cyclone_config import cyclone_config_xml
 from supervisor.ros2.topics import dds_topic, ros_topic
 

@@ -21,9 +21,9 @@ from supervisor.actuation.drive_bus import DriveBus
 from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions
 from supervisor.actuation.simulated_drives import sdo_bus
 from supervisor.actuation.supervisor_frames import SupervisorFrameCodec, load_codec
-from supervisor.config.loader import load_config
 from supervisor.config.schema import SupervisorConfig
-from supervisor.core.simulation import load_scenario
+from supervisor.files.config_file import load_config
+from supervisor.files.scenario import load_scenario
 from supervisor.runtime.control_loop import ControlLoop, FakeClock, TickRecord
 from supervisor.runtime.evidence import EvidenceSource
 from supervisor.runtime.sources import ScenarioSource

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.core.simulation import load_scenario
 from supervisor.errors import SourceError
+from supervisor.files.scenario import load_scenario
 from supervisor.runtime.sources import (
     EvidenceLogRecorder,
     EvidenceLogSource,

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import default_config_path, load_config
-from supervisor.core.simulation import load_scenario, run_scenario
 from supervisor.core.zones import separation_distances
+from supervisor.files.config_file import default_config_path, load_config
+from supervisor.files.scenario import load_scenario
+from supervisor.simulation import run_scenario
 
 SCENARIOS = default_config_path().parent / "scenarios"
 PROTECTIVE = "person_in_protective_zone"

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from supervisor.config.loader import deep_merge, load_config
 from supervisor.config.schema import SupervisorConfig
+from supervisor.config.validation import deep_merge
 from supervisor.core.engine import SupervisorCore
+from supervisor.files.config_file import load_config
 from supervisor.vocabulary import (
     Direction,
     Event,

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from supervisor.cli import main
-from supervisor.config.loader import load_config
+from supervisor.files.config_file import load_config
 from supervisor.vocabulary import Direction, Gesture, GestureAction
 
 

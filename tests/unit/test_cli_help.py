@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from supervisor.cli import COMMANDS, main
-from supervisor.runtime.journal import RECORD_KINDS
+from supervisor.files.journal import RECORD_KINDS
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import load_config
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import load_config
 
 
 def _errors(tmp_path: Path, text: str) -> list[str]:

@@ -18,10 +18,10 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from supervisor.config.loader import default_config_path, load_config
 from supervisor.core.engine import SupervisorCore
 from supervisor.core.zones import separation_distances
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import default_config_path, load_config
 
 CASES = 1000
 SEED = 20261214

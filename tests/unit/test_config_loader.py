@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import default_config_path, load_config
-from supervisor.config.yaml_lines import load_yaml_with_lines
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import default_config_path, load_config
+from supervisor.files.yaml_reader import load_yaml_with_lines
 from supervisor.vocabulary import GestureAction
 
 

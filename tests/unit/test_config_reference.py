@@ -9,9 +9,9 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from supervisor.config.loader import default_config_path, load_config
 from supervisor.config.schema import SupervisorConfig
-from supervisor.config.yaml_lines import load_yaml_with_lines
+from supervisor.files.config_file import default_config_path, load_config
+from supervisor.files.yaml_reader import load_yaml_with_lines
 
 
 def _models_in(annotation: Any) -> list[type[BaseModel]]:

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import default_config_path, load_config
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import default_config_path, load_config
 
 
 def errors_of(tmp_path: Path, text: str) -> list[str]:

@@ -8,7 +8,6 @@ import pytest
 
 from supervisor.config.control import HomeConfig
 from supervisor.core.homing import home_step
-from supervisor.core.simulation import integrate
 from supervisor.vocabulary import Pose2D, wrap_angle
 
 CFG = HomeConfig()
@@ -49,5 +48,5 @@ def test_converges_from_anywhere(pose: Pose2D) -> None:
         if step.reached:
             break
         assert abs(step.linear) <= CFG.max_linear_mps and abs(step.angular) <= CFG.max_angular_radps
-        pose = integrate(pose, step.linear, step.angular, dt)
+        pose = pose.moved(step.linear * dt, step.angular * dt)
     assert step.reached and pose.distance_to(start) <= CFG.position_tolerance_m

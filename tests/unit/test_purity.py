@@ -1,41 +1,40 @@
-"""The pure packages import nothing that reads clocks, files, devices or the network.
+"""Below the edges nothing imports what reads clocks, files, devices or the network.
 
-Walks the AST of every module in ``supervisor/core``, ``supervisor/smoothing``,
-``supervisor/gestures`` and ``supervisor/proximity`` (imports anywhere in the file, including
-inside functions; ``if TYPE_CHECKING:`` blocks are skipped because they never run).
+Walks the AST of every module the import contract ``below the edges no I/O`` names
+(``pyproject.toml``: core, the pure stages, config, vocabulary, errors), with that contract's own
+forbidden list: imports anywhere in the file, including inside functions (``if TYPE_CHECKING:``
+blocks are skipped because they never run), and calls such as ``open`` and ``print``.
+``lint-imports`` checks the same list transitively; this check sees what a function imports late.
 """
 
 from __future__ import annotations
 
 import ast
+import tomllib
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[2]
-PURE_PACKAGES = ("core", "smoothing", "gestures", "proximity", "safety")
-
-FORBIDDEN = {
-    # perception and bus edges
-    "cv2", "mediapipe", "can", "canopen", "cantools",
-    # clocks, threads, processes, I/O, network
-    "time", "threading", "multiprocessing", "concurrent", "asyncio", "subprocess", "signal", "socket",
-    "selectors", "ssl", "http", "urllib", "requests", "os", "shutil", "tempfile", "io", "glob",
-    "logging.handlers", "sdnotify", "prometheus_client", "importlib", "ctypes", "sched", "datetime",
-    # the edge packages of this project and the file-reading config loader
-    "supervisor.perception", "supervisor.actuation", "supervisor.runtime", "supervisor.cli",
-    "supervisor.config.loader", "supervisor.config.yaml_lines",
-}
-# (module, import) pairs allowed on purpose, with the reason
-EXEMPT = {
-    # load_scenario(path) is the one setup-path function of the core; it reads through yaml_lines
-    ("supervisor/core/simulation.py", "supervisor.config.yaml_lines"),
-}
+_CONTRACTS = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"]
+NO_IO = next(c for c in _CONTRACTS["contracts"] if c["type"] == "forbidden" and "no I/O" in c["name"])
+FORBIDDEN = frozenset(NO_IO["forbidden_modules"])
+# (module, import) pairs the contract allows on purpose (its ignore_imports, each with its reason there)
+EXEMPT = {tuple(part.strip() for part in rule.split("->")) for rule in NO_IO.get("ignore_imports", [])}
 FORBIDDEN_CALLS = {"open", "__import__", "exec", "eval", "input", "print"}
 
 
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(REPO).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
 def _modules() -> list[Path]:
-    return sorted(p for pkg in PURE_PACKAGES for p in (REPO / "supervisor" / pkg).rglob("*.py"))
+    out: list[Path] = []
+    for source in NO_IO["source_modules"]:
+        base = REPO / Path(*source.split("."))
+        out.extend(base.rglob("*.py") if base.is_dir() else [base.with_suffix(".py")])
+    return sorted(out)
 
 
 def _is_type_checking(node: ast.If) -> bool:
@@ -77,8 +76,8 @@ def _forbidden(name: str) -> str | None:
 def test_pure_module_imports(path: Path) -> None:
     rel = str(path.relative_to(REPO))
     bad = sorted({f"{name} ({hit})" for name in imports_of(path)
-                  if (hit := _forbidden(name)) and (rel, hit) not in EXEMPT})
-    assert bad == [], f"{rel} imports {', '.join(bad)}: pure modules take values and `now`, do no I/O"
+                  if (hit := _forbidden(name)) and (_module_name(path), hit) not in EXEMPT})
+    assert bad == [], f"{rel} imports {', '.join(bad)}: below the edges modules take values, do no I/O"
 
 
 @pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(REPO)))
@@ -96,3 +95,8 @@ def test_the_walker_sees_imports_inside_functions(tmp_path: Path) -> None:
         "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import os\n"
         "def f():\n    import time\n    from can import Bus\n", encoding="utf-8")
     assert [n for n in imports_of(sample) if _forbidden(n)] == ["time", "can", "can.Bus"]
+
+
+def test_the_list_is_the_contracts_and_covers_files_and_yaml() -> None:
+    assert {"pathlib", "ruamel", "os", "supervisor.files"} <= FORBIDDEN
+    assert len(_modules()) > 40  # every package below the edges, not an empty walk

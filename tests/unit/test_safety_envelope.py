@@ -15,9 +15,9 @@ import pytest
 from hil.devices import ADI_FIRMWARE_EDS, device_eds
 from supervisor.actuation.drive_capabilities import drive_models
 from supervisor.cli import main
-from supervisor.config.loader import default_config_path, load_config
 from supervisor.config.schema import SupervisorConfig
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import default_config_path, load_config
 from supervisor.runtime.config_checks import envelope_of, load_checked_config
 from supervisor.runtime.daemon_services import load_config_here
 from supervisor.safety.drive_model import DriveModel

@@ -30,8 +30,8 @@ def read_text_bounded(path: Path | str, source: str, max_bytes: int = MAX_CONFIG
     """The text of a regular UTF-8 file of at most ``max_bytes``.
 
     The kind of file is judged before it is opened (``stat`` follows symlinks), so a FIFO is
-    never opened: opening one for reading waits for a writer. Only ``pathlib`` here: the config
-    layer does no OS-level I/O (see the import contracts in ``pyproject.toml``).
+    never opened: opening one for reading waits for a writer. This is the edge: the config layer
+    below it only validates what was read (see the import contracts in ``pyproject.toml``).
 
     Args:
         path: the file.

@@ -4,14 +4,13 @@ The YAML is read with ruamel.yaml's *safe* composer (YAML 1.2, no object constru
 into plain Python values by our own builder, which records the line of every key (ruamel's safe
 loader keeps none) and collects every structural error (duplicate keys, tags, complex keys) at
 once. :mod:`supervisor.config.messages` turns validation errors into ``FILE:LINE: path: message``
-with these lines. Setup-path only.
+with these lines. The document (:class:`~supervisor.config.document.YamlDocument`) is all the
+config layer sees: reading and parsing stay here, at the edge. Setup-path only.
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -19,33 +18,15 @@ from ruamel.yaml import YAML
 from ruamel.yaml.error import MarkedYAMLError, ReusedAnchorWarning, YAMLError
 from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
-from supervisor.config.bounded_read import read_text_bounded
+from supervisor.config.document import Loc, YamlDocument, format_loc
 from supervisor.errors import ConfigError
-
-Loc = tuple[str | int, ...]
-# YAML path -> (file shown in messages, 1-based line)
-Origins = dict[Loc, tuple[str, int]]
+from supervisor.files.bounded_read import read_text_bounded
 
 _PLAIN_COLLECTIONS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 _MAX_DEPTH = 64  # deeper than any config; stops alias loops (a: &a [*a])
 # values after alias expansion: default.yaml has ~400. Counting expanded values, not only depth,
 # is what stops a "billion laughs" (nine levels of ten-fold aliases: 535 bytes, 10⁹ values)
 MAX_VALUES = 10_000
-
-
-
-@dataclass(frozen=True)
-class YamlDocument:
-    """A YAML file as plain Python values plus the line of every key and list item."""
-
-    source: str  # the file as shown in messages
-    data: Any
-    lines: Mapping[Loc, int] = field(default_factory=dict)
-
-    def origins(self, under: Loc = ()) -> Origins:
-        """Lines of the keys below ``under``, re-rooted there, tagged with this file."""
-        n = len(under)
-        return {loc[n:]: (self.source, line) for loc, line in self.lines.items() if loc[:n] == under}
 
 
 def display_path(path: Path | str) -> str:
@@ -55,14 +36,6 @@ def display_path(path: Path | str) -> str:
         return str(p.resolve().relative_to(Path.cwd()))
     except (ValueError, OSError, RuntimeError):  # RuntimeError: a symlink loop (Python 3.11)
         return str(p)
-
-
-def format_loc(loc: Loc) -> str:
-    """``('steps', 3, 'hand')`` → ``steps[3].hand``; the empty path is ``(top level)``."""
-    out = ""
-    for part in loc:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "(top level)"
 
 
 def load_yaml_with_lines(path: Path | str) -> YamlDocument:
@@ -79,7 +52,15 @@ def load_yaml_with_lines(path: Path | str) -> YamlDocument:
             duplicate key, an unsupported tag or a non-scalar key.
     """
     source = display_path(path)
-    text = read_text_bounded(path, source)
+    return parse_yaml_with_lines(read_text_bounded(path, source), source)
+
+
+def parse_yaml_with_lines(text: str, source: str) -> YamlDocument:
+    """YAML text → a document with the line of every key (``source`` names it in messages).
+
+    Raises:
+        ConfigError: as :func:`load_yaml_with_lines`, for everything after reading the file.
+    """
     deep = _first_line_nested_deeper(text, _MAX_DEPTH)
     if deep is not None:  # before composing: ruamel's composer recurses once per level
         raise ConfigError([f"{source}:{deep}: (flow collection): nested deeper than {_MAX_DEPTH} levels"])

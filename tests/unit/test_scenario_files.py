@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from supervisor.config.loader import default_config_path
-from supervisor.core.simulation import integrate, load_scenario
 from supervisor.errors import ConfigError
+from supervisor.files.config_file import default_config_path
+from supervisor.files.scenario import load_scenario
 from supervisor.vocabulary import Direction, Fault, Gesture, Pose2D
 
 SCENARIOS = default_config_path().parent / "scenarios"
@@ -134,8 +134,8 @@ def test_bad_scenario_gives_one_located_message(tmp_path: Path, text: str, expec
 
 
 def test_straight_and_arc_kinematics() -> None:
-    straight = integrate(Pose2D(), 0.5, 0.0, 2.0)
-    quarter = integrate(Pose2D(), 1.0, math.pi / 2, 1.0)  # radius 2/pi, quarter circle to the left
+    straight = Pose2D().moved(0.5 * 2.0, 0.0)
+    quarter = Pose2D().moved(1.0, math.pi / 2)  # radius 2/pi, quarter circle to the left
     r = 2 / math.pi
     assert (straight.x, straight.y, quarter.x, quarter.y, quarter.theta) == pytest.approx(
         (1.0, 0.0, r, r, math.pi / 2))

@@ -1,4 +1,4 @@
-"""Scenario files and the engine behind ``gesture-supervisor simulate`` (pure after loading).
+"""Scenario files: the format, reading one, and the timeline of inputs it describes.
 
 A scenario is a timeline of inputs; each step changes some of them and the rest persist::
 
@@ -20,9 +20,8 @@ A scenario is a timeline of inputs; each step changes some of them and the rest 
         frames: false                                 # the camera stops delivering (stale evidence)
 
 :meth:`Scenario.inputs_at` gives the core's inputs at any time, so the daemon's scenario source
-and :func:`run_scenario` read the same timeline. :func:`run_scenario` steps the core at every
-evidence frame and integrates the commanded twist with an ideal differential-base model, so
-that ``home`` really drives back. Loading reads a file (setup-path); everything else is pure.
+(:mod:`supervisor.runtime.sources`) and ``simulate`` (:func:`supervisor.simulation.run_scenario`)
+read the same timeline. Loading reads a file (setup-path); the timeline is pure.
 """
 
 from __future__ import annotations
@@ -32,30 +31,25 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Annotated, Any
+from pathlib import Path
+from typing import Annotated, Any
 
 from pydantic import BeforeValidator, Field, model_validator
 
 from supervisor.config.base import StrictModel
+from supervisor.config.document import Origins
 from supervisor.config.messages import located_messages, validate_model
-from supervisor.config.schema import SupervisorConfig
-from supervisor.config.yaml_lines import Origins, format_loc, load_yaml_with_lines
-from supervisor.core.engine import SupervisorCore
 from supervisor.errors import ConfigError
+from supervisor.files.yaml_reader import load_yaml_with_lines
 from supervisor.vocabulary import (
-    CommandAction,
     Direction,
     Fault,
     Gesture,
     HandEvidence,
-    MotionCommand,
     PersonEvidence,
     Pose2D,
     TickInputs,
 )
-
-if TYPE_CHECKING:
-    from pathlib import Path
 
 _EPS = 1e-9
 
@@ -259,51 +253,4 @@ def _segments(steps: list[StepSpec]) -> tuple[Segment, ...]:
     return tuple(out)
 
 
-# --- running it -----------------------------------------------------------------------------
-
-
-def integrate(pose: Pose2D, linear: float, angular: float, dt: float) -> Pose2D:
-    """Ideal differential base: follow (linear, angular) exactly for ``dt`` seconds."""
-    return pose.moved(linear * dt, angular * dt) if dt > 0.0 else pose
-
-
-def run_scenario(scenario: Scenario, config: SupervisorConfig) -> Iterator[dict[str, object]]:
-    """Run ``scenario`` through a fresh core; yield the ``simulate`` JSON objects.
-
-    One object per event (``transition``, ``command``, ``fault``, ``fault_cleared``,
-    ``latch_cleared``, ``reset``) and a final ``summary``.
-    """
-    core = SupervisorCore(config)
-    pose = Pose2D()
-    command = MotionCommand(CommandAction.ESTOP)
-    last_t = 0.0
-    counts = {"transition": 0, "command": 0}
-    for t in scenario.frame_times():
-        if command.action in (CommandAction.NAVIGATE, CommandAction.HOME):
-            pose = integrate(pose, command.linear, command.angular, t - last_t)
-        last_t = t
-        result = core.step(scenario.inputs_at(t, odometry=pose), t)
-        command = result.command
-        for event in result.events:
-            if event.kind in counts:
-                counts[event.kind] += 1
-            yield event.as_dict()
-    yield {
-        "kind": "summary",
-        "final_state": core.state.value,
-        "transitions": counts["transition"],
-        "commands": counts["command"],
-        "causes": list(core.latched_causes),
-        "pose": {"x": round(pose.x, 3), "y": round(pose.y, 3), "theta": round(pose.theta, 3)},
-    }
-
-
-__all__ = [
-    "ConfigError",
-    "Scenario",
-    "Segment",
-    "format_loc",
-    "integrate",
-    "load_scenario",
-    "run_scenario",
-]
+__all__ = ["Scenario", "Segment", "load_scenario"]

@@ -1,18 +1,17 @@
-"""YAML → validated :class:`SupervisorConfig`, with every error naming file, line and YAML path.
+"""A read YAML document → validated :class:`SupervisorConfig`, every error naming file, line, path.
 
 A pydantic error at ``('gestures', 'fist', 'action')`` becomes::
 
     config/default.yaml:42: gestures.fist.action: unknown action 'hom' (expected one of: estop, ...)
 
-Reading with lines is :mod:`supervisor.config.yaml_lines`, the messages are
-:mod:`supervisor.config.messages`; other YAML files (scenarios) use those two directly.
-Setup-path only: nothing here runs in the control tick.
+The document comes from the edge that reads files (:mod:`supervisor.files.config_file`:
+``load_config(path)``); the messages are :mod:`supervisor.config.messages`. Nothing here opens
+a file or runs in the control tick.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 from pydantic import Field
@@ -20,17 +19,14 @@ from pydantic import Field
 from supervisor.config.base import StrictModel
 from supervisor.config.control import twist_limit_errors
 from supervisor.config.daemon import DaemonConfig
+from supervisor.config.document import Loc, Origins, YamlDocument
 from supervisor.config.gestures import Twist
 from supervisor.config.messages import conflict_messages, validate_model
 from supervisor.config.safety_design import safety_design_problems
 from supervisor.config.schema import SupervisorConfig, cross_section_errors
-from supervisor.config.yaml_lines import Loc, Origins, load_yaml_with_lines
 from supervisor.errors import ConfigError
 
-
-def default_config_path() -> Path:
-    """The repository's reference configuration, ``config/default.yaml``."""
-    return Path(__file__).resolve().parents[2] / "config" / "default.yaml"
+ConfigCheck = Callable[[SupervisorConfig], list[tuple[Loc, str]]]
 
 
 def deep_merge(base: Any, overrides: Mapping[Any, Any]) -> Any:
@@ -57,17 +53,17 @@ def _override_paths(overrides: Mapping[Any, Any], prefix: Loc = ()) -> Origins:
     return out
 
 
-def load_config(
-    path: Path | str | None = None,
+def validate_config(
+    doc: YamlDocument,
     overrides: Mapping[str, Any] | None = None,
     *,
     overrides_origins: Origins | None = None,
-    checks: Sequence[Callable[[SupervisorConfig], list[tuple[Loc, str]]]] = (),
+    checks: Sequence[ConfigCheck] = (),
 ) -> SupervisorConfig:
-    """Load and validate a configuration file.
+    """Validate a configuration document (as read by :mod:`supervisor.files.config_file`).
 
     Args:
-        path: the YAML file; None means :func:`default_config_path`.
+        doc: the file's values and the line of every key.
         overrides: values deep-merged onto the file before validation (a scenario's ``config:``).
         overrides_origins: where the override keys came from, so errors in them name that file.
         checks: more checks of the validated config, each giving (YAML path, message) per
@@ -78,9 +74,8 @@ def load_config(
         The validated, frozen configuration.
 
     Raises:
-        ConfigError: any problem with the file or the values, every one listed.
+        ConfigError: any problem with the values, every one listed.
     """
-    doc = load_yaml_with_lines(default_config_path() if path is None else path)
     data = doc.data
     origins = doc.origins()
     if overrides:
@@ -109,16 +104,15 @@ class _DaemonSection(StrictModel):
     daemon: DaemonConfig = Field(default_factory=DaemonConfig)
 
 
-def load_daemon_section(path: Path | str | None = None) -> DaemonConfig:
-    """Only the ``daemon:`` section of a config file, validated alone.
+def validate_daemon_section(doc: YamlDocument) -> DaemonConfig:
+    """Only the ``daemon:`` section of a config document, validated alone.
 
     What a client of the daemon needs (socket and journal paths): a mistake elsewhere in the
     file is the daemon's to judge (``reload`` refuses it and journals why), not the client's.
 
     Raises:
-        ConfigError: the file cannot be read as YAML, or its ``daemon:`` section is invalid.
+        ConfigError: its ``daemon:`` section is invalid.
     """
-    doc = load_yaml_with_lines(default_config_path() if path is None else path)
     section = doc.data.get("daemon") if isinstance(doc.data, dict) else None
     data = {} if section is None else {"daemon": section}
     validated: _DaemonSection = validate_model(_DaemonSection, data, doc.origins(), doc.source)

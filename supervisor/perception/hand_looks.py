@@ -1,0 +1,113 @@
+"""The look cascade: the hands of one frame, looked for again where the first look missed them.
+
+::
+
+    HandLandmarker (first look) ─▶ second look around pose wrists without a hand (SecondLook)
+                                 ─▶ no hand at all: the frame zoomed out (ZoomOut)
+                                 ─▶ still none: the landmark model on the whole frame (CloseUp)
+
+The second look needs the pose of the *same* frame (its wrists); the zoom-out and close-up looks
+run only when no earlier look found a hand, and after a look that found nothing each waits its
+back-off (capture time) in a stream. Every hand carries the name of the look that found it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from supervisor.config.perception import HandsConfig
+from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.perception.close_up import CloseUp
+from supervisor.perception.frames import Frame
+from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
+from supervisor.perception.second_look import SecondLook
+from supervisor.perception.stage_timing import timed
+from supervisor.perception.zoom_out import ZoomOut
+from supervisor.proximity.landmarks import PoseLandmarks
+
+#: In a stream, after a second look that found nothing, the next waits this long (capture time).
+SECOND_LOOK_BACKOFF_S = 0.25
+#: The same for the zoom-out look (a frame with no hand in view would otherwise pay for it every time).
+ZOOM_OUT_BACKOFF_S = 0.25
+#: The same for the close-up look.
+CLOSE_UP_BACKOFF_S = 0.25
+#: Scan windows a close-up look tries per frame in a stream (a full scan takes several looks).
+CLOSE_UP_SCAN_PER_LOOK = 2
+
+
+class HandLooks:
+    """Every look for the hands of a frame, each loaded once (setup-path). Not thread-safe."""
+
+    def __init__(self, hand_model: Path, hands: HandsConfig, mode: RunMode, *, with_pose: bool) -> None:
+        """Load the landmarkers of the looks ``hands`` enables (the second look only ``with_pose``).
+
+        Raises:
+            ModelError: a model cannot be loaded (what was loaded already is released).
+        """
+        stream = mode is RunMode.VIDEO
+        self._first = HandLandmarkerEdge(hand_model, hands, mode)
+        self._second: SecondLook | None = None
+        self._zoom_out: ZoomOut | None = None
+        self._close_up: CloseUp | None = None
+        try:
+            if with_pose and hands.second_look:
+                backoff = SECOND_LOOK_BACKOFF_S if stream else 0.0
+                self._second = SecondLook(hand_model, hands, backoff_s=backoff, mode=mode)
+            if hands.zoom_out:
+                self._zoom_out = ZoomOut(hand_model, hands, backoff_s=ZOOM_OUT_BACKOFF_S if stream else 0.0)
+            if hands.close_up:
+                self._close_up = CloseUp(
+                    hand_model, hands, backoff_s=CLOSE_UP_BACKOFF_S if stream else 0.0,
+                    scan_per_look=CLOSE_UP_SCAN_PER_LOOK if stream else None,
+                )  # fmt: skip
+        except BaseException:  # the close-up loads last: nothing else to release
+            self.close()
+            raise
+
+    @property
+    def has_second_look(self) -> bool:
+        return self._second is not None
+
+    @property
+    def has_zoom_out(self) -> bool:
+        return self._zoom_out is not None
+
+    @property
+    def has_close_up(self) -> bool:
+        return self._close_up is not None
+
+    def first(self, frame: Frame) -> tuple[HandLandmarks, ...]:
+        """The hand landmarker's hands (the first look)."""
+        return self._first.detect(frame)
+
+    def again(
+        self, frame: Frame, hands: tuple[HandLandmarks, ...], poses: list[PoseLandmarks],
+        timings: dict[str, float],
+    ) -> tuple[tuple[HandLandmarks, ...], tuple[str, ...]]:
+        """All hands (the second look's appended, else the zoom-out's or close-up's) and their looks.
+
+        ``poses`` are the persons of this same frame (none when its pose is not known).
+        """
+        looks = ("first",) * len(hands)
+        if self._second is not None:
+            with timed(timings, "second_look"):
+                found = self._second.find(frame, hands, poses)
+            hands, looks = (*hands, *found), (*looks, *("second",) * len(found))
+        if self._zoom_out is not None and self._zoom_out.due(frame, hands):
+            with timed(timings, "zoom_out"):
+                found = self._zoom_out.find(frame)
+            hands, looks = found, ("zoom_out",) * len(found)
+        if self._close_up is not None and self._close_up.due(frame, hands):
+            with timed(timings, "close_up"):
+                found = self._close_up.find(frame)
+            hands, looks = found, ("close_up",) * len(found)
+        return hands, looks
+
+    def close(self) -> None:
+        """Release every landmarker. Safe to call twice."""
+        self._first.close()
+        if self._second is not None:
+            self._second.close()
+        if self._zoom_out is not None:
+            self._zoom_out.close()
+        # CloseUp has no close(): its LiteRT interpreter is freed with the object
