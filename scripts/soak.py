@@ -4,7 +4,7 @@
 What runs (all real code, one process): :class:`~supervisor.runtime.control_loop.ControlLoop` at
 the configured rate on the monotonic clock, :class:`~supervisor.actuation.drive_bus.DriveBus` on
 python-can's ``virtual`` bus, two ``simulated_drive.DriveSim`` drives stepped by their own thread
-(as their own firmware would), and :class:`~supervisor.runtime.daemon_services.DaemonServices`
+(as their own firmware would), and :class:`~supervisor.daemon.services.DaemonServices`
 (journal on disk, control socket, metrics endpoint). A client thread asks ``status`` over the
 socket and scrapes ``/metrics`` every few seconds, and resets the robot when the script says so.
 
@@ -39,10 +39,10 @@ import can  # noqa: E402
 
 from supervisor.actuation.drive_bus import DriveBus  # noqa: E402
 from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions  # noqa: E402
+from supervisor.daemon.control_socket import request  # noqa: E402
+from supervisor.daemon.services import DaemonServices  # noqa: E402
 from supervisor.files.config_file import load_config  # noqa: E402
 from supervisor.runtime.control_loop import ControlLoop  # noqa: E402
-from supervisor.runtime.control_socket import request  # noqa: E402
-from supervisor.runtime.daemon_services import DaemonServices  # noqa: E402
 from supervisor.runtime.sources import TimedSample, TimelineSource  # noqa: E402
 from supervisor.vocabulary import (  # noqa: E402
     Direction,

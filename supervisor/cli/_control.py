@@ -14,10 +14,10 @@ from typing import Any
 
 from supervisor.cli._help import add_command
 from supervisor.config.daemon import DaemonConfig
+from supervisor.daemon.control_socket import request
+from supervisor.daemon.paths import socket_candidates
 from supervisor.errors import ConfigError, ControlSocketError
 from supervisor.files.config_file import load_daemon_section
-from supervisor.runtime.control_socket import request
-from supervisor.runtime.paths import socket_candidates
 
 
 def add_config_arguments(parser: argparse.ArgumentParser) -> None:

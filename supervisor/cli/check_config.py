@@ -3,7 +3,7 @@
 Prints one summary line (and one ``ACKNOWLEDGED`` line per acknowledgement in force) and exits
 0, or prints every error (``FILE:LINE: path: message``) on stderr and exits 2. Never a traceback
 for a bad file. The checks are the ones ``run`` and a reload make
-(:func:`~supervisor.runtime.config_checks.load_checked_config`), the safety envelope among them.
+(:func:`~supervisor.daemon.config_checks.load_checked_config`), the safety envelope among them.
 ``--bench JSON`` (a ``bench --json`` report) refuses a latency term tighter than measured, and
 computes the envelope with the measured p99. ``--show`` prints the map in force instead: every
 gesture's action, hold time and minimum confidence, every pointing direction's twist or
@@ -181,7 +181,7 @@ def _refuse(file: Path, refusals: Sequence[tuple[Loc, str]]) -> int:
 
 def run(args: argparse.Namespace) -> int:
     # the one validation path of run and reload too; imported here so the CLI starts fast
-    from supervisor.runtime.config_checks import envelope_of, load_checked_config  # noqa: PLC0415
+    from supervisor.daemon.config_checks import envelope_of, load_checked_config  # noqa: PLC0415
 
     try:
         cfg = load_checked_config(args.file)

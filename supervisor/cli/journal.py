@@ -18,6 +18,7 @@ from pathlib import Path
 
 from supervisor.cli._control import add_config_arguments, daemon_config
 from supervisor.cli._help import add_command
+from supervisor.daemon.paths import journal_dir
 from supervisor.files.journal import (
     JOURNAL_FILE,
     RECORD_KINDS,
@@ -26,7 +27,6 @@ from supervisor.files.journal import (
     parse_lines,
     parse_ts,
 )
-from supervisor.runtime.paths import journal_dir
 
 _AGE = re.compile(r"^(\d+(?:\.\d+)?)([smhd])$")
 _UNIT_S = {"s": 1.0, "m": 60.0, "h": 3600.0, "d": 86400.0}

@@ -122,7 +122,7 @@ def _bus_overrides(args: argparse.Namespace, cfg: SupervisorConfig) -> Superviso
 
 def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
     """Config and source (set-up path). Raises ConfigError / SourceError for bad input."""
-    from supervisor.runtime.config_checks import load_checked_config  # noqa: PLC0415
+    from supervisor.daemon.config_checks import load_checked_config  # noqa: PLC0415
     from supervisor.runtime.sources import ScenarioSource, open_source  # noqa: PLC0415
 
     spec: str = args.source
@@ -144,7 +144,7 @@ def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
 
 
 def _configure_logging(cfg: SupervisorConfig, level: str | None) -> None:
-    from supervisor.runtime.log_setup import configure_logging  # noqa: PLC0415
+    from supervisor.daemon.log_setup import configure_logging  # noqa: PLC0415
 
     log_cfg = cfg.daemon.log
     if level:
@@ -204,7 +204,7 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         return 1
     services = None
     if not args.no_services:
-        from supervisor.runtime.daemon_services import DaemonServices  # noqa: PLC0415
+        from supervisor.daemon.services import DaemonServices  # noqa: PLC0415
 
         services = DaemonServices(cfg, Path(args.config) if args.config else None, source=args.source)
         try:
@@ -239,7 +239,7 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         from supervisor.runtime.ros2_bridge import Ros2Bridge  # noqa: PLC0415
 
         journal = services.journal if services is not None else None
-        bridge = Ros2Bridge(cfg, journal_health=journal.health if journal is not None else None)
+        bridge = Ros2Bridge(cfg, journal_health=journal.health_dict if journal is not None else None)
         bridge.attach(loop)
         bridge.start()
         if services is not None:

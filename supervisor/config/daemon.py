@@ -4,7 +4,7 @@ Control socket, Prometheus metrics, the event journal, the systemd watchdog and 
 these settings changes what the robot does; they change how it is operated and observed. The
 only exception is ``journal.stop_on_journal_failure``, which makes an unwritable journal a stop.
 
-Null paths are resolved against the environment by :mod:`supervisor.runtime.paths`, not here:
+Null paths are resolved against the environment by :mod:`supervisor.daemon.paths`, not here:
 these models only describe (the core imports the config, and must not read the environment).
 """
 

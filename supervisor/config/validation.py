@@ -68,7 +68,7 @@ def validate_config(
         overrides_origins: where the override keys came from, so errors in them name that file.
         checks: more checks of the validated config, each giving (YAML path, message) per
             problem; ``check-config`` and ``run`` pass what only the machine can tell
-            (:mod:`supervisor.runtime.host_checks`), so both accept the same files.
+            (:mod:`supervisor.daemon.host_checks`), so both accept the same files.
 
     Returns:
         The validated, frozen configuration.

@@ -5,7 +5,7 @@ reload), read ``/dev/zero`` until memory ran out, and raised a traceback on a sy
 NUL byte in the path. Here the path must name a regular file, which is read up to a size bound;
 everything else is one message saying what the path is. (A file swapped for a FIFO between the
 ``stat`` and the ``open`` would still block ``check-config``; a reload is bounded anyway by its
-validation deadline, see :mod:`supervisor.runtime.reload`.)
+validation deadline, see :mod:`supervisor.daemon.reload`.)
 """
 
 from __future__ import annotations

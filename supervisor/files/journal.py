@@ -1,4 +1,4 @@
-"""The event journal's format and its readers (the writer is :mod:`supervisor.runtime.journal`).
+"""The event journal's format and its readers (the writer is :mod:`supervisor.daemon.journal`).
 
 One record a line, JSON::
 

@@ -265,7 +265,7 @@ class ControlLoop:
 
     def _observer_failed(self, observer: LoopObserver) -> None:
         # An observer contains its own failures (the daemon's services do, per duty: see
-        # runtime/service_health.py); one that raises anyway is a bug with unknown effects on
+        # daemon/service_health.py); one that raises anyway is a bug with unknown effects on
         # status, journal and watchdog. It is not silently dropped: the loop stops, quick stop
         # and EStop frames first, exit 1, and systemd restarts the daemon latched.
         logger.exception("loop observer %r failed; stopping (exit 1)", observer)

@@ -60,7 +60,6 @@ from supervisor.runtime.ros2_payloads import (
 
 if TYPE_CHECKING:
     from supervisor.runtime.control_loop import ControlLoop, TickRecord
-    from supervisor.runtime.journal import JournalHealth
 
 log = logging.getLogger(__name__)
 
@@ -124,7 +123,7 @@ class Ros2Bridge:
         self,
         config: SupervisorConfig,
         *,
-        journal_health: Callable[[], JournalHealth] | None = None,
+        journal_health: Callable[[], dict[str, object]] | None = None,
         link_factory: LinkFactory = _cyclone_link,
         channel: str | None = None,
         echo: Callable[[str, str], None] | None = None,
@@ -330,7 +329,7 @@ class Ros2Bridge:
         loop = self._loop
         journal = None
         if self._journal_health is not None:
-            journal = dataclasses.asdict(self._journal_health())
+            journal = self._journal_health()
         return DaemonFacts(
             loop_hz=self._loop_hz,
             overruns=loop.overruns if loop is not None else 0,

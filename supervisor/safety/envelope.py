@@ -12,7 +12,7 @@ separation distance by the core's own formula (:mod:`supervisor.core.zones`).
 Each bound names its source (ISO 13855, ISO/TS 15066, IEC 60204-1 stop categories, CiA 301 /
 CiA 402, ISO 13850). :meth:`Envelope.problems` is every bound broken, as ``(YAML path, message)``
 with the consequence in seconds and metres; ``check-config``, ``run`` and a reload refuse them
-alike (:mod:`supervisor.runtime.config_checks`). Watchdog bounds a slow test rig may exceed are
+alike (:mod:`supervisor.daemon.config_checks`). Watchdog bounds a slow test rig may exceed are
 checked, with their acknowledgement, by :mod:`supervisor.config.safety_design`; the envelope shows
 them with their margin. The worked example is ``docs/safety-envelope.md``.
 """

@@ -22,8 +22,8 @@ from typing import Any
 
 from ruamel.yaml import YAML
 
+from supervisor.daemon.control_socket import request
 from supervisor.errors import ControlSocketError
-from supervisor.runtime.control_socket import request
 
 REPO = Path(__file__).resolve().parents[2]
 CLI = [sys.executable, "-m", "supervisor"]

@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.daemon import SocketConfig
+from supervisor.daemon.control_socket import ControlSocketServer, PeerCredentials, peer_allowed, request
 from supervisor.errors import ControlSocketError
-from supervisor.runtime.control_socket import ControlSocketServer, PeerCredentials, peer_allowed, request
 
 
 def _echo(req: dict[str, object], peer: PeerCredentials) -> dict[str, object]:

@@ -8,7 +8,7 @@ import pytest
 from pydantic import ValidationError
 
 from supervisor.config.daemon import DaemonConfig, JournalConfig, MetricsConfig, SocketConfig
-from supervisor.runtime.paths import journal_dir, socket_path
+from supervisor.daemon.paths import journal_dir, socket_path
 
 
 def test_defaults_are_loopback_metrics_and_owner_group_socket() -> None:

@@ -145,7 +145,7 @@ def test_sigterm_quick_stops_and_exits_0_with_a_stop_record(daemons: list[Daemon
 
 _SIGTERM_AFTER_SOCKET_UP = """
 import os, signal
-from supervisor.runtime.daemon_services import DaemonServices
+from supervisor.daemon.services import DaemonServices
 from supervisor.cli import main
 
 start = DaemonServices.start

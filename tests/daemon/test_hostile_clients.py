@@ -17,9 +17,9 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.daemon import MetricsConfig, SocketConfig
-from supervisor.runtime import control_socket
-from supervisor.runtime.control_socket import ControlSocketServer, PeerCredentials, request
-from supervisor.runtime.metrics import DaemonMetrics
+from supervisor.daemon import control_socket
+from supervisor.daemon.control_socket import ControlSocketServer, PeerCredentials, request
+from supervisor.daemon.metrics import DaemonMetrics
 
 
 def _echo(req: dict[str, object], peer: PeerCredentials) -> dict[str, object]:

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.daemon import JournalConfig
+from supervisor.daemon.journal import EventJournal
 from supervisor.files.journal import (
     JOURNAL_FILE,
     journal_files,
@@ -22,7 +23,6 @@ from supervisor.files.journal import (
     parse_ts,
     read_journal,
 )
-from supervisor.runtime.journal import EventJournal
 
 
 def _journal(directory: Path, **overrides: object) -> EventJournal:

@@ -12,7 +12,7 @@ from harness import CLI, REPO, cli
 
 from supervisor.cli.journal import parse_since
 from supervisor.config.daemon import JournalConfig
-from supervisor.runtime.journal import EventJournal
+from supervisor.daemon.journal import EventJournal
 
 
 def _journal(directory: Path, **overrides: object) -> EventJournal:

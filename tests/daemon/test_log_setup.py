@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator
 import pytest
 
 from supervisor.config.daemon import LogConfig
-from supervisor.runtime.log_setup import JsonFormatter, TextFormatter, configure_logging
+from supervisor.daemon.log_setup import JsonFormatter, TextFormatter, configure_logging
 
 
 def _record(message: str, **extra: object) -> logging.LogRecord:

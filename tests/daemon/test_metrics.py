@@ -5,7 +5,7 @@ from __future__ import annotations
 import urllib.request
 
 from supervisor.config.daemon import MetricsConfig
-from supervisor.runtime.metrics import DaemonMetrics
+from supervisor.daemon.metrics import DaemonMetrics
 
 
 def test_endpoint_serves_the_daemon_metrics_on_loopback() -> None:

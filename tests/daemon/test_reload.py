@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.schema import SupervisorConfig
-from supervisor.runtime.reload import (
+from supervisor.daemon.reload import (
     VALIDATION_TIMEOUT_S,
     ReloadManager,
     ReloadOutcome,

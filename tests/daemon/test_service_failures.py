@@ -1,7 +1,7 @@
 """The observer failure policy (issue 10 item 3, issue 9 item 4) on the real loop with live drives.
 
 Each test breaks one service the way a bug or the machine would (an exception in its code, a
-thread that dies) and checks the policy of ``runtime/service_health.py``: that service is
+thread that dies) and checks the policy of ``daemon/service_health.py``: that service is
 reported, and status, journal, resets and the watchdog go on. Same rig as
 ``test_services_in_loop.py``: real loop, ``virtual`` bus, two ``hil.drive_sim`` drives.
 """

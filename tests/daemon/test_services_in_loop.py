@@ -21,11 +21,11 @@ from harness import wait_for, write_yaml
 
 from supervisor.actuation.drive_bus import DriveBus
 from supervisor.actuation.simulated_drives import simulated_drives
+from supervisor.daemon.control_socket import request
+from supervisor.daemon.services import DaemonServices
 from supervisor.files.config_file import load_config
 from supervisor.files.journal import read_journal
 from supervisor.runtime.control_loop import ControlLoop, MonotonicClock, TickRecord
-from supervisor.runtime.control_socket import request
-from supervisor.runtime.daemon_services import DaemonServices
 from supervisor.vocabulary import Direction, EvidenceSample, Gesture, HandEvidence, State
 
 POINT = HandEvidence(Gesture.POINTING, 0.95, direction=Direction.N)

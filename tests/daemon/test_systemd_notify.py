@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from supervisor.config.daemon import WatchdogConfig
-from supervisor.runtime.systemd_notify import SystemdNotifier, watchdog_interval_s
+from supervisor.daemon.systemd_notify import SystemdNotifier, watchdog_interval_s
 
 
 @pytest.fixture

@@ -21,9 +21,9 @@ from runtime.harness import Harness, build_harness
 from unit.test_config_fuzz import SEED, _mutate
 
 from supervisor.actuation.kinematics import BaseGeometry
+from supervisor.daemon.config_checks import envelope_of, load_checked_config
 from supervisor.errors import ConfigError
 from supervisor.files.config_file import default_config_path
-from supervisor.runtime.config_checks import envelope_of, load_checked_config
 from supervisor.safety.envelope import Envelope
 from supervisor.vocabulary import Direction, EvidenceSample, Gesture, HandEvidence, State
 

@@ -14,7 +14,9 @@ from importlinter.cli import lint_imports
 REPO = Path(__file__).resolve().parents[2]
 
 
-def test_every_import_contract_is_kept(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+def test_every_import_contract_is_kept(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     monkeypatch.chdir(REPO)  # the package is found from the repository root, as lint-imports does
     code = lint_imports(config_filename=str(REPO / "pyproject.toml"), no_cache=True, no_logo=True)
     report = capsys.readouterr().out

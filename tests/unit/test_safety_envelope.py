@@ -16,10 +16,10 @@ from hil.devices import ADI_FIRMWARE_EDS, device_eds
 from supervisor.actuation.drive_capabilities import drive_models
 from supervisor.cli import main
 from supervisor.config.schema import SupervisorConfig
+from supervisor.daemon.config_checks import envelope_of, load_checked_config
+from supervisor.daemon.services import load_config_here
 from supervisor.errors import ConfigError
 from supervisor.files.config_file import default_config_path, load_config
-from supervisor.runtime.config_checks import envelope_of, load_checked_config
-from supervisor.runtime.daemon_services import load_config_here
 from supervisor.safety.drive_model import DriveModel
 from supervisor.safety.envelope import compute_envelope
 from supervisor.safety.gesture_step import time_to_act

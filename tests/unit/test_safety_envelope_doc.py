@@ -10,7 +10,7 @@ import pytest
 
 from hil.devices import ADI_FIRMWARE_EDS, ADI_PRODUCT_CODE, ADI_VENDOR_ID, device_eds
 from supervisor.config.schema import SupervisorConfig
-from supervisor.runtime.config_checks import envelope_of
+from supervisor.daemon.config_checks import envelope_of
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "safety-envelope.md"
 

@@ -41,8 +41,8 @@ def _start_daemon(rig: Rig, scenario: Path, extra: dict[str, Any] | None = None)
 
 
 def _status(rig: Rig) -> dict[str, Any] | None:
+    from supervisor.daemon.control_socket import request
     from supervisor.errors import ControlSocketError
-    from supervisor.runtime.control_socket import request
 
     try:
         return request(rig.work / "control.sock", {"cmd": "status"}, timeout_s=10.0)
@@ -137,7 +137,7 @@ def test_bus_down_and_back_is_a_latched_bus_error_in_status_and_journal(rig: Rig
 
 
 def test_reset_over_the_socket_lands_in_idle_and_never_restarts_motion(rig: Rig) -> None:
-    from supervisor.runtime.control_socket import request
+    from supervisor.daemon.control_socket import request
 
     rig.start_drives()
     # no scripted reset: the operator's reset comes over the socket; the hand points throughout

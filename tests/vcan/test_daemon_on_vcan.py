@@ -275,8 +275,8 @@ def test_link_down_latches_bus_error_and_stays_latched_after_link_up(rig: Rig) -
 
 def _status_while(rig: Rig, predicate: Callable[[dict[str, Any]], bool]) -> dict[str, Any] | None:
     """The daemon's status over its control socket if ``predicate`` holds for it, else None."""
+    from supervisor.daemon.control_socket import request
     from supervisor.errors import ControlSocketError
-    from supervisor.runtime.control_socket import request
 
     try:
         status = request(rig.work / "control.sock", {"cmd": "status"})

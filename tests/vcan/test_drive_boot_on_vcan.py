@@ -92,7 +92,7 @@ def test_boot_configuration_by_sdo_then_the_robot_drives(rig: Rig, eds_name: str
                "motion on the mapping the boot configuration wrote")  # fmt: skip
     sdo = rig.recorder.frames([0x600 + n for n in rig.nodes])
     assert len(sdo) > 40  # every write and its read-back went over the bus
-    from supervisor.runtime.control_socket import request
+    from supervisor.daemon.control_socket import request
 
     setup = request(rig.work / "control.sock", {"cmd": "status"})["drive_setup"]  # status shows it ...
     expected = "none" if eds_name != "project" else f"consumer heartbeat of {int(DRIVE_TIMEOUT_S * 1000)} ms"

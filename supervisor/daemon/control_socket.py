@@ -27,8 +27,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from supervisor.config.daemon import SocketConfig
+from supervisor.daemon.bounded_server import BoundedServer, Limits, ServerCounters
 from supervisor.errors import ControlSocketError
-from supervisor.runtime.bounded_server import BoundedServer, Limits, ServerCounters
 
 log = logging.getLogger(__name__)
 
@@ -120,7 +120,7 @@ def peer_allowed(peer: PeerCredentials, group_gid: int | None) -> bool:
 
 
 class ControlSocketServer:
-    """Serves the control socket (a :class:`~supervisor.runtime.bounded_server.BoundedServer`).
+    """Serves the control socket (a :class:`~supervisor.daemon.bounded_server.BoundedServer`).
 
     A connection's peer is checked right after ``accept``, before any byte of its request is
     read: a refused user costs one ``getsockopt`` and one short reply. A request is one line of

@@ -24,11 +24,11 @@ Use (the ``run`` command)::
 The socket thread never touches the core: it reads the snapshot the tick published, or posts a
 request the loop picks up at its next tick.
 
-The parts: :mod:`~supervisor.runtime.tick_metrics` (Prometheus per tick, loop and frame rates),
-:mod:`~supervisor.runtime.status_snapshot` (what ``status`` serves),
-:mod:`~supervisor.runtime.socket_reset` (an operator's reset and its verdict),
-:mod:`~supervisor.runtime.reload`, :mod:`~supervisor.runtime.journal`,
-:mod:`~supervisor.runtime.systemd_notify` and :mod:`~supervisor.runtime.control_socket`. This
+The parts: :mod:`~supervisor.daemon.tick_metrics` (Prometheus per tick, loop and frame rates),
+:mod:`~supervisor.daemon.status_snapshot` (what ``status`` serves),
+:mod:`~supervisor.daemon.socket_reset` (an operator's reset and its verdict),
+:mod:`~supervisor.daemon.reload`, :mod:`~supervisor.daemon.journal`,
+:mod:`~supervisor.daemon.systemd_notify` and :mod:`~supervisor.daemon.control_socket`. This
 module wires them to the loop: start, stop, and :meth:`DaemonServices.on_tick`.
 """
 
@@ -46,20 +46,20 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from supervisor.config.schema import SupervisorConfig
+from supervisor.daemon.config_checks import load_checked_config
+from supervisor.daemon.control_socket import ControlSocketServer, PeerCredentials
+from supervisor.daemon.journal import EventJournal
+from supervisor.daemon.log_setup import apply_level
+from supervisor.daemon.metrics import DaemonMetrics
+from supervisor.daemon.paths import socket_path
+from supervisor.daemon.reload import ReloadManager, ReloadOutcome, ReloadReport
+from supervisor.daemon.service_health import ServiceHealth
+from supervisor.daemon.socket_reset import SocketResets
+from supervisor.daemon.status_snapshot import StatusBoard
+from supervisor.daemon.systemd_notify import SystemdNotifier
+from supervisor.daemon.tick_metrics import TickMetrics
 from supervisor.errors import ConfigError, ControlSocketError, DaemonStartError
 from supervisor.files.journal import last_recorded_state
-from supervisor.runtime.config_checks import load_checked_config
-from supervisor.runtime.control_socket import ControlSocketServer, PeerCredentials
-from supervisor.runtime.journal import EventJournal
-from supervisor.runtime.log_setup import apply_level
-from supervisor.runtime.metrics import DaemonMetrics
-from supervisor.runtime.paths import socket_path
-from supervisor.runtime.reload import ReloadManager, ReloadOutcome, ReloadReport
-from supervisor.runtime.service_health import ServiceHealth
-from supervisor.runtime.socket_reset import SocketResets
-from supervisor.runtime.status_snapshot import StatusBoard
-from supervisor.runtime.systemd_notify import SystemdNotifier
-from supervisor.runtime.tick_metrics import TickMetrics
 from supervisor.vocabulary import DRIVE_FAULTS, Event, State
 
 if TYPE_CHECKING:
@@ -196,7 +196,7 @@ class DaemonServices:
     def on_tick(self, record: TickRecord) -> None:
         """Journal, metrics, status, watchdog, READY and reload for one finished tick. Tick-path.
 
-        Each service's share is its own duty (:mod:`~supervisor.runtime.service_health`): one
+        Each service's share is its own duty (:mod:`~supervisor.daemon.service_health`): one
         that fails is counted and reported, and the others, the watchdog ping last, still run.
         """
         result = record.result

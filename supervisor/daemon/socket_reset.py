@@ -14,14 +14,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from supervisor.runtime.control_socket import PeerCredentials
-from supervisor.runtime.metrics import DaemonMetrics
+from supervisor.daemon.control_socket import PeerCredentials
+from supervisor.daemon.metrics import DaemonMetrics
 from supervisor.vocabulary import State
 
 if TYPE_CHECKING:
     from supervisor.runtime.control_loop import ControlLoop, TickRecord
 
-log = logging.getLogger("supervisor.runtime.daemon_services")  # one logger for the daemon services
+log = logging.getLogger("supervisor.daemon.services")  # one logger for the daemon services
 
 _RESET_REPLY_TIMEOUT_S = 2.0
 

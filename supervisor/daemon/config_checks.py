@@ -17,8 +17,8 @@ from typing import Any
 from supervisor.actuation.drive_capabilities import drive_models
 from supervisor.config.document import Origins
 from supervisor.config.schema import SupervisorConfig
+from supervisor.daemon.host_checks import host_problems
 from supervisor.files.config_file import load_config
-from supervisor.runtime.host_checks import host_problems
 from supervisor.safety.envelope import Envelope, Problem, compute_envelope
 
 

@@ -1,6 +1,6 @@
 """Per-tick metrics of the daemon: what one finished tick tells Prometheus (tick-path, O(1)).
 
-:class:`TickMetrics` is fed by :class:`~supervisor.runtime.daemon_services.DaemonServices` with
+:class:`TickMetrics` is fed by :class:`~supervisor.daemon.services.DaemonServices` with
 every :class:`~supervisor.runtime.control_loop.TickRecord`; it also keeps the loop and frame
 rates the status snapshot shows.
 """
@@ -11,8 +11,8 @@ import math
 import time
 from typing import TYPE_CHECKING
 
-from supervisor.runtime.journal import EventJournal
-from supervisor.runtime.metrics import DaemonMetrics
+from supervisor.daemon.journal import EventJournal
+from supervisor.daemon.metrics import DaemonMetrics
 from supervisor.vocabulary import Fault
 
 if TYPE_CHECKING:

@@ -10,8 +10,8 @@ to :func:`~supervisor.files.config_file.load_config`, which reports them like an
 from __future__ import annotations
 
 from supervisor.config.schema import SupervisorConfig
+from supervisor.daemon.control_socket import resolve_group
 from supervisor.errors import ControlSocketError
-from supervisor.runtime.control_socket import resolve_group
 
 Problem = tuple[tuple[str | int, ...], str]
 

@@ -3,7 +3,7 @@
 Own registry (not the library's global one), so tests and several daemons in one process do not
 share counters. Everything is updated from the control tick; each update is a few microseconds.
 The HTTP endpoint offers no control at all. It is a
-:class:`~supervisor.runtime.bounded_server.BoundedServer` rather than prometheus-client's
+:class:`~supervisor.daemon.bounded_server.BoundedServer` rather than prometheus-client's
 thread-per-connection server: 300 idle connections to that one made 304 threads, and under the
 unit's ``TasksMax=`` the daemon then could not start a thread it needed. Here a connection costs
 no thread, a request must arrive within :data:`REQUEST_DEADLINE_S`, at most 32 connections may be
@@ -28,7 +28,7 @@ from prometheus_client import (
 from prometheus_client import Enum as EnumMetric
 
 from supervisor.config.daemon import MetricsConfig
-from supervisor.runtime.bounded_server import BoundedServer, Limits
+from supervisor.daemon.bounded_server import BoundedServer, Limits
 from supervisor.vocabulary import State
 
 log = logging.getLogger(__name__)

@@ -13,8 +13,8 @@ from typing import TYPE_CHECKING
 from supervisor.vocabulary import State
 
 if TYPE_CHECKING:
+    from supervisor.daemon.tick_metrics import TickMetrics
     from supervisor.runtime.control_loop import ControlLoop, TickRecord
-    from supervisor.runtime.tick_metrics import TickMetrics
 
 
 class StatusBoard:

@@ -26,6 +26,7 @@ format (file names, record kinds, ``ts``) and the readers are :mod:`supervisor.f
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import errno
 import itertools
 import json
@@ -37,8 +38,8 @@ import time
 from dataclasses import dataclass
 
 from supervisor.config.daemon import JournalConfig
+from supervisor.daemon.paths import journal_dir
 from supervisor.files.journal import JOURNAL_FILE, format_ts
-from supervisor.runtime.paths import journal_dir
 
 log = logging.getLogger(__name__)
 
@@ -90,6 +91,10 @@ class EventJournal:
     def healthy(self) -> bool:
         """False while the journal cannot be written (the last attempt failed)."""
         return self._healthy
+
+    def health_dict(self) -> dict[str, object]:
+        """:meth:`health` as plain values (the ROS 2 diagnostics, which know no journal type)."""
+        return dataclasses.asdict(self.health())
 
     def health(self) -> JournalHealth:
         """A snapshot of the counters (thread-safe)."""

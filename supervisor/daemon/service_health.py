@@ -1,7 +1,7 @@
 """What a failing daemon service does: the observer failure policy, in one place.
 
 The daemon's services run in the control loop's thread after every tick (one loop observer,
-:class:`~supervisor.runtime.daemon_services.DaemonServices`). They used to share one fate: any
+:class:`~supervisor.daemon.services.DaemonServices`). They used to share one fate: any
 exception removed the whole observer, so a metrics bug also froze ``status``, silenced the
 journal, lost a reset's verdict and stopped the watchdog pings. Now each service's share of the
 tick runs as its own *duty*; a failing duty is counted, logged (with its traceback once per
