@@ -6,6 +6,7 @@ I/O below the edges, checked transitively by import-linter on the installed sour
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -21,7 +22,8 @@ def test_every_import_contract_is_kept(
     code = lint_imports(config_filename=str(REPO / "pyproject.toml"), no_cache=True, no_logo=True)
     report = capsys.readouterr().out
     assert code == 0, report
-    assert "3 kept, 0 broken" in report  # every contract ran, not an empty configuration
+    contracts = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["importlinter"]
+    assert f"{len(contracts['contracts'])} kept, 0 broken" in report  # every contract ran
 
 
 def test_a_broken_contract_is_reported(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
