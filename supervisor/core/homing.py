@@ -1,8 +1,10 @@
 """Return-to-start controller for a differential base (pure).
 
 Proportional and saturated: far from the start it turns towards it (on the spot when the
-bearing error exceeds ``rotate_in_place_rad``) and drives, slowing down on the last metre; at the
-start position it turns to the start heading.
+bearing error exceeds ``rotate_in_place_rad``) and drives at up to ``max_linear_mps``, scaled by
+the cosine of the bearing error and slowing in proportion to the distance once closer than
+``max_linear_mps / linear_gain`` (0.3 m by default); at the start position it turns to the start
+heading.
 """
 
 from __future__ import annotations

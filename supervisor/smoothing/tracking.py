@@ -5,7 +5,8 @@ frame to frame: detections are matched greedily to the nearest live track centro
 ``max_distance`` (image widths); unmatched detections open new tracks; a track not seen for
 ``dropout_s`` is closed and its id never reused.
 
-:class:`OperatorSelector` applies the operator rule (``perception.tracking.operator_rule``):
+:class:`OperatorSelector` applies the one operator rule there is (``perception.tracking.operator_rule``
+names it and allows no other value yet, so the selector does not read it):
 
 * **largest**: the hand with the largest landmark bounding box, i.e. normally the one closest to
   the camera. The current operator is kept while its box is at least ``keep_ratio`` (0.8) of the
