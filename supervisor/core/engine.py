@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from supervisor.config.gestures import PointingBinding, Twist
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.command_events import CommandReporter
-from supervisor.core.fsm import FsmModel, Trigger, allowed_triggers, build_machine
+from supervisor.core.fsm import Trigger, next_state
 from supervisor.core.homing import clamp, home_step
 from supervisor.core.latches import Latches
 from supervisor.core.observation import (
@@ -64,8 +64,7 @@ class SupervisorCore:
     def __init__(self, config: SupervisorConfig) -> None:
         self.config = config
         self.zones: ZoneDistances = separation_distances(config.proximity, config.can.limits)
-        self._model = FsmModel()
-        self._machine = build_machine(self._model)
+        self._state = State.ESTOP
         self._holds = HoldTracker(config.gestures)
         self._zone = ZoneMemory(config.proximity.lost_in_zone_timeout_s)
         self._latches = Latches()
@@ -81,7 +80,7 @@ class SupervisorCore:
     @property
     def state(self) -> State:
         """The controller state."""
-        return _STATES[self._model.state]
+        return self._state
 
     @property
     def latched_causes(self) -> tuple[str, ...]:
@@ -217,7 +216,7 @@ class SupervisorCore:
             and held.since >= self._motion.idle_since
         ):
             self._motion.candidate = held.gesture
-            self._model.candidate_action = held.action
+            self._motion.candidate_action = held.action
             self._motion.confirm_since = now
             self._fire(Trigger.GESTURE_SEEN)
         # timers that need the gesture to be *seen* run on capture time: a frozen frame confirms nothing
@@ -306,24 +305,23 @@ class SupervisorCore:
 
     def _fire(self, trigger: Trigger, cause: str | None = None) -> None:
         source = self.state
-        if trigger not in allowed_triggers(source):
-            raise AssertionError(f"core bug: {trigger} fired in {source}")  # caught by table tests
-        if not self._machine.events[trigger.value].trigger(self._model):
+        try:
+            dest = next_state(source, trigger, self._motion.candidate_action)
+        except KeyError:
+            raise AssertionError(f"core bug: {trigger} fired in {source}") from None  # caught by table tests
+        if dest is None:
             raise AssertionError(f"core bug: {trigger} refused by its guard in {source}")
-        dest = self.state
+        self._state = dest
         cause = cause or trigger.value
         if dest is State.IDLE:
             self._motion.idle_since = self._now
             self._motion.stop_cause = cause
             self._motion.candidate = None
-            self._model.candidate_action = None
+            self._motion.candidate_action = None
         self._emit("transition", **{"from": source.value, "to": dest.value, "cause": cause})
 
     def _emit(self, kind: str, **data: object) -> None:
         self._events.append(Event(self._now, kind, data))
-
-
-_STATES = {s.value: s for s in State}
 
 
 @dataclass(slots=True)
@@ -333,6 +331,7 @@ class _Motion:
     idle_since: float = float("-inf")  # a gesture held since before idle began must be released first
     confirm_since: float = 0.0  # confirming began
     candidate: Gesture | None = None  # the gesture being confirmed or executed
+    candidate_action: GestureAction | None = None  # what it is mapped to (the table's guards)
     motion_since: float = 0.0  # executing or homing began (max duration, home timeout)
     last_seen: float = 0.0  # capture time the candidate was last seen pointing (hand lost)
     twist: tuple[float, float] = (0.0, 0.0)  # (linear, angular) before the speed scale

@@ -1,17 +1,21 @@
-"""The controller state machine, declared as data and built with ``transitions`` (pure).
+"""The controller state machine, declared as data; checked and drawn with ``transitions`` (pure).
 
-The library only bookkeeps the state: ``auto_transitions`` is off (no ``to_<state>()`` back door
-around the guards), invalid triggers raise, and there are no callbacks with effects, so nothing
-needs rolling back. Timers (hold, hand lost, max duration) are computed by the core from the
+The tick does not go through the library: :func:`next_state` looks the (state, trigger) pair up
+in :data:`TRANSITIONS` and evaluates the row's guard from :data:`GUARDS`. ``transitions`` (which
+logs every trigger from inside the call, on a process-wide logger) is used where the table is
+checked: :func:`build_machine` builds the same table as a ``Machine`` with ``auto_transitions``
+off (no ``to_<state>()`` back door around the guards) and invalid triggers raising, and
+``tests/unit/test_core_fsm_table.py`` fires every (state, trigger, candidate) through both and
+asserts they agree. Timers (hold, hand lost, max duration) are computed by the core from the
 injected ``now``, never with ``Timeout`` states (those use threads).
 
 Every (state, trigger) pair is either a row of :data:`TRANSITIONS` or listed in :data:`REFUSED`;
-``tests/unit/test_core_fsm_table.py`` checks that the two cover all pairs exactly once.
+the same test module checks that the two cover all pairs exactly once.
 """
 
 from __future__ import annotations
 
-import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
@@ -105,8 +109,41 @@ REFUSED: dict[State, frozenset[Trigger]] = {
 }  # fmt: skip
 
 
+# A row's guard, by the name the table (and the drawing) gives it: true for the candidate's action.
+GUARDS: dict[str, Callable[[GestureAction | None], bool]] = {
+    "confirms_navigate": lambda candidate: candidate is GestureAction.NAVIGATE,
+    "confirms_home": lambda candidate: candidate is GestureAction.HOME,
+}
+
+_ROWS: dict[tuple[State, Trigger], tuple[TransitionRow, ...]] = {}
+for _row in TRANSITIONS:
+    _ROWS[_row.source, _row.trigger] = (*_ROWS.get((_row.source, _row.trigger), ()), _row)
+_ALLOWED: dict[State, frozenset[Trigger]] = {
+    state: frozenset(trigger for source, trigger in _ROWS if source is state) for state in State
+}
+
+
+def allowed_triggers(state: State) -> frozenset[Trigger]:
+    """Triggers that have a row for ``state``."""
+    return _ALLOWED[state]
+
+
+def next_state(state: State, trigger: Trigger, candidate: GestureAction | None) -> State | None:
+    """Where ``trigger`` moves ``state``: the first row whose guard holds, ``None`` if none does.
+
+    Tick-path: a dictionary lookup, no library call, no logging.
+
+    Raises:
+        KeyError: the pair has no row (it is in :data:`REFUSED`; the core never fires it).
+    """
+    for row in _ROWS[state, trigger]:
+        if row.condition is None or GUARDS[row.condition](candidate):
+            return row.dest
+    return None
+
+
 class FsmModel:
-    """The object ``transitions`` drives. Holds the state and the candidate for the guards."""
+    """The object a ``transitions`` machine drives (checks only). Holds state and candidate."""
 
     state: str
 
@@ -114,28 +151,25 @@ class FsmModel:
         self.candidate_action: GestureAction | None = None
 
     def confirms_navigate(self) -> bool:
-        return self.candidate_action is GestureAction.NAVIGATE
+        return GUARDS["confirms_navigate"](self.candidate_action)
 
     def confirms_home(self) -> bool:
-        return self.candidate_action is GestureAction.HOME
-
-
-def allowed_triggers(state: State) -> frozenset[Trigger]:
-    """Triggers that have a row for ``state``."""
-    return frozenset(row.trigger for row in TRANSITIONS if row.source is state)
+        return GUARDS["confirms_home"](self.candidate_action)
 
 
 def build_machine(model: FsmModel) -> Machine:
-    """A ``transitions`` machine for ``model``, booting in ``estop``.
+    """:data:`TRANSITIONS` as a ``transitions`` machine for ``model``, booting in ``estop``.
 
-    ``transitions`` logs every trigger and callback at INFO from inside ``step()``; the core logs
-    nothing per tick, so its logger is raised to WARNING here, where the machine is built (the
-    edges log what matters: the loop logs each transition once).
+    Setup-path, for checking the table (the tick uses :func:`next_state`). The library logs every
+    trigger on its own logger; this function leaves that logger alone: the level of a
+    process-wide logger is the process's choice (``cli`` sets up logging), not the core's.
 
     Raises:
-        ValueError: the table names an unknown state (a programming error).
+        ValueError: the table names an unknown state or guard (a programming error).
     """
-    logging.getLogger("transitions").setLevel(logging.WARNING)
+    unknown = {row.condition for row in TRANSITIONS if row.condition and row.condition not in GUARDS}
+    if unknown:
+        raise ValueError(f"transition guards without a definition: {sorted(unknown)}")
     return Machine(
         model=model,
         states=[s.value for s in State],

@@ -2,11 +2,23 @@
 
 from __future__ import annotations
 
+import logging
+
 import pytest
+from core_support import make_config
 from transitions import MachineError
 
-from supervisor.core.fsm import REFUSED, TRANSITIONS, FsmModel, Trigger, allowed_triggers, build_machine
-from supervisor.vocabulary import State
+from supervisor.core.engine import SupervisorCore
+from supervisor.core.fsm import (
+    REFUSED,
+    TRANSITIONS,
+    FsmModel,
+    Trigger,
+    allowed_triggers,
+    build_machine,
+    next_state,
+)
+from supervisor.vocabulary import GestureAction, State
 
 PAIRS = [(s, t) for s in State for t in Trigger]
 
@@ -57,3 +69,35 @@ def test_a_refused_pair_raises_in_the_machine(state: State, trigger: Trigger) ->
 
 def test_every_trigger_is_used_by_some_row() -> None:
     assert {r.trigger for r in TRANSITIONS} == set(Trigger)
+
+
+CANDIDATES = [None, *GestureAction]
+ALLOWED = [(s, t, c) for s in State for t in allowed_triggers(s) for c in CANDIDATES]
+
+
+@pytest.mark.parametrize(("state", "trigger", "candidate"), ALLOWED,
+                         ids=[f"{s}-{t}-{c}" for s, t, c in ALLOWED])
+def test_the_tick_lookup_agrees_with_the_transitions_machine(
+    state: State, trigger: Trigger, candidate: GestureAction | None,
+) -> None:
+    # the tick uses next_state; transitions, given the same table, is the reference
+    model = FsmModel()
+    machine = build_machine(model)
+    machine.set_state(state.value)
+    model.candidate_action = candidate
+    moved = machine.events[trigger.value].trigger(model)
+    expected = State(model.state) if moved else None
+    assert next_state(state, trigger, candidate) is expected
+
+
+@pytest.mark.parametrize(("state", "trigger"), [(s, t) for s in State for t in REFUSED[s]][:20])
+def test_a_refused_pair_has_no_row_for_the_lookup(state: State, trigger: Trigger) -> None:
+    with pytest.raises(KeyError):
+        next_state(state, trigger, None)
+
+
+def test_building_a_core_leaves_the_process_loggers_alone() -> None:
+    levels = {name: logging.getLogger(name).level for name in ("", "transitions", "transitions.core")}
+    build_machine(FsmModel())
+    SupervisorCore(make_config())
+    assert {name: logging.getLogger(name).level for name in levels} == levels

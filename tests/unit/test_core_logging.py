@@ -1,7 +1,8 @@
 """The core logs nothing per tick: not itself, and not through ``transitions``.
 
-``transitions`` logs every trigger at INFO from inside ``step()``; the machine is built with its
-logger raised to WARNING (``core/fsm.py``), so no command has to remember to silence it.
+``transitions`` logs every trigger at INFO from inside a trigger call; the tick does not call it
+(``core/fsm.py: next_state`` looks the table up), so no command has to remember to silence it and
+the core never changes a process-wide logger. ``test_core_step_audit.py`` watches every state.
 """
 
 from __future__ import annotations
