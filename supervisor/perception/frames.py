@@ -180,7 +180,7 @@ class CaptureSource(FrameSource):
         if pixels > MAX_IMAGE_PIXELS:
             cap.release()
             raise SourceError(f"{self.name}: {pixels / 1e6:.0f} megapixels per frame, more than the "
-                              f"{MAX_IMAGE_PIXELS / 1e6:.0f} this reads")  # fmt: skip
+                              f"{MAX_IMAGE_PIXELS / 1e6:.1f} this reads")  # fmt: skip
         self._cap: cv2.VideoCapture | None = cap
         self._fps = float(cap.get(cv2.CAP_PROP_FPS) or 0.0)
         self.nominal_fps = self._fps or None
@@ -221,8 +221,15 @@ class CaptureSource(FrameSource):
             self._cap = None
 
 
-# 40 megapixels (8K is 33): a 389 KB PNG of 20000 × 20000 once decoded to 5 GB in ``detect``
-MAX_IMAGE_PIXELS = 40_000_000
+# The bound follows the memory the daemon may use (the unit's MemoryMax=1G). Measured peak RSS of
+# ``run --source images:`` (both models, three PNGs; tests/perception/test_image_memory.py):
+# 541 MiB with 0.3 MP images, 766 MiB at 5.0 MP, 971 MiB at 8.3 MP: about 48 MiB per megapixel
+# (decoded BGR, its mirrored and RGB copies, MediaPipe's own copies per landmarker, the padded
+# zoom-out frame, the frames in flight between grabber, pipeline and pose worker). Keeping 150 MiB
+# of MemoryMax for the rest (journal, reload child, DDS): (1024 - 541 - 150) / 48 = 6.9 MP, so
+# 5.0 MP (2592 × 1944, a 5 MP sensor; 1080p is 2.1). 40 MP once peaked at 1.76 GB, and a 389 KB
+# PNG of 20000 × 20000 once decoded to 5 GB in ``detect``. A larger photo must be scaled down.
+MAX_IMAGE_PIXELS = 2592 * 1944
 
 
 def not_a_regular_file(path: Path) -> str | None:
@@ -276,7 +283,7 @@ def read_image(path: Path) -> ImageBGR:
         raise SourceError(f"image {path}: cannot be decoded (corrupt or not an image)")
     if pixels > MAX_IMAGE_PIXELS:
         raise SourceError(
-            f"image {path}: {pixels / 1e6:.0f} megapixels, more than the {MAX_IMAGE_PIXELS / 1e6:.0f} "
+            f"image {path}: {pixels / 1e6:.0f} megapixels, more than the {MAX_IMAGE_PIXELS / 1e6:.1f} "
             "this reads (scale it down)"
         )
     data = np.fromfile(path, dtype=np.uint8)

@@ -262,12 +262,12 @@ def _black_png(path: Path, width: int, height: int) -> Path:
     return path
 
 
-@pytest.mark.parametrize("side", [20_000, 7_000])
+@pytest.mark.parametrize("side", [20_000, 7_000, 3_000])
 def test_an_image_with_too_many_pixels_is_refused_before_it_is_decoded(tmp_path: Path, side: int) -> None:
     bomb = _black_png(tmp_path / "bomb.png", side, side)
     assert bomb.stat().st_size < 400_000  # 20000²: 1.2 GB decoded
 
-    with pytest.raises(SourceError, match=r"bomb\.png: \d+ megapixels, more than the 40"):
+    with pytest.raises(SourceError, match=r"bomb\.png: \d+ megapixels, more than the 5\.0"):
         read_image(bomb)
 
 
