@@ -12,7 +12,13 @@ hold:
   the oldest, so a client that opens many idle connections cannot lock a newcomer out;
 * **threads**: one selector thread reads every connection; replies are computed in a fixed pool
   of ``workers`` threads (a handler may block, e.g. a reset waits for the next tick), with at most
-  ``2 * workers`` replies queued; beyond that a client gets the ``busy`` reply at once.
+  ``2 * workers`` replies queued; beyond that a client gets the ``busy`` reply at once. A
+  connection that closes without sending anything (connect and close, 25 000 in 10 s) is
+  dropped by the selector thread and costs no worker (``empty``);
+* **the owner**: a connection that ``privileged`` accepts (the control socket: root and the
+  daemon's own user) is kept apart: :data:`PRIVILEGED_PENDING` slots of its own that no other
+  connection can evict, and a reply worker of its own, so an operator group that floods the
+  socket can make its own requests ``busy`` but never the owner's ``status``.
 
 A connection is admitted (or refused with a reply) right after ``accept``, before any byte of its
 request is read. The selector thread catches every exception of one turn, counts it and goes on;
@@ -34,6 +40,8 @@ from dataclasses import dataclass, field
 log = logging.getLogger(__name__)
 
 _SELECT_MAX_S = 0.2
+PRIVILEGED_PENDING = 8  # the owner's own connection slots
+_PRIVILEGED_IN_FLIGHT = 4  # the owner's replies queued on its own worker
 _ACCEPTS_PER_TURN = 64
 _DRAIN_S = 0.5
 
@@ -60,6 +68,8 @@ class ServerCounters:
     evicted: int = 0  # dropped to make room for a newer connection
     busy: int = 0  # every worker busy and the queue full
     errors: int = 0  # exceptions caught in the selector thread or a handler
+    empty: int = 0  # closed without sending a byte: dropped, no worker
+    privileged: int = 0  # connections of the owner (its own slots and worker)
 
 
 # Returns the reply to send before closing when the peer is refused, else None.
@@ -68,6 +78,8 @@ Admit = Callable[[socket.socket], bytes | None]
 Answer = Callable[[bytes, socket.socket], bytes]
 # (why the request is incomplete: "timeout" | "too_large" | "busy") -> the reply
 Reject = Callable[[str], bytes]
+# whether a connection is the owner's (its own slots and worker); called right after accept
+Privileged = Callable[[socket.socket], bool]
 
 
 @dataclass(slots=True)
@@ -76,6 +88,7 @@ class _Pending:
     deadline: float
     data: bytearray = field(default_factory=bytearray)
     answered: bool = False  # the reply (a refusal) is sent; read and discard until EOF or deadline
+    privileged: bool = False
 
 
 class BoundedServer:
@@ -91,6 +104,7 @@ class BoundedServer:
         answer: Answer,
         reject: Reject,
         admit: Admit | None = None,
+        privileged: Privileged | None = None,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.name = name
@@ -100,11 +114,14 @@ class BoundedServer:
         self._answer = answer
         self._reject = reject
         self._admit = admit
+        self._privileged = privileged
         self._clock = clock
         self.counters = ServerCounters()
         self._pending: dict[int, _Pending] = {}  # fileno -> connection, oldest first
         self._selector = selectors.DefaultSelector()
         self._pool = ThreadPoolExecutor(max_workers=limits.workers, thread_name_prefix=f"{name}-reply")
+        self._owner_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"{name}-owner")
+        self._owner_in_flight = 0
         self._in_flight = 0
         self._in_flight_lock = threading.Lock()
         self._stopping = threading.Event()
@@ -135,6 +152,7 @@ class BoundedServer:
         for pending in list(self._pending.values()):
             self._drop(pending)
         self._pool.shutdown(wait=False, cancel_futures=True)
+        self._owner_pool.shutdown(wait=False, cancel_futures=True)
         with contextlib.suppress(OSError, ValueError, KeyError):
             self._selector.unregister(self._listener)
         self._selector.close()
@@ -176,6 +194,17 @@ class BoundedServer:
             self._admit_one(conn)
 
     def _admit_one(self, conn: socket.socket) -> None:
+        privileged = False
+        if self._privileged is not None:
+            try:
+                privileged = self._privileged(conn)
+            except Exception:
+                self.counters.errors += 1
+                self._log_error("%s: privilege check failed", self.name)
+        if privileged:
+            self.counters.privileged += 1
+            self._track(conn, privileged=True)
+            return
         if self._admit is not None:
             try:
                 refusal = self._admit(conn)
@@ -193,13 +222,14 @@ class BoundedServer:
                 return
         self._track(conn)
 
-    def _track(self, conn: socket.socket) -> _Pending:
-        if len(self._pending) >= self.limits.max_pending:
-            oldest = next(iter(self._pending.values()))
+    def _track(self, conn: socket.socket, *, privileged: bool = False) -> _Pending:
+        # each class evicts only its own oldest: others' connections never push the owner's out
+        same = [p for p in self._pending.values() if p.privileged is privileged]
+        if len(same) >= (PRIVILEGED_PENDING if privileged else self.limits.max_pending):
             self.counters.evicted += 1
-            self._drop(oldest)
+            self._drop(same[0])
         conn.setblocking(False)
-        pending = _Pending(conn, self._clock() + self.limits.request_deadline_s)
+        pending = _Pending(conn, self._clock() + self.limits.request_deadline_s, privileged=privileged)
         self._pending[conn.fileno()] = pending
         self._selector.register(conn, selectors.EVENT_READ, None)
         return pending
@@ -225,6 +255,9 @@ class BoundedServer:
         elif len(pending.data) > self.limits.max_request_bytes:
             self.counters.too_large += 1
             self._refuse(pending, "too_large")
+        elif not chunk and not pending.data.strip():  # closed without a request: nothing to answer
+            self.counters.empty += 1
+            self._drop(pending)
         elif not chunk:  # EOF: the client sent all it will send
             self._dispatch(pending, bytes(pending.data))
 
@@ -238,6 +271,9 @@ class BoundedServer:
 
     def _dispatch(self, pending: _Pending, request: bytes) -> None:
         self._forget(pending)
+        if pending.privileged:
+            self._dispatch_owner(pending.conn, request)
+            return
         with self._in_flight_lock:
             full = self._in_flight >= 2 * self.limits.workers
             if not full:
@@ -253,6 +289,21 @@ class BoundedServer:
                 self._in_flight -= 1
             self.counters.busy += 1
             _send_and_close(pending.conn, self._reject("busy"))
+
+    def _dispatch_owner(self, conn: socket.socket, request: bytes) -> None:
+        with self._in_flight_lock:
+            full = self._owner_in_flight >= _PRIVILEGED_IN_FLIGHT
+            if not full:
+                self._owner_in_flight += 1
+        if not full:
+            try:
+                self._owner_pool.submit(self._reply, conn, request, owner=True)
+                return
+            except RuntimeError:  # shutting down
+                with self._in_flight_lock:
+                    self._owner_in_flight -= 1
+        self.counters.busy += 1
+        _send_and_close(conn, self._reject("busy"))
 
     def _refuse(self, pending: _Pending, why: str) -> None:
         # answer now, then read and discard what the client still sends until it hangs up (or
@@ -274,7 +325,7 @@ class BoundedServer:
             self._pending.pop(pending.conn.fileno(), None)
 
     # --- worker threads -------------------------------------------------------------------
-    def _reply(self, conn: socket.socket, request: bytes) -> None:
+    def _reply(self, conn: socket.socket, request: bytes, *, owner: bool = False) -> None:
         try:
             conn.setblocking(True)
             conn.settimeout(self.limits.send_timeout_s)  # since 3.5: the total for sendall
@@ -290,7 +341,10 @@ class BoundedServer:
         finally:
             conn.close()
             with self._in_flight_lock:
-                self._in_flight -= 1
+                if owner:
+                    self._owner_in_flight -= 1
+                else:
+                    self._in_flight -= 1
 
     def _log_error(self, message: str, *args: object) -> None:
         now = time.monotonic()

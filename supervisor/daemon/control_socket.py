@@ -189,6 +189,7 @@ class ControlSocketServer:
         self._server = BoundedServer(
             sock, name="control-socket", terminator=b"\n", limits=LIMITS,
             admit=self._admit, answer=self._answer, reject=_reject,
+            privileged=lambda conn: is_owner(conn),  # noqa: PLW0108 - looked up per call (tests patch it)
         )  # fmt: skip
         self._server.start()
         log.info("control socket %s (mode %#o, group %s)", self.path, self._cfg.mode, self._cfg.group)
@@ -238,6 +239,11 @@ class ControlSocketServer:
         reply = self._handler(request, peer_credentials(conn))
         self.served += 1
         return _encode(reply)
+
+
+def is_owner(conn: socket.socket) -> bool:
+    """Root or the daemon's own user: served on their own slots and worker, whatever others do."""
+    return peer_credentials(conn).uid in (0, os.geteuid())
 
 
 def parse_request(data: bytes) -> dict[str, object] | str:

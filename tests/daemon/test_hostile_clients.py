@@ -7,7 +7,12 @@ checking that an operator's request still gets through.
 from __future__ import annotations
 
 import contextlib
+import os
+import shutil
 import socket
+import subprocess
+import sys
+import tempfile
 import threading
 import time
 import urllib.request
@@ -15,11 +20,13 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from harness import wait_for
 
 from supervisor.config.daemon import MetricsConfig, SocketConfig
 from supervisor.daemon import control_socket
 from supervisor.daemon.control_socket import ControlSocketServer, PeerCredentials, request
 from supervisor.daemon.metrics import DaemonMetrics
+from supervisor.errors import ControlSocketError
 
 
 def _echo(req: dict[str, object], peer: PeerCredentials) -> dict[str, object]:
@@ -27,7 +34,10 @@ def _echo(req: dict[str, object], peer: PeerCredentials) -> dict[str, object]:
 
 
 @pytest.fixture
-def server(tmp_path: Path) -> Iterator[ControlSocketServer]:
+def server(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[ControlSocketServer]:
+    # these attacks come from a member of the socket group, not from the owner (root, who runs
+    # the tests, has slots and a worker of its own: see the owner tests below)
+    monkeypatch.setattr(control_socket, "is_owner", lambda conn: False)
     srv = ControlSocketServer(SocketConfig(mode=0o660), tmp_path / "control.sock", _echo)
     srv.start()
     yield srv
@@ -212,3 +222,57 @@ def test_metrics_answers_only_get_on_its_path(metrics_port: tuple[DaemonMetrics,
     assert ask(b"POST /metrics HTTP/1.1\r\nHost: x\r\n\r\n").startswith(b"HTTP/1.0 405")
     assert ask(b"GET /secret HTTP/1.1\r\nHost: x\r\n\r\n").startswith(b"HTTP/1.0 404")
     assert ask(b"HEAD /metrics HTTP/1.1\r\nHost: x\r\n\r\n").startswith(b"HTTP/1.0 200")
+
+
+# --- the owner against a flooding group member (issue 24, #9) ---------------------------------
+_FLOOD = """
+import os, socket, sys, time
+os.setgid(65534); os.setuid(65534)  # nobody, a member of the socket's group nogroup
+path, seconds = sys.argv[1], float(sys.argv[2])
+idle = []
+for _ in range(100):  # idle connections, held to the end
+    s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        s.connect(path); idle.append(s)
+    except OSError:
+        s.close()
+n, end = 0, time.monotonic() + seconds
+while time.monotonic() < end:  # connect and close, as fast as it can
+    s = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    s.settimeout(0.5)
+    try:
+        s.connect(path); n += 1
+    except OSError:
+        pass
+    s.close()
+print(n)
+"""
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="a second, unprivileged user needs root to become it")
+def test_the_owner_gets_status_while_a_group_member_floods_with_empty_and_idle_connections() -> None:
+    # 25 000 connects in 10 s made 8 of 16 of root's status calls fail: each empty connection
+    # was dispatched to the 4 workers as a request
+    folder = Path(tempfile.mkdtemp(prefix="flood-"))
+    folder.chmod(0o711)  # nobody may reach the socket, not list the folder
+    srv = ControlSocketServer(SocketConfig(mode=0o660, group="nogroup"), folder / "control.sock", _echo)
+    srv.start()
+    try:
+        flooder = subprocess.Popen([sys.executable, "-c", _FLOOD, str(srv.path), "6"], stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True)  # fmt: skip
+        wait_for(lambda: srv.counters.empty > 200 or flooder.poll() is not None, 10, "the flood under way")
+        answers = []
+        for _ in range(16):
+            try:
+                answers.append(request(srv.path, {"cmd": "status"}, timeout_s=5.0))
+            except ControlSocketError as exc:
+                answers.append({"ok": False, "error": str(exc)})
+        out, err = flooder.communicate(timeout=30)
+        counters = srv.counters
+    finally:
+        srv.close()
+        shutil.rmtree(folder, ignore_errors=True)
+    assert flooder.returncode == 0, err
+    assert answers == [{"ok": True, "cmd": "status"}] * 16
+    assert int(out) > 200 and counters.empty > 200  # dropped by the selector: no worker spent
+    assert counters.privileged >= 16
