@@ -29,6 +29,7 @@ such a node, it cannot stop the drives from obeying its frames.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -44,6 +45,7 @@ from supervisor.actuation.drive_control import DriveController, DriveSnapshot
 from supervisor.actuation.drive_setup import SetupReport, configure_drives
 from supervisor.actuation.kinematics import BaseGeometry, Odometry
 from supervisor.actuation.reset_panel import ResetRequestFilter, ResetVerdict
+from supervisor.actuation.rx_budget import rx_budget
 from supervisor.actuation.supervisor_frames import (
     Cause,
     EStopFields,
@@ -57,7 +59,6 @@ from supervisor.vocabulary import CommandAction, Fault, Pose2D, State, StepResul
 
 logger = logging.getLogger(__name__)
 
-MAX_FRAMES_PER_READ = 2000  # a flooded bus must not starve the tick
 MAX_QUEUED_FRAME_AGE_S = 60.0  # older receive stamps than this are a clock jump, not a queue
 # wall minus monotonic may move this much between two reads before it counts as a step: NTP slews
 # far less; a preemption between the two clock reads can take a few ms
@@ -161,7 +162,11 @@ class DriveBus:
             "rx_errors": 0,
             "foreign_own_id": 0,
             "wall_clock_steps": 0,
+            "rx_over_bus_rate": 0,  # reads that found more frames than the bus could carry
+            "rx_deferred": 0,  # reads that left a backlog for the next tick (after a stall)
         }
+        self._last_read_now: float | None = None
+        self._rx_backlog = False  # the last read left a stall's backlog in the queue
 
     @classmethod
     def open(cls, cfg: CanConfig) -> DriveBus:
@@ -210,18 +215,28 @@ class DriveBus:
     def read(self, now: float) -> DriveFeedback:
         """Drain the receive queue and conclude (tick path: never blocks, never raises)."""
         self._watch_wall_clock()
-        for _ in range(MAX_FRAMES_PER_READ):
+        # the first read, and reads that go on with a stall's backlog, have no rate to judge
+        last, self._last_read_now = self._last_read_now, now
+        since = math.inf if last is None or self._rx_backlog else now - last
+        budget, bus_bound = rx_budget(self._cfg.bitrate, since)
+        drained = False
+        for _ in range(budget):
             try:
                 msg = self._bus.recv(timeout=0.0)
             except (can.CanError, OSError, ValueError) as exc:
                 self._note_bus_error("rx_errors", f"receive failed: {exc}")
+                drained = True  # nothing more to judge this tick
                 break
             if msg is None:
                 self._stamps_suspect = False  # drained: whatever was stamped before a step is read
+                drained = True
                 break
             self.counters["rx"] += 1
             self._tap(msg)
             self._dispatch(msg, now)
+        self._rx_backlog = not drained and not bus_bound
+        if not drained:
+            self._note_rx_backlog(budget, bus_bound, since)
         if self._positions_changed:  # once per tick, with both wheels' newest positions
             self._positions_changed = False
             self._update_odometry()
@@ -422,6 +437,14 @@ class DriveBus:
         msg.timestamp = self._wall_clock()
         self._tap(msg)
         return True
+
+    def _note_rx_backlog(self, budget: int, bus_bound: bool, since: float) -> None:
+        if not bus_bound:  # a backlog after a stall: read over the next ticks
+            self.counters["rx_deferred"] += 1
+            return
+        self._note_bus_error("rx_over_bus_rate", (
+            f"more than {budget} frames received in {since * 1000:.0f} ms, more than a "
+            f"{self._cfg.bitrate} bit/s bus can carry: frames injected on this computer?"))
 
     def _note_bus_error(self, counter: str | None, reason: str) -> None:
         if counter is not None:

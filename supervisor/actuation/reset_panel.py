@@ -5,7 +5,14 @@ A frame counts only when all of these hold, in this order:
 1. it arrived on the configured panel id (the same payload on another id is refused);
 2. its length and CRC are right;
 3. its rolling counter advanced (by 1..127 modulo 256) since the last accepted frame, so a
-   replayed or repeated frame is refused and does not update anything;
+   replayed or repeated frame is refused and does not update anything. A forged frame with a
+   valid CRC and the counter advanced by 127 once made every genuine frame after it stale (the
+   genuine panel locked out until its counter caught up): now :data:`RESYNC_FRAMES` stale
+   frames whose counters follow each other one by one are a panel that lost sync, the filter
+   takes the newest of them as the counter and judges it as usual, and the resynchronisation
+   is counted (``resynced`` in the refusal counts, shown in ``status``). A forged jump costs the
+   genuine panel two frames, not a lock-out; a forger gains nothing a forged next counter would
+   not give it already (the counter is on the bus for anyone to read, see docs/security.md);
 4. ``Pressed`` is set and the button was released before: the rising edge. A held button (more
    pressed frames) resets once. The button counts as released after a frame with ``Pressed``
    clear, or when no pressed frame came for ``reset_release_timeout_s``. Only a gap that was
@@ -25,6 +32,8 @@ from enum import StrEnum
 
 from supervisor.actuation.supervisor_frames import SupervisorFrameCodec
 
+RESYNC_FRAMES = 3  # consecutive stale frames, each counter one more than the last, that resync
+
 
 class ResetVerdict(StrEnum):
     """Outcome of offering one frame to the filter."""
@@ -36,6 +45,7 @@ class ResetVerdict(StrEnum):
     BAD_CRC = "bad_crc"
     STALE_COUNTER = "stale_counter"
     HELD = "held"
+    RESYNCED = "resynced"  # counted when the counter was taken from a stale run (never returned)
 
 
 class ResetRequestFilter:
@@ -47,6 +57,7 @@ class ResetRequestFilter:
         self._last_counter: int | None = None
         self._held = False
         self._last_pressed_t = float("-inf")
+        self._stale_run: tuple[int, int] | None = None  # (newest counter, length) of a 1-by-1 stale run
         self.refused: Counter[ResetVerdict] = Counter()
 
     def offer(
@@ -67,8 +78,10 @@ class ResetRequestFilter:
         if not checked.crc_ok:
             return ResetVerdict.BAD_CRC
         counter = checked.fields.counter
-        if self._last_counter is not None and not 1 <= (counter - self._last_counter) % 256 <= 127:
+        stale = self._last_counter is not None and not 1 <= (counter - self._last_counter) % 256 <= 127
+        if stale and not self._resynchronised(counter):
             return ResetVerdict.STALE_COUNTER
+        self._stale_run = None
         self._last_counter = counter
         now = max(now, self._last_pressed_t)
         if self._held and timing_known and now - self._last_pressed_t > self._release_timeout_s:
@@ -81,3 +94,13 @@ class ResetRequestFilter:
             return ResetVerdict.HELD
         self._held = True
         return ResetVerdict.ACCEPTED
+
+    def _resynchronised(self, counter: int) -> bool:
+        """Whether ``counter`` (stale) completes a run of stale frames counting up one by one."""
+        run = self._stale_run
+        length = run[1] + 1 if run is not None and counter == (run[0] + 1) % 256 else 1
+        self._stale_run = (counter, length)
+        if length < RESYNC_FRAMES:
+            return False
+        self.refused[ResetVerdict.RESYNCED] += 1
+        return True

@@ -80,3 +80,23 @@ def test_never_two_accepts_without_a_release_between(frames: list[tuple[int, boo
             pressed_since_accept = True
         elif verdict is V.RELEASED:
             pressed_since_accept = False
+
+
+def test_a_forged_counter_jump_costs_the_genuine_panel_two_frames_not_a_lock_out() -> None:
+    # a valid-CRC frame with the counter advanced by 127 once made every genuine frame stale
+    f = _filter()
+    assert _offer(f, 10, 0.0, pressed=False) is V.RELEASED  # the genuine panel, idle
+    assert _offer(f, 137, 0.05, pressed=False) is V.RELEASED  # forged: +127, accepted as the counter
+    assert _offer(f, 11, 0.1) is V.STALE_COUNTER  # the operator presses on the genuine panel
+    assert _offer(f, 12, 0.2) is V.STALE_COUNTER
+    assert _offer(f, 13, 0.3) is V.ACCEPTED  # three in a row, one by one: resynchronised, and pressed
+    assert f.refused[V.RESYNCED] == 1  # detected and reported (status: reset refusals)
+    assert _offer(f, 14, 0.4) is V.HELD and _offer(f, 13, 0.5) is V.STALE_COUNTER  # in sync again
+
+
+def test_stale_frames_that_do_not_count_up_one_by_one_never_resync() -> None:
+    f = _filter()
+    assert _offer(f, 200, 0.0) is V.ACCEPTED
+    for counter in (200, 200, 150, 199, 150, 151, 100, 101, 199, 100):  # repeats, replays, gaps
+        assert _offer(f, counter, 0.1, pressed=False) is V.STALE_COUNTER
+    assert V.RESYNCED not in f.refused
