@@ -206,7 +206,8 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
     if not args.no_services:
         from supervisor.daemon.services import DaemonServices  # noqa: PLC0415
 
-        services = DaemonServices(cfg, Path(args.config) if args.config else None, source=args.source)
+        services = DaemonServices(cfg, Path(args.config) if args.config else None, source=args.source,
+                                  simulated_drives=simulated is not None)
         try:
             services.start()
         except DaemonStartError as exc:

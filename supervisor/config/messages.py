@@ -158,6 +158,9 @@ _TYPE_WORDS = {
 _BOUNDS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<", "less_than_equal": "<="}
 
 
+_LENGTHS = frozenset({"string_too_short", "string_too_long", "too_short", "too_long"})
+
+
 def _describe(err: Any, loc: Loc) -> str:
     kind: str = err["type"]
     ctx = err.get("ctx") or {}
@@ -172,6 +175,12 @@ def _describe(err: Any, loc: Loc) -> str:
         return f"{_show(value)} is out of range (must be {_BOUNDS[kind]} {bound})"
     if kind == "missing":
         return "required key is missing"
+    if kind in _LENGTHS:  # before the type words: "string_too_short" is no wrong type
+        short = "short" in kind
+        limit = ctx.get("min_length" if short else "max_length", "?")
+        unit = "characters" if kind.startswith("string") else "items"
+        return (f"{_show(value)} is too {'short' if short else 'long'} "
+                f"(at {'least' if short else 'most'} {limit} {unit})")
     if kind == "value_error":
         return str(ctx.get("error", err["msg"]))
     if kind in {"union_tag_invalid", "union_tag_not_found"}:

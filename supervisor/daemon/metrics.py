@@ -98,6 +98,10 @@ class DaemonMetrics:
             f"{PREFIX}_journal_healthy", "1 while the journal is writable.", registry=r
         )
         self.up = Gauge(f"{PREFIX}_ready", "1 once start-up finished (READY=1).", registry=r)
+        self.simulated_drives = Gauge(
+            f"{PREFIX}_simulated_drives", "1 when the drives are simulated in the daemon (not a robot).",
+            registry=r,
+        )
         self.remote_events = Counter(
             f"{PREFIX}_remote_events",
             "What a remote peer or a local client can cause (DDS samples, QoS mismatches, socket "

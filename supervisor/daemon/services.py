@@ -90,16 +90,20 @@ def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorCon
 class DaemonServices:
     """Socket, metrics, journal, reload and sd_notify for one daemon run (see module docstring)."""
 
-    def __init__(self, config: SupervisorConfig, config_path: Path | None, *, source: str = "") -> None:
+    def __init__(self, config: SupervisorConfig, config_path: Path | None, *, source: str = "",
+                 simulated_drives: bool = False) -> None:
         """
         Args:
             config: the config in force at start.
             config_path: the file SIGHUP / ``reload`` re-reads (None: built-in defaults).
             source: the evidence source spec, for the start record and status.
+            simulated_drives: the drives are simulated in this process (``run --simulated-drives``):
+                said in the start record, ``status`` and metrics, so nobody reads it as a robot.
         """
         self.config = config
         self._config_path = config_path
         self._source = source
+        self.simulated_drives = simulated_drives
         daemon = config.daemon
         self.journal = EventJournal(daemon.journal) if daemon.journal.enabled else None
         self.metrics = DaemonMetrics()
@@ -155,7 +159,9 @@ class DaemonServices:
         self._record(
             "start", None, pid=os.getpid(), config=str(self._config_path or "built-in defaults"),
             source=self._source, state=State.ESTOP.value, cause="startup", previous=previous,
+            simulated_drives=self.simulated_drives,
         )
+        self.metrics.simulated_drives.set(1 if self.simulated_drives else 0)
         self._metrics_bound = self.metrics.serve(self.config.daemon.metrics)
         self._install_sighup()
         self.notifier.status("starting")
@@ -338,6 +344,7 @@ class DaemonServices:
             uptime_s=round(time.time() - self._started_wall, 1),
             config=str(self._config_path or "built-in defaults"),
             source=self._source,
+            simulated_drives=self.simulated_drives,
             ready=self.notifier.is_ready,
             status_line=self._status_line(),
             metrics=self._metrics_endpoint(),

@@ -17,6 +17,7 @@ from typing import Any
 from ruamel.yaml import YAML
 from ruamel.yaml.error import MarkedYAMLError, ReusedAnchorWarning, YAMLError
 from ruamel.yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+from ruamel.yaml.reader import ReaderError
 
 from supervisor.config.document import Loc, YamlDocument, format_loc
 from supervisor.errors import ConfigError
@@ -72,6 +73,11 @@ def parse_yaml_with_lines(text: str, source: str) -> YamlDocument:
             root = yaml.compose(text)
     except MarkedYAMLError as exc:
         raise ConfigError([_syntax_message(source, exc)]) from None
+    except ReaderError as exc:  # a control character: the reader knows only its offset
+        line = text.count("\n", 0, max(0, int(exc.position))) + 1
+        code = exc.character if isinstance(exc.character, int) else ord(str(exc.character)[:1] or "\0")
+        raise ConfigError([f"{source}:{line}: YAML syntax error: control character U+{code:04X} is not "
+                           "allowed in YAML (tabs and newlines are)"]) from None
     except YAMLError as exc:
         raise ConfigError([f"{source}: YAML syntax error: {exc}"]) from None
     except RecursionError:  # block nesting beyond the interpreter's stack

@@ -9,6 +9,7 @@ palm latches an e-stop that the operator then resets over the control socket.
 from __future__ import annotations
 
 import signal
+import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -61,6 +62,10 @@ def test_simulated_drives_reset_navigate_and_estop_then_an_operator_reset(daemon
     assert "reset accepted: estop -> idle" in reset.stdout
     status = daemon.status()
     assert status["state"] == "idle"
+    assert status["simulated_drives"] is True  # nobody reads this as a robot (status, journal, metrics)
+    assert daemon.journal("--kind", "start")[0]["simulated_drives"] is True
+    with urllib.request.urlopen(str(status["metrics"]), timeout=5) as scrape:
+        assert "gesture_supervisor_simulated_drives 1.0" in scrape.read().decode()
     assert {d["nmt"] for d in status["drives"].values()} == {"operational"}
     reload = cli("reload", "--socket", str(daemon.socket))
     assert reload.returncode == 0, reload.stderr

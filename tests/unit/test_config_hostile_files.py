@@ -111,6 +111,11 @@ def test_a_file_larger_than_a_config_is_refused(tmp_path: Path) -> None:
                      id="nul-in-path"),
         pytest.param("daemon:\n  socket:\n    group: no-such-group-xyz\n",
                      r":3: daemon\.socket\.group: no such group 'no-such-group-xyz'", id="unknown-group"),
+        pytest.param("control:\n  rate_hz: 30\x01\n", r":2: YAML syntax error: control character U\+0001",
+                     id="control-character-gives-its-line"),
+        pytest.param('acknowledge:\n  long_watchdogs: "short"\n',
+                     r":2: acknowledge\.long_watchdogs: 'short' is too short \(at least 10 characters\)",
+                     id="short-acknowledgement"),
     ],
 )  # fmt: skip
 def test_values_that_used_to_traceback_or_pass_check_but_kill_run_give_one_message(
