@@ -25,6 +25,9 @@ from supervisor.files.bounded_read import read_text_bounded
 
 _PLAIN_COLLECTIONS = ("tag:yaml.org,2002:map", "tag:yaml.org,2002:seq")
 _MAX_DEPTH = 64  # deeper than any config; stops alias loops (a: &a [*a])
+# parser work: ~40 µs a token in ruamel's pure-Python parser, so at most ~0.4 s; default.yaml
+# has about 1000. 254 KB of nested empty flow sequences (127 000 tokens) once took 10 s of CPU.
+MAX_YAML_TOKENS = 10_000
 # values after alias expansion: default.yaml has ~400. Counting expanded values, not only depth,
 # is what stops a "billion laughs" (nine levels of ten-fold aliases: 535 bytes, 10⁹ values)
 MAX_VALUES = 10_000
@@ -62,6 +65,10 @@ def parse_yaml_with_lines(text: str, source: str) -> YamlDocument:
     Raises:
         ConfigError: as :func:`load_yaml_with_lines`, for everything after reading the file.
     """
+    heavy = _first_line_over_work(text, MAX_YAML_TOKENS)
+    if heavy is not None:  # before parsing: the pure-Python parser costs ~40 µs per token
+        raise ConfigError([f"{source}:{heavy}: more YAML than a config has (over {MAX_YAML_TOKENS} tokens; "
+                           "config/default.yaml, every setting with comments, has about 1000)"])
     deep = _first_line_nested_deeper(text, _MAX_DEPTH)
     if deep is not None:  # before composing: ruamel's composer recurses once per level
         raise ConfigError([f"{source}:{deep}: (flow collection): nested deeper than {_MAX_DEPTH} levels"])
@@ -90,6 +97,24 @@ def parse_yaml_with_lines(text: str, source: str) -> YamlDocument:
     if builder.errors:
         raise ConfigError(builder.errors)
     return YamlDocument(source, data, builder.lines)
+
+
+def _first_line_over_work(text: str, limit: int) -> int | None:
+    """The line where an upper estimate of the parser's tokens first passes ``limit``.
+
+    A line of YAML is at most a handful of tokens (key, value, their indicators) plus two per
+    flow indicator (``[``, ``]``, ``{``, ``}``, ``,`` and the scalar beside it). Counted with
+    ``str.count`` (C speed): 256 KiB are judged in milliseconds, before the parser sees them.
+    """
+    total = 0
+    for number, line in enumerate(text.splitlines(), start=1):
+        stripped = line.lstrip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        total += 4 + 2 * sum(line.count(c) for c in "[]{},")
+        if total > limit:
+            return number
+    return None
 
 
 def _first_line_nested_deeper(text: str, limit: int) -> int | None:

@@ -5,8 +5,11 @@ never more than 10 s for one file.
 Mutations are seeded (reproducible): text edits (lines dropped, duplicated, swapped, re-indented,
 truncated, bytes inserted) and value edits (a leaf replaced by a hostile scalar: impossible
 dates, 5000-digit integers, NaN, infinities, NUL bytes, deep nesting, alias bombs and loops,
-foreign tags, huge strings, wrong types). A hang trips ``faulthandler``, which dumps the stack
-and ends the run: a hang can never pass.
+foreign tags, huge strings, wrong types), and the slow parse of issue 24: 254 KB of nested empty
+flow sequences under an unknown key (10 s of CPU once). A hang trips ``faulthandler``, which
+dumps the stack and ends the run: a hang can never pass; and no case may cost more than
+:data:`CPU_BOUND_S` of CPU (what ``check-config`` answers within: CPU, not wall time, so a loaded
+machine does not make it flaky).
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ from supervisor.files.config_file import default_config_path, load_config
 CASES = 1000
 SEED = 20261214
 HANG_S = 10.0
+CPU_BOUND_S = 2.0
+SLOW_PARSE_SHARE = 0.03
 
 HOSTILE_SCALARS = [
     "2024-13-45", "2024-02-30T25:61:00", "9" * 5000, "-" + "9" * 4400, "0x" + "f" * 5000, "1e400",
@@ -46,6 +51,13 @@ def _bomb(levels: int) -> str:
 
 
 _VALUE_LINE = re.compile(r"^(\s*(?:- )?[A-Za-z_][\w-]*:)\s+(\S.*?)\s*(#.*)?$")
+
+
+def slow_parse(size: int) -> str:
+    """Nested empty flow sequences under an unknown key, ``size`` bytes: within the size bound,
+    ~60 levels deep (within the nesting bound), and 40 µs of parser time per byte."""
+    unit = "[" * 60 + "]" * 60
+    return "unknown_slow: [" + ", ".join([unit] * max(1, (size - 20) // (len(unit) + 2))) + "]\n"
 
 
 def _mutate(text: str, rng: random.Random) -> str:
@@ -78,6 +90,8 @@ def _mutate(text: str, rng: random.Random) -> str:
             lines.insert(i, rng.choice(("unknown_key: 1", "gestures: *z9", "control: *z3", "x: *z1")))
             lines[:0] = _bomb(rng.choice((1, 3, 9))).splitlines()
     out = "\n".join(lines) + "\n"
+    if rng.random() < SLOW_PARSE_SHARE:
+        out += slow_parse(250_000 - len(out.encode()))
     if rng.random() < 0.05:
         out = out[: rng.randrange(len(out))]  # a torn write
     return out
@@ -89,14 +103,17 @@ def test_1000_mutated_default_configs_give_no_traceback_and_no_hang(tmp_path: Pa
     path = tmp_path / "fuzz.yaml"
     outcomes: Counter[str] = Counter()
     crashes: list[tuple[int, str, str]] = []
-    slowest = 0.0
+    slowest = slowest_cpu = 0.0
+    over_cpu: list[tuple[int, float]] = []
+    slow_cases = 0
     message = re.compile(rf"^{re.escape(str(path))}:(\d+:)? \S")
     try:
         for case in range(CASES):
             text = _mutate(base, rng)
             path.write_text(text, encoding="utf-8", errors="surrogatepass")
+            slow_cases += "unknown_slow:" in text
             faulthandler.dump_traceback_later(HANG_S, exit=True)
-            started = time.perf_counter()
+            started, started_cpu = time.perf_counter(), time.process_time()
             try:
                 cfg = load_config(path)
                 SupervisorCore(cfg)  # whatever check-config accepts, the core can be built from
@@ -112,10 +129,17 @@ def test_1000_mutated_default_configs_give_no_traceback_and_no_hang(tmp_path: Pa
             finally:
                 faulthandler.cancel_dump_traceback_later()
             slowest = max(slowest, time.perf_counter() - started)
+            cpu = time.process_time() - started_cpu
+            slowest_cpu = max(slowest_cpu, cpu)
+            if cpu > CPU_BOUND_S:
+                over_cpu.append((case, round(cpu, 2)))
     finally:
         faulthandler.cancel_dump_traceback_later()
 
-    print(f"config fuzz: {CASES} cases, {dict(outcomes)}, slowest {slowest:.2f} s")
+    print(f"config fuzz: {CASES} cases ({slow_cases} slow-parse), {dict(outcomes)}, slowest {slowest:.2f} s, "
+          f"{slowest_cpu:.2f} s CPU")
     assert crashes == [], crashes[:10]
+    assert slow_cases >= 10
+    assert over_cpu == [], over_cpu  # 0 hangs: no case over the CPU bound
     assert sum(outcomes.values()) == CASES and outcomes["refused"] > CASES // 2
     assert slowest < HANG_S

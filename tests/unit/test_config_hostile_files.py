@@ -126,3 +126,19 @@ def test_values_that_used_to_traceback_or_pass_check_but_kill_run_give_one_messa
     run = check_config(path)
 
     _one_clear_error(run, path, pattern)
+
+
+def test_a_small_slow_file_is_refused_in_bounded_work(tmp_path: Path) -> None:
+    # 254 KB of nested empty flow sequences under an unknown key: within the size and nesting
+    # bounds, and once 4-11 s of check-config (10 s of CPU a reload)
+    from test_config_fuzz import slow_parse
+
+    path = _write(tmp_path, slow_parse(254_000))
+    assert 250_000 < path.stat().st_size <= 256 * 1024
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    run = check_config(path)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+
+    _one_clear_error(run, path, r":1: more YAML than a config has \(over 10000 tokens")
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    assert cpu < 2.0, f"check-config spent {cpu:.1f} s of CPU"  # CPU, not wall: load does not count
