@@ -17,8 +17,9 @@ hold:
   dropped by the selector thread and costs no worker (``empty``);
 * **the owner**: a connection that ``privileged`` accepts (the control socket: root and the
   daemon's own user) is kept apart: :data:`PRIVILEGED_PENDING` slots of its own that no other
-  connection can evict, and a reply worker of its own, so an operator group that floods the
-  socket can make its own requests ``busy`` but never the owner's ``status``.
+  connection can evict, and two reply workers of its own (when both are taken, the request
+  queues with everyone else's), so an operator group that floods the socket can make its own
+  requests ``busy`` but never the owner's ``status``.
 
 A connection is admitted (or refused with a reply) right after ``accept``, before any byte of its
 request is read. The selector thread catches every exception of one turn, counts it and goes on;
@@ -41,7 +42,8 @@ log = logging.getLogger(__name__)
 
 _SELECT_MAX_S = 0.2
 PRIVILEGED_PENDING = 8  # the owner's own connection slots
-_PRIVILEGED_IN_FLIGHT = 4  # the owner's replies queued on its own worker
+_OWNER_WORKERS = 2  # the owner's own reply workers (a reload may hold one up to 5 s)
+_PRIVILEGED_IN_FLIGHT = 2 * _OWNER_WORKERS  # the owner's replies queued on its own workers
 _ACCEPTS_PER_TURN = 64
 _DRAIN_S = 0.5
 
@@ -120,7 +122,7 @@ class BoundedServer:
         self._pending: dict[int, _Pending] = {}  # fileno -> connection, oldest first
         self._selector = selectors.DefaultSelector()
         self._pool = ThreadPoolExecutor(max_workers=limits.workers, thread_name_prefix=f"{name}-reply")
-        self._owner_pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"{name}-owner")
+        self._owner_pool = ThreadPoolExecutor(max_workers=_OWNER_WORKERS, thread_name_prefix=f"{name}-owner")
         self._owner_in_flight = 0
         self._in_flight = 0
         self._in_flight_lock = threading.Lock()
@@ -271,9 +273,8 @@ class BoundedServer:
 
     def _dispatch(self, pending: _Pending, request: bytes) -> None:
         self._forget(pending)
-        if pending.privileged:
-            self._dispatch_owner(pending.conn, request)
-            return
+        if pending.privileged and self._dispatch_owner(pending.conn, request):
+            return  # else its own workers are busy: it queues with everyone else's
         with self._in_flight_lock:
             full = self._in_flight >= 2 * self.limits.workers
             if not full:
@@ -290,20 +291,19 @@ class BoundedServer:
             self.counters.busy += 1
             _send_and_close(pending.conn, self._reject("busy"))
 
-    def _dispatch_owner(self, conn: socket.socket, request: bytes) -> None:
+    def _dispatch_owner(self, conn: socket.socket, request: bytes) -> bool:
+        """Hand an owner's request to the owner's workers; False when they are all taken."""
         with self._in_flight_lock:
-            full = self._owner_in_flight >= _PRIVILEGED_IN_FLIGHT
-            if not full:
-                self._owner_in_flight += 1
-        if not full:
-            try:
-                self._owner_pool.submit(self._reply, conn, request, owner=True)
-                return
-            except RuntimeError:  # shutting down
-                with self._in_flight_lock:
-                    self._owner_in_flight -= 1
-        self.counters.busy += 1
-        _send_and_close(conn, self._reject("busy"))
+            if self._owner_in_flight >= _PRIVILEGED_IN_FLIGHT:
+                return False
+            self._owner_in_flight += 1
+        try:
+            self._owner_pool.submit(self._reply, conn, request, owner=True)
+        except RuntimeError:  # shutting down
+            with self._in_flight_lock:
+                self._owner_in_flight -= 1
+            return False
+        return True
 
     def _refuse(self, pending: _Pending, why: str) -> None:
         # answer now, then read and discard what the client still sends until it hangs up (or
