@@ -9,10 +9,14 @@ parsing must not delay a tick) → the tick after it finishes picks up the verdi
 * valid → **pending** until the state is a safe point (``idle`` or ``estop``: never in the middle of
   executing a command or homing), then **applied** through the loop's config hook.
 
-Validation is bounded twice: the loader refuses what is not a small regular file and bounds YAML
-alias expansion, and a validation that has no verdict after :data:`VALIDATION_TIMEOUT_S` is
-**refused** and abandoned, so the next request can run. A validation thread that cannot start
-(``TasksMax=`` reached) is refused likewise; nothing of this ever raises into the tick.
+Validation is bounded three times: the loader refuses what is not a small regular file and bounds
+YAML alias expansion and parser work; the daemon's loader
+(:class:`~supervisor.daemon.reload_child.ValidatorChild`) parses the file in a child process
+with its own CPU, memory and wall bounds, so no GIL of the daemon is held by it; and a validation
+that has no verdict after :data:`VALIDATION_TIMEOUT_S` is **refused**. One validation at a time:
+a new request waits until the previous worker thread has ended (the child's wall bound ends it),
+so threads never pile up. A validation thread that cannot start (``TasksMax=`` reached) is
+refused likewise; nothing of this ever raises into the tick.
 """
 
 from __future__ import annotations
@@ -172,6 +176,7 @@ class ReloadManager:
         self.last: ReloadReport | None = None
         self._verdict_ready = threading.Condition()
         self._generation = 0
+        self._worker: threading.Thread | None = None  # the newest validation thread
 
     @property
     def pending(self) -> bool:
@@ -202,14 +207,14 @@ class ReloadManager:
             Verdicts reached at this tick (to journal, log and count).
         """
         reports: list[ReloadReport] = []
-        if self._requested is not None and self._validation is None:
+        if self._requested is not None and self._validation is None and not self._worker_busy():
             source, self._requested = self._requested, None
             failed = self._start_validation(source)
             if failed is not None:
                 return [self._publish(failed)]
         validation = self._validation
         if validation is not None and not validation.done.is_set() and self._clock() >= validation.deadline:
-            self._validation = None  # abandoned: the thread ends on its own, its result is ignored
+            self._validation = None  # refused; its result is ignored, the next waits for its thread
             log.error("config reload: no verdict within %g s; refused", VALIDATION_TIMEOUT_S)
             error = f"validation did not finish within {VALIDATION_TIMEOUT_S:g} s; the old config stays"
             return [self._publish(ReloadReport(ReloadOutcome.REFUSED, validation.source, (error,)))]
@@ -222,6 +227,10 @@ class ReloadManager:
         elif self._pending is not None and state in SAFE_STATES:
             reports.append(self._publish(self._apply_pending("safe_point")))
         return reports
+
+    def _worker_busy(self) -> bool:
+        worker = self._worker
+        return worker is not None and worker.is_alive()
 
     def _apply_pending(self, source: str) -> ReloadReport:
         assert self._pending is not None
@@ -254,6 +263,7 @@ class ReloadManager:
             error = f"cannot start the validation thread ({exc}); the old config stays"
             return ReloadReport(ReloadOutcome.REFUSED, source, (error,))
         self._validation = validation
+        self._worker = thread
         return None
 
     def _judge(self, validation: _Validation) -> ReloadReport:

@@ -53,6 +53,7 @@ from supervisor.daemon.log_setup import apply_level
 from supervisor.daemon.metrics import DaemonMetrics
 from supervisor.daemon.paths import socket_path
 from supervisor.daemon.reload import ReloadManager, ReloadOutcome, ReloadReport
+from supervisor.daemon.reload_child import ValidatorChild
 from supervisor.daemon.service_health import ServiceHealth
 from supervisor.daemon.socket_reset import SocketResets
 from supervisor.daemon.status_snapshot import StatusBoard
@@ -108,8 +109,9 @@ class DaemonServices:
         self.journal = EventJournal(daemon.journal) if daemon.journal.enabled else None
         self.metrics = DaemonMetrics()
         self.notifier = SystemdNotifier(daemon.watchdog)
+        self.validator = ValidatorChild()  # a reload's file is parsed there, never in this process
         self.reload = ReloadManager(
-            config_path, config, self._apply, loader=load_config_here,
+            config_path, config, self._apply, loader=self.validator.validate,
             baseline=_file_config(config_path, config),
         )  # fmt: skip
         self.socket = ControlSocketServer(daemon.socket, socket_path(daemon.socket), self._handle)
@@ -163,6 +165,11 @@ class DaemonServices:
         )
         self.metrics.simulated_drives.set(1 if self.simulated_drives else 0)
         self._metrics_bound = self.metrics.serve(self.config.daemon.metrics)
+        if self._config_path is not None:  # set-up path: a reload need not wait for its imports
+            try:
+                self.validator.start()
+            except ConfigError as exc:  # a reload will try again (and say so if it cannot)
+                log.error("config reload validator not started: %s", "; ".join(exc.errors))
         self._install_sighup()
         self.notifier.status("starting")
 
@@ -190,6 +197,7 @@ class DaemonServices:
             self._hup_installed = False
         self.socket.close()
         self.metrics.close()
+        self.validator.close()
         if self.journal is not None:
             self.journal.close()
 
