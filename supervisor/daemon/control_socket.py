@@ -29,6 +29,7 @@ from pathlib import Path
 from supervisor.config.daemon import SocketConfig
 from supervisor.daemon.bounded_server import BoundedServer, Limits, ServerCounters
 from supervisor.errors import ControlSocketError
+from supervisor.files.json_lines import nesting_depth
 
 log = logging.getLogger(__name__)
 
@@ -251,35 +252,13 @@ def parse_request(data: bytes) -> dict[str, object] | str:
     line = data.split(b"\n", 1)[0].strip()
     if len(line) > MAX_REQUEST_BYTES:
         return f"request longer than {MAX_REQUEST_BYTES} bytes"
-    if _nesting_depth(line) > MAX_REQUEST_DEPTH:
+    if nesting_depth(line) > MAX_REQUEST_DEPTH:
         return f"request nested deeper than {MAX_REQUEST_DEPTH} levels"
     try:
         request = json.loads(line or b"null")
     except (ValueError, RecursionError):  # RecursionError only if the depth check were wrong
         return "expected one JSON object line"
     return request if isinstance(request, dict) else "expected one JSON object line"
-
-
-def _nesting_depth(line: bytes) -> int:
-    # brackets outside JSON strings; an upper bound for anything json.loads would accept
-    depth = deepest = 0
-    in_string = escaped = False
-    for byte in line:
-        if in_string:
-            if escaped:
-                escaped = False
-            elif byte == 0x5C:  # backslash
-                escaped = True
-            elif byte == 0x22:  # quote
-                in_string = False
-        elif byte == 0x22:
-            in_string = True
-        elif byte in (0x5B, 0x7B):  # [ {
-            depth += 1
-            deepest = max(deepest, depth)
-        elif byte in (0x5D, 0x7D):
-            depth -= 1
-    return deepest
 
 
 _REJECTIONS = {
