@@ -16,6 +16,7 @@ be opened, error inside the loop), 2 bad input (config, source file, arguments).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import os
 import sys
@@ -172,6 +173,13 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         print("gesture-supervisor run: --simulated-drives brings its own virtual bus; "
               "drop --interface/--channel", file=sys.stderr)  # fmt: skip
         return EXIT_BAD_INPUT
+    validator = None
+    if args.config and not args.no_services:  # a reload's validating child imports during set-up
+        from supervisor.daemon.reload_child import ValidatorChild  # noqa: PLC0415
+
+        validator = ValidatorChild()  # on an early exit it ends by itself (its stdin closes)
+        with contextlib.suppress(ConfigError):  # the first reload tries again and says why
+            validator.start()
     try:
         cfg, source = _load(args)
     except ConfigError as exc:
@@ -207,7 +215,7 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         from supervisor.daemon.services import DaemonServices  # noqa: PLC0415
 
         services = DaemonServices(cfg, Path(args.config) if args.config else None, source=args.source,
-                                  simulated_drives=simulated is not None)
+                                  simulated_drives=simulated is not None, validator=validator)
         try:
             services.start()
         except DaemonStartError as exc:

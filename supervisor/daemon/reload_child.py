@@ -46,17 +46,20 @@ class ValidatorChild:
     def __init__(self, command: list[str] | None = None) -> None:
         self._command = command or [sys.executable, "-m", "supervisor.daemon.reload_child"]
         self._proc: subprocess.Popen[bytes] | None = None
+        self._ready = False  # the child said it has imported what it needs
         self._lock = threading.Lock()
         self.killed = 0  # children killed at the wall limit or ended by their own bounds
 
     def start(self) -> None:
-        """Start the child now (set-up path), so the first reload is quick.
+        """Start the child now (set-up path; does not wait for its imports), so that the first
+        reload is quick.
 
         Raises:
-            ConfigError: it cannot be started or did not come up.
+            ConfigError: it cannot be started.
         """
         with self._lock:
-            self._ensure_running()
+            if self._proc is None or self._proc.poll() is not None:
+                self._spawn()
 
     def close(self) -> None:
         with self._lock:
@@ -92,19 +95,24 @@ class ValidatorChild:
 
     # --- the child process -----------------------------------------------------------------
     def _ensure_running(self) -> subprocess.Popen[bytes]:
-        if self._proc is not None and self._proc.poll() is None:
-            return self._proc
+        if self._proc is None or self._proc.poll() is not None:
+            self._spawn()
+        proc = self._proc
+        assert proc is not None and proc.stdout is not None
+        if not self._ready:
+            if _read_line(proc.stdout, time.monotonic() + START_LIMIT_S) != _READY:
+                self._end(f"the validation process did not start within {START_LIMIT_S:g} s")
+            self._ready = True
+        return proc
+
+    def _spawn(self) -> None:
         self._stop()
         try:
-            proc = subprocess.Popen(self._command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                    stderr=subprocess.DEVNULL, close_fds=True)  # fmt: skip
+            self._proc = subprocess.Popen(self._command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                          stderr=subprocess.DEVNULL, close_fds=True)  # fmt: skip
         except OSError as exc:
             raise ConfigError([f"cannot start the validation process: {exc.strerror or exc}"]) from None
-        self._proc = proc
-        assert proc.stdout is not None
-        if _read_line(proc.stdout, time.monotonic() + START_LIMIT_S) != _READY:
-            self._end(f"the validation process did not start within {START_LIMIT_S:g} s")
-        return proc
+        self._ready = False
 
     def _end(self, message: str) -> NoReturn:
         self.killed += 1

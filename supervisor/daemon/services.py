@@ -92,7 +92,7 @@ class DaemonServices:
     """Socket, metrics, journal, reload and sd_notify for one daemon run (see module docstring)."""
 
     def __init__(self, config: SupervisorConfig, config_path: Path | None, *, source: str = "",
-                 simulated_drives: bool = False) -> None:
+                 simulated_drives: bool = False, validator: ValidatorChild | None = None) -> None:
         """
         Args:
             config: the config in force at start.
@@ -100,6 +100,8 @@ class DaemonServices:
             source: the evidence source spec, for the start record and status.
             simulated_drives: the drives are simulated in this process (``run --simulated-drives``):
                 said in the start record, ``status`` and metrics, so nobody reads it as a robot.
+            validator: the reload's validating child, if ``run`` started it early (else one is
+                started here).
         """
         self.config = config
         self._config_path = config_path
@@ -109,7 +111,8 @@ class DaemonServices:
         self.journal = EventJournal(daemon.journal) if daemon.journal.enabled else None
         self.metrics = DaemonMetrics()
         self.notifier = SystemdNotifier(daemon.watchdog)
-        self.validator = ValidatorChild()  # a reload's file is parsed there, never in this process
+        # a reload's file is parsed in that child process, never in this one
+        self.validator = validator if validator is not None else ValidatorChild()
         self.reload = ReloadManager(
             config_path, config, self._apply, loader=self.validator.validate,
             baseline=_file_config(config_path, config),
