@@ -15,18 +15,23 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import IO
 
 from supervisor.cli._control import add_config_arguments, daemon_config
 from supervisor.cli._help import add_command
 from supervisor.daemon.paths import journal_dir
 from supervisor.files.journal import (
     JOURNAL_FILE,
+    MAX_LINE_BYTES,
     RECORD_KINDS,
+    ReadStats,
     journal_files,
     matches,
     parse_lines,
     parse_ts,
+    records_of,
 )
+from supervisor.files.json_lines import bounded_lines, open_regular
 
 _AGE = re.compile(r"^(\d+(?:\.\d+)?)([smhd])$")
 _UNIT_S = {"s": 1.0, "m": 60.0, "h": 3600.0, "d": 86400.0}
@@ -81,8 +86,13 @@ def format_record(entry: dict[str, object]) -> str:
     return f"{entry.get('ts', '?')}  {entry.get('kind', '?'):<18} {fields}".rstrip()
 
 
-def read_current(directory: Path, keep_following: bool) -> Iterator[dict[str, object]]:
-    """Records of the current file; with ``keep_following``, then new ones, across rotations."""
+def read_current(directory: Path, keep_following: bool,
+                 stats: ReadStats | None = None) -> Iterator[dict[str, object]]:
+    """Records of the current file; with ``keep_following``, then new ones, across rotations.
+
+    Lines are read bounded (:data:`MAX_LINE_BYTES`), and only from a regular file: a FIFO or a
+    device at the journal's path is named in ``stats``, never read.
+    """
     path = directory / JOURNAL_FILE
     handle = None
     inode = None
@@ -90,38 +100,58 @@ def read_current(directory: Path, keep_following: bool) -> Iterator[dict[str, ob
         while True:
             if handle is None:
                 try:
-                    handle = open(path, encoding="utf-8", errors="replace")  # noqa: SIM115
-                    inode = os.fstat(handle.fileno()).st_ino
+                    handle = open_regular(path)
                 except FileNotFoundError:
+                    handle = None
+                else:
+                    if handle is None:
+                        if stats is not None:
+                            stats.refused_files.append(f"{path}: not a regular file (a FIFO or a device?)")
+                        return
+                    inode = os.fstat(handle.fileno()).st_ino
+                if handle is None:
                     if not keep_following:
                         return
                     time.sleep(0.2)
                     continue
-            line = handle.readline()
-            if line.endswith("\n"):
-                yield from parse_lines([line])
+            line = handle.readline(MAX_LINE_BYTES + 1)
+            if line.endswith(b"\n") or len(line) > MAX_LINE_BYTES:
+                if len(line) > MAX_LINE_BYTES and not line.endswith(b"\n"):
+                    _skip_rest_of_line(handle)
+                yield from parse_lines([line], stats)
                 continue
             if not keep_following:
-                yield from parse_lines([line])
+                yield from parse_lines([line], stats)
                 return
             if line:  # a partial line: read it again once it is complete
-                handle.seek(handle.tell() - len(line.encode()))
+                handle.seek(handle.tell() - len(line))
             time.sleep(0.2)
             try:
                 rotated = path.stat().st_ino != inode
             except FileNotFoundError:
                 rotated = True
             if rotated:  # finish the old file, the ones rotated after it, then the new one
-                yield from parse_lines(handle.read().splitlines())
+                for rest in bounded_lines(handle, MAX_LINE_BYTES):
+                    if rest is None and stats is not None:  # longer than any record
+                        stats.corrupt += 1
+                    yield from parse_lines([rest] if rest is not None else [], stats)
                 handle.close()
                 handle = None
-                yield from _rotated_after(directory, inode)
+                yield from _rotated_after(directory, inode, stats)
     finally:
         if handle is not None:
             handle.close()
 
 
-def _rotated_after(directory: Path, inode: int | None) -> Iterator[dict[str, object]]:
+def _skip_rest_of_line(handle: IO[bytes]) -> None:
+    chunk = b"x"
+    while chunk and not chunk.endswith(b"\n"):
+        chunk = handle.readline(MAX_LINE_BYTES + 1)
+
+
+def _rotated_after(
+    directory: Path, inode: int | None, stats: ReadStats | None
+) -> Iterator[dict[str, object]]:
     # several rotations between two polls: the files between the old one and the current one
     files = [p for p in journal_files(directory) if p.name != JOURNAL_FILE]
     inodes: list[int | None] = []
@@ -134,8 +164,7 @@ def _rotated_after(directory: Path, inode: int | None) -> Iterator[dict[str, obj
         return
     for path in files[inodes.index(inode) + 1 :]:
         try:
-            with open(path, encoding="utf-8", errors="replace") as handle:
-                yield from parse_lines(handle)
+            yield from records_of(path, stats)
         except FileNotFoundError:
             continue
 
@@ -163,17 +192,20 @@ def run(args: argparse.Namespace) -> int:
         if matches(entry, since, kinds):
             print(json.dumps(entry) if args.json else format_record(entry), flush=args.follow)
 
+    stats = ReadStats()
     try:
         for path in journal_files(directory):
             if path.name != JOURNAL_FILE:
-                with open(path, encoding="utf-8", errors="replace") as handle:
-                    for entry in parse_lines(handle):
-                        emit(entry)
-        for entry in read_current(directory, args.follow):
+                for entry in records_of(path, stats):
+                    emit(entry)
+        for entry in read_current(directory, args.follow, stats):
             emit(entry)
     except BrokenPipeError:
         raise  # the reader went away (`journal | head`): main() ends quietly
     except OSError as exc:
         print(f"journal: cannot read {directory}: {exc.strerror or exc}", file=sys.stderr)
         return 1
+    finally:
+        if stats.summary() is not None:  # counted, never fatal
+            print(f"journal: {stats.summary()}", file=sys.stderr)
     return 0

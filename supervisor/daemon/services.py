@@ -60,7 +60,7 @@ from supervisor.daemon.status_snapshot import StatusBoard
 from supervisor.daemon.systemd_notify import SystemdNotifier
 from supervisor.daemon.tick_metrics import TickMetrics
 from supervisor.errors import ConfigError, ControlSocketError, DaemonStartError
-from supervisor.files.journal import last_recorded_state
+from supervisor.files.journal import ReadStats, last_recorded_state
 from supervisor.vocabulary import DRIVE_FAULTS, Event, State
 
 if TYPE_CHECKING:
@@ -152,7 +152,10 @@ class DaemonServices:
             raise DaemonStartError(str(exc)) from None
         previous = None
         if self.journal is not None:
-            previous = last_recorded_state(self.journal.dir)
+            read = ReadStats()
+            previous = last_recorded_state(self.journal.dir, read)
+            if read.summary() is not None:  # counted, never fatal: the daemon boots latched anyway
+                log.warning("journal %s: %s", self.journal.dir, read.summary())
             self.journal.start()
         if previous is not None:
             log.info(

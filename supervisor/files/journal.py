@@ -11,10 +11,12 @@ readers take what they find: a torn or foreign line (a power cut, a hand edit) i
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
+
+from supervisor.files.json_lines import bounded_lines, loads_object, open_regular
 
 JOURNAL_FILE = "journal.jsonl"
 # every kind of record the daemon writes, and what it is (``journal --help`` lists them)
@@ -66,26 +68,78 @@ def journal_files(directory: Path) -> list[Path]:
     return files
 
 
-def parse_lines(lines: Iterable[str]) -> Iterator[dict[str, object]]:
-    """Records from journal lines; a torn or foreign line (e.g. after a power cut) is skipped."""
+# A record is a flat object of a few hundred bytes; anything far beyond is not one of ours. A
+# line of 100 000 '[' once raised RecursionError at every start of `run`, a list as `kind` a
+# TypeError in `journal`, /dev/zero as the journal a MemoryError, a FIFO a hang.
+MAX_LINE_BYTES = 64 * 1024
+MAX_RECORD_DEPTH = 16
+
+
+@dataclass(slots=True)
+class ReadStats:
+    """What a read skipped: never fatal, always counted (``journal`` and ``run`` report it)."""
+
+    corrupt: int = 0  # lines that are not a record: torn, too long, too deep, wrong types
+    refused_files: list[str] = field(default_factory=list)  # "PATH: why" (a FIFO, a device)
+
+    def summary(self) -> str | None:
+        parts = [f"{self.corrupt} corrupt line(s) skipped"] if self.corrupt else []
+        parts += [f"{why}, not read" for why in self.refused_files]
+        return "; ".join(parts) or None
+
+
+def parse_line(line: bytes | str, stats: ReadStats | None = None) -> dict[str, object] | None:
+    """One journal line as a record, or None (counted in ``stats``) when it is not one."""
+    data = line.encode("utf-8", "replace") if isinstance(line, str) else line
+    if not data.strip():
+        return None
+    entry = loads_object(data, MAX_RECORD_DEPTH) if len(data) <= MAX_LINE_BYTES else None
+    if entry is None or not isinstance(entry.get("kind"), str):
+        if stats is not None:
+            stats.corrupt += 1
+        return None
+    return entry
+
+
+def parse_lines(lines: Iterable[bytes | str], stats: ReadStats | None = None) -> Iterator[dict[str, object]]:
+    """Records from journal lines; a torn, foreign or hostile line is skipped (and counted)."""
     for line in lines:
-        try:
-            entry = json.loads(line)
-        except ValueError:
-            continue
-        if isinstance(entry, dict) and "kind" in entry:
+        entry = parse_line(line, stats)
+        if entry is not None:
             yield entry
 
 
-def read_journal(directory: Path) -> Iterator[dict[str, object]]:
+def records_of(path: Path, stats: ReadStats | None = None) -> Iterator[dict[str, object]]:
+    """The records of one journal file, read in bounded lines; a file that is not a regular file
+    (a FIFO, ``/dev/zero``) is not read but named in ``stats``.
+
+    Raises:
+        OSError: the file exists but cannot be opened; FileNotFoundError when it is gone.
+    """
+    handle = open_regular(path)
+    if handle is None:
+        if stats is not None:
+            stats.refused_files.append(f"{path}: not a regular file (a FIFO or a device?)")
+        return
+    with handle:
+        for line in bounded_lines(handle, MAX_LINE_BYTES):
+            if line is None:  # longer than any record
+                if stats is not None:
+                    stats.corrupt += 1
+                continue
+            entry = parse_line(line, stats)
+            if entry is not None:
+                yield entry
+
+
+def read_journal(directory: Path, stats: ReadStats | None = None) -> Iterator[dict[str, object]]:
     """Every record in ``directory``, oldest first.
 
     Raises:
         OSError: a journal file exists but cannot be read.
     """
     for path in journal_files(directory):
-        with open(path, encoding="utf-8", errors="replace") as handle:
-            yield from parse_lines(handle)
+        yield from records_of(path, stats)
 
 
 def matches(entry: dict[str, object], since: float | None, kinds: frozenset[str] | None) -> bool:
@@ -100,20 +154,24 @@ def matches(entry: dict[str, object], since: float | None, kinds: frozenset[str]
     return True
 
 
-def last_recorded_state(directory: Path) -> dict[str, object] | None:
+def last_recorded_state(directory: Path, stats: ReadStats | None = None) -> dict[str, object] | None:
     """The newest record that names a state (a transition's ``to``, or a clean stop's ``state``).
 
-    Returns ``None`` when there is no journal or it holds no state. Unreadable files count as empty.
+    Returns ``None`` when there is no journal or it holds no state. Never raises: an unreadable
+    file counts as empty, a corrupt line is skipped (both counted in ``stats``).
     """
-    for path in reversed(journal_files(directory)):
+    try:
+        files = list(reversed(journal_files(directory)))
+    except OSError:
+        return None
+    for path in files:
         last: dict[str, object] | None = None
         try:
-            with open(path, encoding="utf-8", errors="replace") as handle:
-                for entry in parse_lines(handle):
-                    if entry.get("kind") == "transition" and "to" in entry:
-                        last = {"state": entry["to"], "cause": entry.get("cause"), "ts": entry.get("ts")}
-                    elif entry.get("kind") == "stop" and "state" in entry:
-                        last = {"state": entry["state"], "cause": entry.get("cause"), "ts": entry.get("ts")}
+            for entry in records_of(path, stats):
+                if entry.get("kind") == "transition" and "to" in entry:
+                    last = {"state": entry["to"], "cause": entry.get("cause"), "ts": entry.get("ts")}
+                elif entry.get("kind") == "stop" and "state" in entry:
+                    last = {"state": entry["state"], "cause": entry.get("cause"), "ts": entry.get("ts")}
         except OSError:
             continue
         if last is not None:
