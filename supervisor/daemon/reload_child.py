@@ -44,7 +44,9 @@ class ValidatorChild:
     """The daemon's side: one child, one file at a time (thread-safe, blocking: not for the tick)."""
 
     def __init__(self, command: list[str] | None = None) -> None:
-        self._command = command or [sys.executable, "-m", "supervisor.daemon.reload_child"]
+        # -P: the working directory is not put on sys.path (a root daemon started from a folder
+        # others can write must not import their supervisor/ from it)
+        self._command = command or [sys.executable, "-P", "-m", "supervisor.daemon.reload_child"]
         self._proc: subprocess.Popen[bytes] | None = None
         self._ready = False  # the child said it has imported what it needs
         self._lock = threading.Lock()

@@ -79,3 +79,19 @@ def test_six_reloads_of_the_slow_file_leave_no_thread_behind(child: ValidatorChi
     assert all("more YAML than a config has" in v.errors[0] for v in verdicts)
     wait_for(lambda: not [t for t in threading.enumerate() if t.name == "config-reload" and t.is_alive()],
              5, "every validation thread ended")
+
+
+def test_the_child_never_imports_from_the_working_directory(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # `python -m` puts the working directory first on sys.path: a root daemon started in a folder
+    # others can write would have run their supervisor/__init__.py in the child
+    planted = tmp_path / "supervisor"
+    planted.mkdir()
+    (planted / "__init__.py").write_text("raise SystemExit('imported from the working directory')\n")
+    monkeypatch.chdir(tmp_path)
+    validator = ValidatorChild()
+    try:
+        assert validator.validate(REPO / "config" / "default.yaml").control.rate_hz > 0
+    finally:
+        validator.close()
