@@ -32,7 +32,6 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
@@ -41,8 +40,9 @@ import can
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.accel_limit import AccelerationLimiter
 from supervisor.actuation.cia402 import Controlword, DriveState
-from supervisor.actuation.drive_control import DriveController, DriveSnapshot
+from supervisor.actuation.drive_control import DriveController
 from supervisor.actuation.drive_setup import SetupReport, configure_drives
+from supervisor.actuation.feedback import DriveFeedback
 from supervisor.actuation.kinematics import BaseGeometry, Odometry
 from supervisor.actuation.reset_panel import ResetRequestFilter, ResetVerdict
 from supervisor.actuation.rx_budget import rx_budget
@@ -55,7 +55,7 @@ from supervisor.actuation.supervisor_frames import (
 )
 from supervisor.config.can import BusLogFormat, CanConfig
 from supervisor.errors import BusOpenError
-from supervisor.vocabulary import CommandAction, Fault, Pose2D, State, StepResult, elapsed
+from supervisor.vocabulary import CommandAction, Fault, State, StepResult, elapsed
 
 logger = logging.getLogger(__name__)
 
@@ -66,18 +66,6 @@ MAX_WALL_CLOCK_DRIFT_S = 0.05
 DEFAULT_TICK_PERIOD_S = 0.02  # until the loop says its period (set_tick_period)
 _MOTION_STATES = frozenset({State.EXECUTING, State.HOME})
 _MOTION_ACTIONS = frozenset({CommandAction.NAVIGATE, CommandAction.HOME})
-
-
-
-@dataclass(frozen=True, slots=True)
-class DriveFeedback:
-    """What the drives and the bus told us since the last tick."""
-
-    odometry: Pose2D | None
-    faults: frozenset[Fault]
-    reset_requested: bool
-    fault_reasons: dict[Fault, str] = field(default_factory=dict)
-    drives: tuple[DriveSnapshot, ...] = ()
 
 
 class FrameTap(Protocol):
@@ -380,9 +368,12 @@ class DriveBus:
             self._last_nmt_heartbeat_t = now
             self._send(co.encode_heartbeat(self._cfg.supervisor_node_id, co.NmtState.OPERATIONAL))
 
-    def emergency_stop(self, cause: Cause, now: float) -> None:
-        """Best-effort quick stop of both drives and an EStop frame (shutdown and crash path)."""
-        self._send_estop(cause, now)
+    def emergency_stop(self, cause: str, now: float) -> None:
+        """Best-effort quick stop of both drives and an EStop frame (shutdown and crash path).
+
+        ``cause`` is the loop's stop cause (``shutdown``, ``internal_error``), sent as its code.
+        """
+        self._send_estop(Cause.from_text(cause), now)
         for drive in (self.left, self.right):
             self._send(co.encode_rpdo1(drive.node_id, co.Rpdo1(int(Controlword.QUICK_STOP), 0)))
 

@@ -242,7 +242,7 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
             return 1
         loop.observers.append(recorder)
     if services is not None:
-        services.attach(loop)
+        services.attach(loop, drive_setup=drives.setup_report)
     bridge = None
     if cfg.ros2.enabled:  # DDS is imported only here; a failure to start is logged, the robot runs on
         from supervisor.runtime.ros2_bridge import Ros2Bridge  # noqa: PLC0415

@@ -17,7 +17,7 @@ Use (the ``run`` command)::
     services = DaemonServices(config, config_path, source=spec)
     services.start()                      # DaemonStartError: refuse to run
     loop = ControlLoop(config, source, drives, observers=[services])
-    services.attach(loop)
+    services.attach(loop, drive_setup=drives.setup_report)
     code = loop.run()
     services.stop(loop, code)
 
@@ -64,6 +64,7 @@ from supervisor.files.journal import ReadStats, last_recorded_state
 from supervisor.vocabulary import DRIVE_FAULTS, Event, State
 
 if TYPE_CHECKING:
+    from supervisor.actuation.drive_setup import SetupReport
     from supervisor.runtime.control_loop import ControlLoop, TickRecord
 
 log = logging.getLogger(__name__)
@@ -119,6 +120,7 @@ class DaemonServices:
         )  # fmt: skip
         self.socket = ControlSocketServer(daemon.socket, socket_path(daemon.socket), self._handle)
         self._loop: ControlLoop | None = None
+        self._drive_setup: SetupReport | None = None
         self._metrics_bound: tuple[str, int] | None = None
         self.tick_metrics = TickMetrics(self.metrics)
         self.board = StatusBoard()
@@ -179,15 +181,19 @@ class DaemonServices:
         self._install_sighup()
         self.notifier.status("starting")
 
-    def attach(self, loop: ControlLoop) -> None:
-        """Bind to the loop whose hooks resets, reloads and journal stops use."""
+    def attach(self, loop: ControlLoop, drive_setup: SetupReport | None = None) -> None:
+        """Bind to the loop whose hooks resets, reloads and journal stops use.
+
+        ``drive_setup``: what the boot configuration set and read back before the loop
+        (``DriveBus.configure_drives``), journalled now and shown by ``status``.
+        """
         self._loop = loop
         if self not in loop.observers:
             loop.observers.append(self)
         self.remote_counters["can"] = lambda: loop.drives.counters
-        report = loop.drives.setup_report
-        if report is not None:  # the boot configuration ran before the loop: journal what it set
-            self._record("drive_config", None, **report.as_dict())
+        self._drive_setup = drive_setup
+        if drive_setup is not None:
+            self._record("drive_config", None, **drive_setup.as_dict())
 
     def stop(self, loop: ControlLoop | None, exit_code: int) -> None:
         """Journal the stop and close everything (idempotent; call it from ``finally``)."""
@@ -367,11 +373,7 @@ class DaemonServices:
                 "errors": journal.errors, "lost": journal.lost, "last_error": journal.last_error,
             },
             last_reload=self.reload.last.as_dict() if self.reload.last else None,
-            drive_setup=(
-                self._loop.drives.setup_report.as_dict()
-                if self._loop is not None and self._loop.drives.setup_report is not None
-                else None
-            ),
+            drive_setup=self._drive_setup.as_dict() if self._drive_setup is not None else None,
             reload_pending=self.reload.pending,
             remote=self.remote_counts(),
             services=self.health.as_dict(),

@@ -1,6 +1,8 @@
 """The daemon's fixed-rate loop: read (drives, bus, evidence) → decide (core) → write (drives).
 
-One :class:`ControlLoop` owns one core, one evidence source and one :class:`DriveBus`. Each tick:
+One :class:`ControlLoop` owns one core, one evidence source and one set of drives (anything with
+the :class:`~supervisor.runtime.drives.Drives` methods; the daemon's is the CANopen ``DriveBus``).
+Each tick:
 
 1. ``drives.read(now)``: drive feedback (odometry, drive and bus faults, panel reset requests);
 2. ``source.poll(now)``: the newest evidence (the loop runs at ``control.rate_hz`` whatever the
@@ -42,10 +44,10 @@ from dataclasses import dataclass
 from types import FrameType
 from typing import Protocol
 
-from supervisor.actuation.drive_bus import DriveBus, DriveFeedback
-from supervisor.actuation.supervisor_frames import Cause
+from supervisor.actuation.feedback import DriveFeedback
 from supervisor.config.schema import SupervisorConfig
 from supervisor.core.engine import SupervisorCore
+from supervisor.runtime.drives import Drives, StopCause
 from supervisor.runtime.evidence import EvidenceSource
 from supervisor.vocabulary import DRIVE_FAULTS, EvidenceSample, State, StepResult, TickInputs
 
@@ -134,7 +136,7 @@ class ControlLoop:
         self,
         config: SupervisorConfig,
         source: EvidenceSource,
-        drives: DriveBus,
+        drives: Drives,
         *,
         core: Core | None = None,
         clock: Clock | None = None,
@@ -350,10 +352,10 @@ class ControlLoop:
         except Exception:
             logger.exception("unhandled error in the control loop: quick stop and e-stop frames out")
             self.exit_reason = "internal_error"
-            self._final_stop(Cause.INTERNAL_ERROR)
+            self._final_stop(StopCause.INTERNAL_ERROR)
             return EXIT_FAILURE
         logger.info("control loop stopping (%s): quick stop frames out", self.exit_reason or "max ticks")
-        self._final_stop(Cause.SHUTDOWN)
+        self._final_stop(StopCause.SHUTDOWN)
         return self._stop_exit_code
 
     def _catch_up(self, deadline: float, now: float) -> float:
@@ -377,7 +379,7 @@ class ControlLoop:
             )
         return now
 
-    def _final_stop(self, cause: Cause) -> None:
+    def _final_stop(self, cause: StopCause) -> None:
         try:
             self.drives.emergency_stop(cause, self.clock.now())
         except Exception:  # the bus is already broken; nothing more can go out

@@ -25,7 +25,7 @@ from supervisor.ros2.topics import Diagnostic, DiagnosticLevel
 from supervisor.vocabulary import Event, Fault, PersonEvidence, StepResult, TickInputs
 
 if TYPE_CHECKING:
-    from supervisor.actuation.drive_bus import DriveFeedback
+    from supervisor.actuation.feedback import DriveFeedback
 
 _MOTION_STATES = ("executing", "home")
 DIAGNOSTIC_PREFIX = "gesture_supervisor"
