@@ -50,6 +50,7 @@ from supervisor.ros2.topics import (
     Diagnostic,
     dds_topic,
 )
+from supervisor.runtime.native_stderr import NativeStderr
 from supervisor.runtime.ros2_payloads import (
     CommandAnnouncer,
     DaemonFacts,
@@ -157,6 +158,7 @@ class Ros2Bridge:
         self.last_estop_latch: EstopLatch | None = None
         self._last_error_log = float("-inf")
         self._estop_log = LogLimiter()  # a host on the domain decides how often a sample comes
+        self._native: NativeStderr | None = None  # Cyclone's fd 2 through the limiter, while DDS runs
         self._persons_evidence_t: float | None = None
         self._persons_at = float("-inf")
         self._diagnostics_at = float("-inf")
@@ -173,11 +175,15 @@ class Ros2Bridge:
     def start(self) -> bool:
         """Open DDS and start the publisher thread; False (logged, counted) when DDS cannot open."""
         cfg = self.cfg
+        if self._link_factory is _cyclone_link:  # Cyclone's own warnings through the limiter
+            native = NativeStderr()
+            self._native = native if native.start() else None
         try:
             self._link = self._link_factory(cfg, self._on_estop)
         except Exception as exc:  # missing extra, refused settings: the robot runs on without DDS
             self._count("errors")
             log.error("ros2: DDS not started, the robot runs without it: %s", exc)
+            self._stop_native()
             return False
         self._thread = threading.Thread(target=self._work, name="ros2-publisher", daemon=True)
         self._thread.start()
@@ -212,22 +218,33 @@ class Ros2Bridge:
             self._stopping.set()
             self._wake.set()
             thread.join(timeout_s)
+        stats = self.stats()  # with the DDS edge's counts, before it closes
         link, self._link = self._link, None
         if link is not None:
             try:
                 link.close()
             except Exception:
                 log.exception("ros2: closing DDS failed")
-        stats = self.stats()
+        self._stop_native()
         if stats:
             log.info("ros2: %s", ", ".join(f"{k} {v}" for k, v in sorted(stats.items())))
+
+    def _stop_native(self) -> None:
+        native, self._native = self._native, None
+        if native is not None:
+            native.stop()
 
     def stats(self) -> dict[str, int]:
         """Counters: ``published_<topic>``, ``errors``, ``dropped``, ``remote_estops``,
         ``log_suppressed``, and the DDS edge's own (``estop_samples``, ``estop_incompatible_qos``,
-        ``estop_publishers``, ...; :meth:`DdsLink.counters`). Thread-safe."""
+        ``estop_publishers``, ...; :meth:`DdsLink.counters`), ``native_lines`` and
+        ``native_not_logged`` (Cyclone's own stderr, :mod:`~supervisor.runtime.native_stderr`).
+        Thread-safe."""
         with self._counts_lock:
             counts = dict(self._counts)
+        native = self._native
+        if native is not None:
+            counts.update(native.counts())
         link = self._link
         if link is not None:
             try:
