@@ -33,14 +33,12 @@ class LoopingSource(FrameSource):
         self._index = 0
         self._offset = 0.0  # media time at which the current pass started
         self._last_t = 0.0
-        self.loops = 0
 
     def read(self) -> Frame | None:
         frame = self._source.read()
         if frame is None:
             self._source.close()
             self._source = self._open()
-            self.loops += 1
             self._offset = self._last_t + 1.0 / (self.nominal_fps or BUILTIN_FPS)
             frame = self._source.read()
             if frame is None:

@@ -200,6 +200,9 @@ def run(args: argparse.Namespace) -> int:
     if cache.refused:
         print(f"evaluate: --cache {args.cache}: {cache.refused} files were not valid sightings "
               "(looked at again)", file=sys.stderr)
+    if cache.unwritten:
+        print(f"evaluate: --cache {args.cache}: {cache.unwritten} sightings could not be written "
+              "(the next run looks at them again)", file=sys.stderr)
     cases = runner.cases_of(sightings)
     outcomes = runner.classify(cases, DEFAULT_PARAMS)
     report = scoring.report([o for o in outcomes if o.rotation_deg == 0],

@@ -61,7 +61,8 @@ class Limits:
 
 @dataclass(slots=True)
 class ServerCounters:
-    """Counted per server; shown in ``status``."""
+    """Counted per server; ``status`` shows them (``remote.control_socket``), and the metric
+    ``remote_events{source="control_socket", kind}`` counts them."""
 
     accepted: int = 0
     refused: int = 0  # admit() said no
@@ -134,10 +135,6 @@ class BoundedServer:
     def alive(self) -> bool:
         """The selector thread runs (false before :meth:`start`, after :meth:`close`, or if it died)."""
         return self._thread is not None and self._thread.is_alive()
-
-    @property
-    def open_connections(self) -> int:
-        return len(self._pending) + self._in_flight
 
     def start(self) -> None:
         self._listener.setblocking(False)

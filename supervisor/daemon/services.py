@@ -128,7 +128,9 @@ class DaemonServices:
         self.health = ServiceHealth(on_change=lambda: self.notifier.status(self._status_line()))
         # cumulative counts of what others can cause, per source (metrics ``remote_events``, status)
         self.remote_counters: dict[str, Callable[[], Mapping[str, int]]] = {
-            "control_socket": lambda: dataclasses.asdict(self.socket.counters),
+            "control_socket": lambda: {
+                **dataclasses.asdict(self.socket.counters), "served": self.socket.served,
+            },
         }
         self._started_wall = time.time()
         self._state: State = State.ESTOP

@@ -95,7 +95,6 @@ class PerceptionResult:
     t_capture: float
     hands: tuple[HandObservation, ...]  # operator first, then largest first
     persons: tuple[PersonReading, ...]
-    tracked_persons: tuple[TrackedPerson, ...] = ()
     sample: EvidenceSample | None = None  # process() only
     timings_s: dict[str, float] = field(default_factory=dict)
     persons_t: float = -math.inf  # capture time of the frame ``persons`` come from
@@ -336,7 +335,7 @@ class PerceptionPipeline:
             evidence_t=t, hand=seen.operator, persons=self._person_evidence, persons_t=self._persons_t
         )
         return PerceptionResult(
-            frame.index, t, seen.hands, self._persons, self._tracked, sample, timings,
+            frame.index, t, seen.hands, self._persons, sample=sample, timings_s=timings,
             persons_t=t if self._persons_t is None else self._persons_t,
             pose_frame_index=None if pose is None else pose[2],
         )

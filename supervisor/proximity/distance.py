@@ -113,13 +113,11 @@ class DistanceEstimate:
     Attributes:
         distance_m: horizontal distance from the camera to the torso centre.
         sigma_m: one-sigma uncertainty of ``distance_m``.
-        depth_m: the same point's depth along the optical axis.
         cues: every cue that could be measured, used or rejected.
     """
 
     distance_m: float
     sigma_m: float
-    depth_m: float
     cues: tuple[CueEstimate, ...]
 
     @property
@@ -318,6 +316,5 @@ def estimate_person_distance(
     return DistanceEstimate(
         distance_m=distance,
         sigma_m=distance * math.sqrt(log_var),
-        depth_m=distance / factor,
         cues=tuple(cues),
     )

@@ -44,30 +44,29 @@ class TopicSpec:
     """One topic of the interface: its ROS 2 name below the namespace, type and QoS."""
 
     name: str
-    ros_type: str  # as ROS 2 tools spell it
-    dds_type: str
+    ros_type: str  # as ROS 2 tools spell it (the DDS type name is the message struct's typename)
     qos: TopicQos
     what: str
 
 
 GESTURE_COMMANDS = TopicSpec(
-    "gesture_commands", "std_msgs/msg/String", STRING_TYPE, ROS2_DEFAULT_QOS,
+    "gesture_commands", "std_msgs/msg/String", ROS2_DEFAULT_QOS,
     "one message per executed command: 'navigate NE', 'home', 'stop', 'estop', 'reset'",
 )  # fmt: skip
 STATE = TopicSpec(
-    "state", "std_msgs/msg/String", STRING_TYPE, LATCHED_QOS,
+    "state", "std_msgs/msg/String", LATCHED_QOS,
     "JSON: state, latched causes, speed scale, current command; on every change",
 )  # fmt: skip
 PERSONS = TopicSpec(
-    "persons", "std_msgs/msg/String", STRING_TYPE, ROS2_DEFAULT_QOS,
+    "persons", "std_msgs/msg/String", ROS2_DEFAULT_QOS,
     "JSON: distance, uncertainty and zone per tracked person; at most 10 Hz, on new evidence",
 )  # fmt: skip
 DIAGNOSTICS = TopicSpec(
-    "diagnostics", "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTIC_ARRAY_TYPE, ROS2_DEFAULT_QOS,
+    "diagnostics", "diagnostic_msgs/msg/DiagnosticArray", ROS2_DEFAULT_QOS,
     "drives, bus, camera, models, journal, loop timing, DDS; 1 Hz",
 )  # fmt: skip
 ESTOP = TopicSpec(
-    "estop", "std_msgs/msg/Bool", BOOL_TYPE, ROS2_DEFAULT_QOS,
+    "estop", "std_msgs/msg/Bool", ROS2_DEFAULT_QOS,
     "subscribed: true latches an e-stop with cause remote_estop (false does nothing)",
 )  # fmt: skip
 PUBLISHED = (GESTURE_COMMANDS, STATE, PERSONS, DIAGNOSTICS)

@@ -78,10 +78,6 @@ class PointFilterBank:
         self._last_t: float | None = None
         self.last_rejected = np.zeros(n, dtype=bool)
 
-    @property
-    def initialised(self) -> bool:
-        return self._x is not None
-
     def reset(self) -> None:
         """Forget the state; the next update starts from its measurement."""
         self._x = None
@@ -163,11 +159,6 @@ class LandmarkSmoother:
     def reset(self) -> None:
         self._image.reset()
         self._world.reset()
-
-    @property
-    def rejected_fraction(self) -> float:
-        """Share of image landmarks gated as outliers in the last update."""
-        return float(np.mean(self._image.last_rejected))
 
     def update(self, hand: HandLandmarks, t: float) -> HandLandmarks:
         """The smoothed hand at capture time ``t``.

@@ -8,6 +8,7 @@ the evidence source: the test plays the operator's hand directly (perception is 
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import socket
 import threading
@@ -21,7 +22,8 @@ from harness import wait_for, write_yaml
 
 from supervisor.actuation.drive_bus import DriveBus
 from supervisor.actuation.simulated_drives import simulated_drives
-from supervisor.daemon.control_socket import request
+from supervisor.daemon.bounded_server import ServerCounters
+from supervisor.daemon.control_socket import MAX_REQUEST_BYTES, request
 from supervisor.daemon.services import DaemonServices
 from supervisor.files.config_file import load_config
 from supervisor.files.journal import read_journal
@@ -202,3 +204,25 @@ def test_ready_and_watchdog_reach_systemd_once_the_drives_answer(
     assert messages[0] == "STATUS=starting"
     assert "STATUS=estop" in ready  # latched until reset, but up
     assert messages.index(ready) > 0
+
+
+def test_status_and_metrics_show_what_socket_clients_caused(rig: Rig) -> None:
+    # bounded_server's counters and the answered count, as the docs promise (status `remote`)
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as raw:
+        raw.connect(str(rig.services.socket.path))
+        raw.sendall(b"x" * (MAX_REQUEST_BYTES + 10) + b"\n")
+        raw.recv(4096)  # the refusal, then the close
+    wait_for(lambda: rig.services.socket.counters.too_large >= 1, 10, "the oversized request counted")
+
+    rig.ask("status")
+    remote = rig.ask("status")["remote"]["control_socket"]  # counted before this one is answered
+
+    fields = {f.name for f in dataclasses.fields(ServerCounters)}
+    assert set(remote) == fields | {"served"}
+    assert remote["too_large"] >= 1 and remote["served"] >= 1 and remote["accepted"] >= 3
+    ticks = len(rig.recorder.ticks)
+    wait_for(lambda: len(rig.recorder.ticks) > ticks + 1, 10, "a tick after the status requests")
+    sample = rig.services.metrics.registry.get_sample_value
+    labels = {"source": "control_socket"}
+    assert sample("gesture_supervisor_remote_events_total", {**labels, "kind": "too_large"}) >= 1
+    assert sample("gesture_supervisor_remote_events_total", {**labels, "kind": "served"}) >= 2

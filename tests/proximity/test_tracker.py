@@ -14,7 +14,7 @@ DT = 1.0 / 30.0
 
 def obs(distance: float, x: float = 600.0, sigma_rel: float = 0.08) -> PersonObservation:
     height = 300.0
-    est = DistanceEstimate(distance, sigma_rel * distance, distance, ())
+    est = DistanceEstimate(distance, sigma_rel * distance, ())
     return PersonObservation(est, (x, 100.0, height / 3.0, height))
 
 
