@@ -307,6 +307,36 @@ ros2:
   multicast: true                  # false: discovery by unicast to `peers` only
   peers: []                        # discovery peers (addresses or host names) when multicast is off
 
+# --- recorder section: see supervisor/config/recorder.py ---
+# The incident recorder (docs/recording.md): the last buffer_s seconds of camera frames (small
+# JPEGs), hand and pose landmarks, gesture evidence, core inputs, state, commands, persons and
+# every CAN frame in memory; on each e-stop, fault and operator reset (and `gesture-supervisor
+# record`) they and the after_s seconds after become one MCAP file (Foxglove, the mcap tools).
+# A writer thread writes; a full disk loses recordings (counted), never the robot.
+recorder:
+  enabled: true
+  dir: null                        # null: $STATE_DIRECTORY/incidents, /var/lib/gesture-supervisor/
+                                   #   incidents as root, else ~/.local/state/gesture-supervisor/incidents
+  buffer_s: 10.0                   # seconds before the incident (1..120)
+  after_s: 2.0                     # seconds after it (0..30)
+  frame_rate_hz: 5.0               # camera frames kept per second (0..30; 0: no frames)
+  frame_width_px: 320              # frames shrunk to this width (64..1920)
+  jpeg_quality: 70                 # 10..95
+  max_buffer_mb: 64.0              # memory the ring buffer may hold (1..2048)
+  max_recordings: 50               # files kept; the oldest go first (1..100000)
+  max_age_days: 30.0               # files older than this are removed (0.01..3650)
+  max_total_mb: 500.0              # disk all recordings may take (1..1000000)
+
+# --- live_view section: see supervisor/config/live_view.py ---
+# The recorder's channels live over the Foxglove WebSocket protocol (Foxglove: open connection,
+# ws://127.0.0.1:8765). Off by default; loopback by default; another address needs a token.
+live_view:
+  enabled: false
+  address: 127.0.0.1               # IP address to bind; non-loopback only with a token
+  port: 8765                       # 0..65535; 0 picks a free one
+  token: null                      # 16+ characters; clients connect to ws://host:port/?token=...
+  frame_rate_hz: 10.0              # camera frames sent per second (0..30)
+
 # --- acknowledge section: see supervisor/config/acknowledge.py ---
 # Settings against the safety design are refused unless acknowledged here, with the reason it is
 # safe on this robot; check-config prints each acknowledgement in force.

@@ -31,6 +31,8 @@ COMMANDS: dict[str, str] = {
     "reset": "reset",
     "reload": "reload",
     "journal": "journal",
+    "record": "record",
+    "incidents": "incidents",
     "models": "models",
     "detect": "detect",
     "bench": "bench",

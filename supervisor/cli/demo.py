@@ -35,6 +35,8 @@ if TYPE_CHECKING:
     from collections.abc import Callable
 
     from supervisor.config.schema import SupervisorConfig
+    from supervisor.recording.recorder import IncidentRecorder
+    from supervisor.recording.wiring import Recording
     from supervisor.runtime.control_loop import Clock, ControlLoop, TickRecord
     from supervisor.runtime.ros2_bridge import Ros2Bridge
 
@@ -48,6 +50,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         examples=[
             "gesture-supervisor demo                      # the built-in scenario, in simulated time",
             "gesture-supervisor demo --frames             # plus the CAN frames, decoded",
+            "gesture-supervisor demo --record incidents   # MCAP recordings of its e-stop and resets",
             "gesture-supervisor demo --scenario config/scenarios/person_walks_in.yaml --real-time",
         ],
         exit_codes={0: "the scenario ran to its end", 1: "error inside the loop",
@@ -69,6 +72,11 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
         "--all-frames", action="store_true", help="print every frame (floods: 200+ per second)"
     )
     parser.add_argument("--verbose", action="store_true", help="also show the daemon's log lines (stderr)")
+    parser.add_argument(
+        "--record", metavar="DIR", type=Path,
+        help="run the incident recorder: an MCAP file per e-stop, fault and reset in DIR "
+        "(gesture-supervisor incidents list DIR)",
+    )  # fmt: skip
     parser.add_argument(
         "--ros2", action="store_true",
         help="publish on ROS 2 topics (ros2: in the config; needs the [ros2] extra); real time, "
@@ -204,16 +212,21 @@ def run(args: argparse.Namespace) -> int:
         loop.close()
         sims.close()
         return 1
+    recording = _start_recording(cfg, loop, args.record)
     wall_start = time.monotonic()
     try:
         code = loop.run()
     finally:
         if bridge is not None:
             bridge.stop()
+        if recording is not None:
+            recording.close()
         loop.close()
         sims.close()
     wall = time.monotonic() - wall_start
     story.shutdown()
+    if recording is not None and recording.recorder is not None:
+        _print_recordings(recording.recorder)
     record = loop.last_record
     if record is not None:
         pose = format_pose(record.feedback.odometry)
@@ -225,3 +238,27 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(f"frames: {total} on the bus (--frames shows them decoded)")
     return code
+
+
+def _start_recording(cfg: SupervisorConfig, loop: ControlLoop, directory: Path | None) -> Recording | None:
+    if directory is None:
+        return None
+    from supervisor.recording.wiring import attach_recording  # noqa: PLC0415
+
+    print(f"recorder: the last {cfg.recorder.buffer_s:g} s and the next {cfg.recorder.after_s:g} s of every "
+          f"e-stop, fault and reset, as MCAP files in {directory}")  # fmt: skip
+    return attach_recording(cfg, loop, directory, live=False)
+
+
+def _print_recordings(recorder: IncidentRecorder) -> None:
+    from supervisor.recording.store import summarize  # noqa: PLC0415
+
+    for path in recorder.written:
+        summary = summarize(path)
+        print(f"recorded: {path} ({summary.incident.get('trigger')} {summary.incident.get('cause')}; "
+              f"{summary.messages} messages on {len(summary.channels)} channels, {summary.duration_s:.1f} s)")
+    lost = recorder.counters["dropped"] + recorder.counters["failed"]
+    if lost:
+        print(f"recorder: {lost} recording(s) lost (writer busy or disk refused; see the log)")
+    if recorder.written:
+        print(f"  look: gesture-supervisor incidents list {recorder.dir}; open a file in Foxglove")

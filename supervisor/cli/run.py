@@ -28,7 +28,10 @@ from supervisor.errors import BusOpenError, ConfigError, DaemonStartError, Super
 
 if TYPE_CHECKING:
     from supervisor.config.schema import SupervisorConfig
-    from supervisor.runtime.control_loop import Clock
+    from supervisor.daemon.control_socket import PeerCredentials
+    from supervisor.daemon.services import DaemonServices
+    from supervisor.recording.wiring import Recording
+    from supervisor.runtime.control_loop import Clock, ControlLoop
     from supervisor.runtime.evidence import EvidenceSource
     from supervisor.runtime.startup_signals import StartupSignals
 
@@ -243,6 +246,14 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         loop.observers.append(recorder)
     if services is not None:
         services.attach(loop, drive_setup=drives.setup_report)
+    try:
+        recording = _attach_recording(cfg, loop, services)
+    except OSError as exc:  # the live view's address is taken or not ours
+        loop.close()
+        if services is not None:
+            services.stop(None, 1)
+        print(f"gesture-supervisor run: {exc}", file=sys.stderr)
+        return 1
     bridge = None
     if cfg.ros2.enabled:  # DDS is imported only here; a failure to start is logged, the robot runs on
         from supervisor.runtime.ros2_bridge import Ros2Bridge  # noqa: PLC0415
@@ -264,6 +275,8 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
     finally:
         if bridge is not None:
             bridge.stop()
+        if recording is not None:
+            recording.close()
         if services is not None:
             services.stop(loop, code)
         if recorder is not None:
@@ -272,3 +285,31 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         if simulated is not None:
             simulated.close()
     return code
+
+
+def _attach_recording(cfg: SupervisorConfig, loop: ControlLoop, services: DaemonServices | None
+                      ) -> Recording | None:  # fmt: skip
+    """The incident recorder and the live view as the config asks, and ``record`` on the socket.
+
+    Raises:
+        OSError: the live view cannot listen where configured.
+    """
+    from supervisor.daemon.paths import incidents_dir  # noqa: PLC0415
+    from supervisor.recording.wiring import attach_recording  # noqa: PLC0415
+
+    directory = incidents_dir(cfg.recorder) if cfg.recorder.enabled else None
+    recording = attach_recording(cfg, loop, directory)
+    recorder = recording.recorder if recording is not None else None
+    if directory is not None:
+        log.info("incident recorder: the last %g s and the next %g s of each e-stop, fault, reset into %s",
+                 cfg.recorder.buffer_s, cfg.recorder.after_s, directory)  # fmt: skip
+    if services is not None:
+        def record(peer: PeerCredentials) -> dict[str, object]:
+            if recorder is None:
+                return {"ok": False, "error": "the incident recorder is off (recorder.enabled: false)"}
+            return recorder.request(f"socket:{peer.user}")
+
+        services.commands["record"] = record
+        if recording is not None:
+            services.status_sections["recording"] = recording.stats
+    return recording

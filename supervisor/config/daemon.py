@@ -16,7 +16,7 @@ from enum import StrEnum
 
 from pydantic import Field, field_validator, model_validator
 
-from supervisor.config.base import StrictModel
+from supervisor.config.base import StrictModel, checked_ip_address
 
 
 class SocketConfig(StrictModel):
@@ -72,11 +72,7 @@ class MetricsConfig(StrictModel):
     @field_validator("address")
     @classmethod
     def _is_ip(cls, value: str) -> str:
-        try:
-            ipaddress.ip_address(value)
-        except ValueError:
-            raise ValueError(f"'{value}' is not an IP address (e.g. 127.0.0.1 or ::1)") from None
-        return value
+        return checked_ip_address(value)
 
     @model_validator(mode="after")
     def _loopback_unless_allowed(self) -> MetricsConfig:

@@ -10,8 +10,10 @@ from supervisor.config.can import CanConfig
 from supervisor.config.control import ControlConfig
 from supervisor.config.daemon import DaemonConfig
 from supervisor.config.gestures import GesturesConfig, Twist
+from supervisor.config.live_view import LiveViewConfig
 from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
+from supervisor.config.recorder import RecorderConfig
 from supervisor.config.ros2 import Ros2Config
 
 
@@ -25,6 +27,8 @@ class SupervisorConfig(StrictModel):
     can: CanConfig = Field(default_factory=CanConfig)
     daemon: DaemonConfig = Field(default_factory=DaemonConfig)
     ros2: Ros2Config = Field(default_factory=Ros2Config)
+    recorder: RecorderConfig = Field(default_factory=RecorderConfig)
+    live_view: LiveViewConfig = Field(default_factory=LiveViewConfig)
     acknowledge: Acknowledgements = Field(default_factory=Acknowledgements)
 
 

@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 
 from supervisor.config.daemon import JournalConfig, SocketConfig
+from supervisor.config.recorder import RecorderConfig
 
 # systemd sets these for RuntimeDirectory= / StateDirectory= (see config/gesture-supervisor.service)
 _RUNTIME_DIR_ENV = "RUNTIME_DIRECTORY"
@@ -70,3 +71,12 @@ def journal_dir(cfg: JournalConfig) -> Path:
     if os.environ.get(_STATE_DIR_ENV) or _is_root():
         return _systemd_dir(_STATE_DIR_ENV, _DEFAULT_STATE_DIR) / "journal"
     return _user_state_dir() / "journal"
+
+
+def incidents_dir(cfg: RecorderConfig) -> Path:
+    """The incident recordings' directory, beside the journal when ``dir`` is null."""
+    if cfg.dir is not None:
+        return Path(cfg.dir)
+    if os.environ.get(_STATE_DIR_ENV) or _is_root():
+        return _systemd_dir(_STATE_DIR_ENV, _DEFAULT_STATE_DIR) / "incidents"
+    return _user_state_dir() / "incidents"

@@ -39,7 +39,8 @@ VALIDATION_TIMEOUT_S = 4.0  # 50 ms on a host, ~1 s in the VM; within the 5 s a 
 
 # settings that only take effect on a restart: the bus, the source and models, what the running
 # perception pipeline was built with (the camera model, body priors, estimator and tracker that
-# turn poses into distances), the daemon's own endpoints. The loop applies control.rate_hz and
+# turn poses into distances), the daemon's own endpoints, the incident recorder and the live
+# view (their threads and buffers are sized at start). The loop applies control.rate_hz and
 # the core the gesture map and zones itself. A reload that changes a restart-only setting is
 # refused rather than applied halfway.
 RESTART_ONLY_PREFIXES = (
@@ -55,6 +56,8 @@ RESTART_ONLY_PREFIXES = (
     "daemon.watchdog.",
     "daemon.log.format",
     "ros2.",
+    "recorder.",
+    "live_view.",
 )
 
 
@@ -118,7 +121,8 @@ def _keep_restart_only(new: SupervisorConfig, current: SupervisorConfig) -> Supe
         "journal": current.daemon.journal, "watchdog": current.daemon.watchdog,
         "log": new.daemon.log.model_copy(update={"format": current.daemon.log.format}),
     })  # fmt: skip
-    return new.model_copy(update={"can": current.can, "perception": current.perception, "daemon": daemon})
+    return new.model_copy(update={"can": current.can, "perception": current.perception, "daemon": daemon,
+                                  "recorder": current.recorder, "live_view": current.live_view})
 
 
 def _config_errors(exc: Exception) -> tuple[str, ...]:

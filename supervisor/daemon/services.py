@@ -142,6 +142,10 @@ class DaemonServices:
         self._hup_installed = False
         self._stopped = False
         self._reload_refused = False
+        # what layers above the runtime add (the incident recorder): socket commands by name,
+        # answered on the socket thread, and status sections; each must return at once
+        self.commands: dict[str, Callable[[PeerCredentials], dict[str, object]]] = {}
+        self.status_sections: dict[str, Callable[[], object]] = {}
 
     # --- set-up path -----------------------------------------------------------------------
     def start(self) -> None:
@@ -380,6 +384,8 @@ class DaemonServices:
             remote=self.remote_counts(),
             services=self.health.as_dict(),
         )
+        for name, section in self.status_sections.items():
+            snapshot[name] = section()
         return snapshot
 
     # --- socket thread ---------------------------------------------------------------------
@@ -395,7 +401,11 @@ class DaemonServices:
             if report is None:
                 return {"ok": False, "error": "no verdict within 5 s (is the control loop running?)"}
             return {"ok": report.outcome is not ReloadOutcome.REFUSED, **report.as_dict()}
-        return {"ok": False, "error": f"unknown command {cmd!r} (expected status, reset or reload)"}
+        extra = self.commands.get(str(cmd))
+        if extra is not None:
+            return extra(peer)
+        known = ", ".join(["status", "reset", "reload", *self.commands])
+        return {"ok": False, "error": f"unknown command {cmd!r} (expected one of: {known})"}
 
     # --- journal helper --------------------------------------------------------------------
     def _record(self, kind: str, t: float | None, **data: object) -> None:

@@ -29,7 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from supervisor.config.schema import SupervisorConfig
-from supervisor.perception.frames import FrameSource, open_source
+from supervisor.perception.frames import Frame, FrameSource, open_source
 from supervisor.perception.grabber import FrameGrabber, GrabberHealth
 from supervisor.perception.landmarkers import RunMode
 from supervisor.perception.pipeline import PerceptionPipeline, PerceptionResult
@@ -80,6 +80,9 @@ class CameraEvidenceSource:
         self._timings: dict[str, float] = {}
         self._latency: float | None = None
         self._perception_s: float | None = None
+        # called on the perception thread with each processed frame and its result (the incident
+        # recorder keeps the newest); each must return at once
+        self.frame_taps: list[Callable[[Frame, PerceptionResult], None]] = []
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="perception", daemon=True)
         self._started = False
@@ -148,11 +151,20 @@ class CameraEvidenceSource:
                     self._perception_s = published - started
                 if self._on_result is not None:
                     self._on_result(result, published)
+                self._tap(frame, result)
         except BaseException as exc:  # the thread must not die silently: poll() reports it
             _log.critical("perception thread died: %s", exc)
             with self._lock:
                 self._error = f"perception thread died: {exc}"
             raise
+
+    def _tap(self, frame: Frame, result: PerceptionResult) -> None:
+        for tap in list(self.frame_taps):
+            try:
+                tap(frame, result)
+            except Exception:  # a broken recorder loses its frames, never the evidence
+                _log.exception("frame tap %r failed; removed", tap)
+                self.frame_taps.remove(tap)
 
     def poll(self, now: float) -> EvidenceSample:
         """Newest sample with the current faults (tick-path: never blocks on I/O)."""

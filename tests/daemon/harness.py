@@ -77,11 +77,13 @@ class Daemon:
         }
         for key, value in (daemon_cfg or {}).items():
             daemon[key] = {**daemon.get(key, {}), **value} if isinstance(value, dict) else value
+        self.incidents_dir = work / "incidents"
         self.config_data: dict[str, Any] = {
             # no drive answers here: its boot configuration gives up fast (a drive_config refusal)
             "can": {"interface": "virtual", "channel": f"daemon-test-{os.getpid()}-{id(self)}",
                     "sdo_timeout_s": 0.05},
             "daemon": daemon,
+            "recorder": {"dir": str(self.incidents_dir)},  # never the user's state directory
             **config,
         }
         self.config = write_yaml(work / "config.yaml", self.config_data)

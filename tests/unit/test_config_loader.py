@@ -36,7 +36,8 @@ CASES = [
         id="unknown-gesture",
     ),
     pytest.param("camera: {}\n", "c.yaml:1: camera: unknown key 'camera' (expected one of: gestures, "
-                 "control, proximity, perception, can, daemon, ros2, acknowledge)", id="unknown-section"),
+                 "control, proximity, perception, can, daemon, ros2, recorder, live_view, acknowledge)",
+                 id="unknown-section"),
     pytest.param("control:\n  hand_lost_timeout_s: -0.3\n",
                  "c.yaml:2: control.hand_lost_timeout_s: -0.3 is out of range (must be > 0.0)", id="range"),
     pytest.param("control:\n  max_duration_s: long\n",

@@ -250,6 +250,9 @@ RIG_CONFIG: dict[str, object] = {
         "right_drive": _RIG_DRIVE,
     },
     "daemon": {"metrics": {"enabled": False}, "watchdog": {"enabled": False}},
+    # the incident recorder's writer would compete with a loop already 15x slower; its tests are
+    # on the host (tests/recording, tests/daemon/test_recording.py)
+    "recorder": {"enabled": False},
     # the separation distance's reaction time includes one control period (checked at load)
     "proximity": {"separation": {"control_period_s": 0.05}},
     # the timeouts above are beyond the safety bounds of a robot's config: say so, by name
