@@ -15,8 +15,9 @@ from supervisor.vocabulary import State
 
 _CLEARS = {
     ClearClass.ON_RESET: "an accepted reset (operator), once the condition is false",
-    ClearClass.AUTO_AFTER_CLEAR_TIME: "by itself after `proximity.auto_clear_after_s` without the "
-    "condition (when set), else an accepted reset",
+    ClearClass.AUTO_AFTER_CLEAR_TIME: "by itself once the condition was false for "
+    "`proximity.auto_clear_after_s` (when set; e-stop is left when no other latch holds), or an "
+    "accepted reset once the condition is false",
     ClearClass.WHEN_INACTIVE: "as soon as the condition is false (never latched)",
 }
 

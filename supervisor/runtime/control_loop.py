@@ -20,10 +20,13 @@ Start-up: the evidence source is not polled until the drives report healthy (or
 ``startup_timeout_s`` passed); until then the core sees no evidence and stays latched, so the
 drives are held stopped until the supervisor is healthy *and* reset.
 
-Ending: :meth:`request_stop` (SIGTERM/SIGINT in :meth:`run`) or a finished source ends the loop
-after the current tick with quick-stop and EStop frames (cause ``shutdown``), exit code 0. Any
-exception inside a tick sends quick-stop and EStop frames (cause ``internal_error``) first and
-ends with exit code 1.
+Ending: :meth:`request_stop` ends the loop after the current tick with quick-stop and EStop
+frames, cause ``shutdown``, and :meth:`run` returns the exit code asked for: 0 for SIGTERM/SIGINT
+(in :meth:`run`) or a finished source, 1 for a failure of what is around the loop (an observer
+that raised: ``observer_failed``; the journal: ``journal_failure``), so that systemd restarts the
+daemon, latched. An exception from the tick's own stages (drives, source, core, a safe-point call)
+ends the loop at once with quick-stop and EStop frames, cause ``internal_error``, exit code 1.
+:attr:`ControlLoop.exit_reason` says which.
 
 Hooks for the daemon services (systemd notify, control socket, metrics, journal): ``observers``
 (called in the loop thread after every tick), :meth:`request_reset` (an operator reset, same
@@ -268,8 +271,9 @@ class ControlLoop:
     def _observer_failed(self, observer: LoopObserver) -> None:
         # An observer contains its own failures (the daemon's services do, per duty: see
         # daemon/service_health.py); one that raises anyway is a bug with unknown effects on
-        # status, journal and watchdog. It is not silently dropped: the loop stops, quick stop
-        # and EStop frames first, exit 1, and systemd restarts the daemon latched.
+        # status, journal and watchdog. It is not silently dropped: the loop stops after this
+        # tick (quick stop and EStop frames, cause shutdown), exit 1, and systemd restarts the
+        # daemon latched.
         logger.exception("loop observer %r failed; stopping (exit 1)", observer)
         self.observers.remove(observer)
         self.request_stop("observer_failed", exit_code=EXIT_FAILURE)
