@@ -238,7 +238,6 @@ class MotionCommand:
         return self.linear != 0.0 or self.angular != 0.0
 
 
-
 @dataclass(frozen=True, slots=True)
 class Event:
     """Something worth logging: a transition, a command change, a fault, a reset."""

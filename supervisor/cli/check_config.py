@@ -102,6 +102,8 @@ def drive_lines(cfg: SupervisorConfig) -> tuple[list[str], list[tuple[Loc, str]]
         where: Loc = ("can", f"{side}_drive")
         errors += [(where, f"node {node_id}: {e}") for e in static_errors(can, setup, node_id, od)]
     return lines, errors
+
+
 def show(cfg: SupervisorConfig, origins: Origins) -> list[str]:
     """The map in force, one fact per line, each value followed by its origin."""
     from supervisor.core.zones import separation_distances  # noqa: PLC0415

@@ -28,6 +28,7 @@ from supervisor.vocabulary import (
 # noise) does not raise and clear the rule at frame rate.
 ZONE_HYSTERESIS_M = 0.05
 
+
 @dataclass(frozen=True, slots=True)
 class Held:
     """A mapped gesture seen at or above its minimum confidence, continuously since ``since``."""

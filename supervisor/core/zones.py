@@ -188,6 +188,7 @@ def effective_separation(
         return min(_finite(p.distance_m - abs(p.uncertainty_m)) for p in persons)
     late = max(0.0, age_s - ssm.latency_s) if math.isfinite(age_s) else math.inf
     walked = ssm.human_speed_mps * late
+
     def beyond_zd(p: PersonEvidence) -> float:
         return max(0.0, UNCERTAINTY_SIGMAS * abs(p.uncertainty_m) - ssm.uncertainty_m)
 

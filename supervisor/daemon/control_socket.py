@@ -46,7 +46,6 @@ LIMITS = Limits(
 )  # fmt: skip
 
 
-
 @dataclass(frozen=True, slots=True)
 class PeerCredentials:
     """Who is on the other end of a connection (from ``SO_PEERCRED``)."""

@@ -88,7 +88,6 @@ def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorCon
         return fallback  # changed since `run` read it; the next reload judges the new file
 
 
-
 class DaemonServices:
     """Socket, metrics, journal, reload and sd_notify for one daemon run (see module docstring)."""
 

@@ -77,6 +77,7 @@ def test_a_failing_status_snapshot_is_never_served_as_current(tmp_path: Path) ->
         wait_for(lambda: rig.services.notifier.is_ready, 10, "drives up (READY)")
         rig.services.board.publish = _broken  # type: ignore[method-assign]
         rig.ask("reset")  # a state change the old snapshot does not show
+
         def refused() -> dict[str, object] | None:
             answer = rig.ask("status")
             return answer if answer.get("ok") is False else None

@@ -75,6 +75,7 @@ def test_the_slower_ramp_brakes_the_speed_limit() -> None:
 
 def test_faster_robot_or_slower_pipeline_needs_more_room() -> None:
     base = separation_distances(ISO)
+
     def with_term(**term: float) -> ProximityConfig:
         return ISO.model_copy(update={"separation": ISO.separation.model_copy(update=term)})
 

@@ -39,7 +39,6 @@ def _start_daemon(rig: Rig, scenario: Path, extra: dict[str, Any] | None = None)
     return rig.start_daemon(scenario, merged)
 
 
-
 def _status(rig: Rig) -> dict[str, Any] | None:
     from supervisor.daemon.control_socket import request
     from supervisor.errors import ControlSocketError

@@ -44,7 +44,6 @@ RESET: list[Step] = [{"t": 0.0, **NO_HAND}, {"t": 1.0, "reset": True}, {"t": 2.0
 LONG = 600.0  # scenario duration for tests that end the daemon themselves
 
 
-
 def _runs(values: Sequence[V]) -> list[V]:
     """Consecutive duplicates collapsed: [a, a, b, a] -> [a, b, a]."""
     out: list[V] = []

@@ -34,7 +34,6 @@ LONG = 600.0
 _CONFIGURED = re.compile(r"drive_config: (left|right) drive \(node (\d+)\): .* configured by SDO in (\d+) ms")
 
 
-
 def _adi(name: str, *, external_stop_chain: bool) -> tuple[Path, dict[str, object]]:
     eds = device_eds(name)
     if isinstance(eds, str):
