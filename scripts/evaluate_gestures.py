@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
-"""Recognition on both development sets: a thin caller of ``gesture-supervisor evaluate``.
+"""Recognition on the three development sets: a thin caller of ``gesture-supervisor evaluate``.
 
 Usage::
 
     .venv/bin/python scripts/evaluate_gestures.py [evaluate options: --json, --plot PNG, --cache DIR]
 
-runs ``gesture-supervisor evaluate DATA/MANIFEST.csv EXTRA/MANIFEST.csv --rotate-pointing --loso``
-with ``DATA`` = ``$GESTURE_SUPERVISOR_DATA`` (default ``../shared/data``) and ``EXTRA`` =
-``$GESTURE_SUPERVISOR_DATA_EXTRA`` (default ``../shared/data-extra``; left out when missing), and
+runs ``gesture-supervisor evaluate DATA/MANIFEST.csv EXTRA/MANIFEST.csv EXTRA2/MANIFEST.csv
+--rotate-pointing --loso`` with ``DATA`` = ``$GESTURE_SUPERVISOR_DATA`` (default
+``../shared/data``), ``EXTRA`` = ``$GESTURE_SUPERVISOR_DATA_EXTRA`` (default
+``../shared/data-extra``) and ``EXTRA2`` = ``$GESTURE_SUPERVISOR_DATA_EXTRA_2`` (default
+``../shared/data-extra-2``; each left out when missing), and
 the models from ``../shared/models`` unless ``GESTURE_SUPERVISOR_HAND_MODEL`` /
 ``GESTURE_SUPERVISOR_POSE_MODEL`` are set. These are the figures in docs/recognition.md.
 """
@@ -27,9 +29,11 @@ def main(argv: list[str]) -> int:
 
     data = Path(os.environ.get("GESTURE_SUPERVISOR_DATA", SHARED / "data"))
     extra = Path(os.environ.get("GESTURE_SUPERVISOR_DATA_EXTRA", SHARED / "data-extra"))
-    manifests = [str(d / "MANIFEST.csv") for d in (data, extra) if (d / "MANIFEST.csv").is_file()]
+    extra_2 = Path(os.environ.get("GESTURE_SUPERVISOR_DATA_EXTRA_2", SHARED / "data-extra-2"))
+    folders = (data, extra, extra_2)
+    manifests = [str(d / "MANIFEST.csv") for d in folders if (d / "MANIFEST.csv").is_file()]
     if not manifests:
-        print(f"evaluate_gestures: no MANIFEST.csv in {data} or {extra}", file=sys.stderr)
+        print(f"evaluate_gestures: no MANIFEST.csv in {', '.join(map(str, folders))}", file=sys.stderr)
         return 2
     for env, name in (("GESTURE_SUPERVISOR_HAND_MODEL", "hand_landmarker.task"),
                       ("GESTURE_SUPERVISOR_POSE_MODEL", "pose_landmarker_lite.rebuilt.task")):
