@@ -20,13 +20,14 @@ import platform
 import sys
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 from supervisor.cli._help import add_command
 from supervisor.cli._perception import add_config_argument, load_cli_config
 
 if TYPE_CHECKING:
     from supervisor.benchmarking.bench import Percentiles, RowResult
+    from supervisor.config.schema import SupervisorConfig
     from supervisor.perception.frames import FrameSource
 
 _BAR_WIDTH = 30
@@ -231,6 +232,26 @@ def run(args: argparse.Namespace) -> int:
         f"mediapipe {head['mediapipe']}; {described}; {args.seconds:g} s per configuration"
     )
     print(table(rows))
+    if measured:
+        print("against the hand model alone, same run (throughput: frames/s ratio; p99: capture→evidence):")
     for key, value in measured.items():
-        print(f"{key}: {value:.2f}")
+        print(f"  {key}: {value:.2f}")
+    print(verdict(cfg, report["rows"], args.config))
     return 0
+
+
+def verdict(cfg: SupervisorConfig, rows: list[dict[str, Any]], config: Path | None) -> str:
+    """The last line: does this computer keep the configured latency budget (check-config --bench)?"""
+    from supervisor.cli.latency_budget import pick_row, row_warnings  # noqa: PLC0415
+
+    picked = pick_row(rows)
+    if picked is None:
+        return "verdict: none (the latency budget is judged on the loop or pipeline row; run them too)"
+    name, row = picked
+    warnings = row_warnings(cfg, name, row, "this run")
+    sep = cfg.proximity.separation
+    where = f"{config or 'the default config'}"
+    if not warnings:
+        return (f"verdict: this computer keeps the latency budget of {where} (row {name}: p99 within "
+                f"pipeline_latency_s {sep.pipeline_latency_s:g} s and one control period)")  # fmt: skip
+    return f"verdict: TOO SLOW for the latency budget of {where}: " + "; ".join(m for _, m in warnings)

@@ -188,8 +188,13 @@ def run(args: argparse.Namespace) -> int:
         print(f"journal: no journal directory {directory}", file=sys.stderr)
         return 1
 
+    shown = read = 0
+
     def emit(entry: dict[str, object]) -> None:
+        nonlocal shown, read
+        read += 1
         if matches(entry, since, kinds):
+            shown += 1
             print(json.dumps(entry) if args.json else format_record(entry), flush=args.follow)
 
     stats = ReadStats()
@@ -208,4 +213,10 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if stats.summary() is not None:  # counted, never fatal
             print(f"journal: {stats.summary()}", file=sys.stderr)
+    if not shown:  # on stderr: stdout stays the records (none), for pipes and --json
+        wanted = [f"--kind {' '.join(sorted(kinds))}" if kinds else "",
+                  f"--since {args.since}" if since else ""]  # fmt: skip
+        filters = ", ".join(w for w in wanted if w)
+        print(f"journal: nothing matched ({read} records in {directory}{'; ' + filters if filters else ''})",
+              file=sys.stderr)  # fmt: skip
     return 0

@@ -57,6 +57,10 @@ def measured_latency_s(bench: Path) -> float | None:
         SourceError: see :func:`read_bench`.
     """
     _, row = read_bench(bench)
+    return _row_latency_s(row)
+
+
+def _row_latency_s(row: dict[str, Any]) -> float | None:
     evidence = [v for v in (_p99_s(row, "capture_to_evidence"), _p99_s(row, "capture_to_person")) if v]
     return max(evidence) if evidence else None
 
@@ -70,13 +74,26 @@ def budget_problems(cfg: SupervisorConfig, bench: Path) -> list[tuple[tuple[str 
     Raises:
         SourceError: see :func:`read_bench`.
     """
+    name, row = read_bench(bench)
+    return row_warnings(cfg, name, row, str(bench))
+
+
+def pick_row(rows: list[dict[str, Any]]) -> tuple[str, dict[str, Any]] | None:
+    """The row a budget is judged on: the full loop, else the pipeline alone, else none."""
+    by_name = {r.get("name"): r for r in rows}
+    return next(((n, by_name[n]) for n in _PREFERRED_ROWS if n in by_name), None)
+
+
+def row_warnings(
+    cfg: SupervisorConfig, name: str, row: dict[str, Any], bench: str
+) -> list[tuple[tuple[str | int, ...], str]]:
+    """:func:`budget_problems` for one row of a report (``bench`` names where it comes from)."""
     from supervisor.core.zones import separation_distances  # noqa: PLC0415 - CLI starts fast
 
-    name, row = read_bench(bench)
     sep = cfg.proximity.separation
     key: tuple[str | int, ...] = ("proximity", "separation", "pipeline_latency_s")
     problems: list[tuple[tuple[str | int, ...], str]] = []
-    measured = measured_latency_s(bench)
+    measured = _row_latency_s(row)
     if measured is not None and measured > sep.pipeline_latency_s:
         what = "capture→person" if measured == _p99_s(row, "capture_to_person") else "capture→evidence"
         slower = cfg.proximity.model_copy(

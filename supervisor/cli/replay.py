@@ -219,12 +219,15 @@ def run(args: argparse.Namespace) -> int:
             print(f"replay: events file {args.events}: {exc.strerror or exc}", file=sys.stderr)
             return 2
         progress = _Progress(source.frame_count or 0, enabled=not args.no_progress)
+        summary: dict[str, object] = {}
         try:
             for record in replay_events(
                 source, pipeline, cfg, resets, annotate_to=args.annotate, progress=progress
             ):
                 out.write(json.dumps(record) + "\n")
                 out.flush()
+                if record.get("kind") == "summary":
+                    summary = record
         except SourceError as exc:
             progress.close()
             print(f"replay: {exc}", file=sys.stderr)
@@ -234,4 +237,21 @@ def run(args: argparse.Namespace) -> int:
             print(f"replay: {exc}", file=sys.stderr)
             return 2
         progress.close()
+    # one line for people (stdout when the events went to a file; beside the JSON lines otherwise)
+    line = summary_line(summary, args.events, args.annotate)
+    print(line, file=sys.stdout if args.events is not None else sys.stderr)
     return 0
+
+
+def summary_line(summary: dict[str, object], events: str | None, annotated: str | None) -> str:
+    """``replay: 650 frames, 12 transitions, 9 commands; final state idle (-), pose ...``."""
+    pose = summary.get("pose") or {}
+    assert isinstance(pose, dict)
+    causes = summary.get("causes") or []
+    assert isinstance(causes, list)
+    where = [f"events in {events}" if events else "", f"annotated video {annotated}" if annotated else ""]
+    return (f"replay: {summary.get('frames')} frames, {summary.get('transitions')} transitions, "
+            f"{summary.get('commands')} commands; final state {summary.get('final_state')}"
+            f" ({', '.join(map(str, causes)) or 'no latched cause'}),"
+            f" pose x={pose.get('x')} m y={pose.get('y')} m"
+            + "".join(f"; {w}" for w in where if w))  # fmt: skip

@@ -20,6 +20,7 @@ import contextlib
 import logging
 import os
 import sys
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -134,11 +135,16 @@ def _load(args: argparse.Namespace) -> tuple[SupervisorConfig, EvidenceSource]:
         source = ScenarioSource.from_file(Path(spec.partition(":")[2]))
         scenario = source.scenario
         cfg = load_checked_config(args.config, scenario.config, overrides_origins=scenario.config_origins)
+        _configure_logging(cfg, args.log_level)
         return _bus_overrides(args, cfg), source
     cfg = _bus_overrides(args, load_checked_config(args.config))
+    _configure_logging(cfg, args.log_level)
     kind = spec.partition(":")[0]
     if kind in _FRAME_KINDS:
         from supervisor.runtime.camera_source import CameraEvidenceSource  # noqa: PLC0415
+
+        # the models take 5-50 s to load: say why nothing happens meanwhile
+        log.info("start-up: loading the MediaPipe models and opening %s ...", spec)
 
         # camera:SPEC passes SPEC on (camera:0, camera:clip.mp4); video:, images:, stream: and
         # gst: are perception's own spellings and go through whole
@@ -176,6 +182,7 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         print("gesture-supervisor run: --simulated-drives brings its own virtual bus; "
               "drop --interface/--channel", file=sys.stderr)  # fmt: skip
         return EXIT_BAD_INPUT
+    started = time.monotonic()
     validator = None
     if args.config and not args.no_services:  # a reload's validating child imports during set-up
         from supervisor.daemon.reload_child import ValidatorChild  # noqa: PLC0415
@@ -192,7 +199,8 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
     except (SupervisorError, ValidationError) as exc:  # SourceError, ModelError name the device or model
         print(f"gesture-supervisor run: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    _configure_logging(cfg, args.log_level)
+    log.info("start-up: source ready after %.1f s; opening the bus %s %s",
+             time.monotonic() - started, cfg.can.interface, cfg.can.channel)  # fmt: skip
     try:
         drives = DriveBus.open(cfg.can)
     except (BusOpenError, OSError) as exc:
@@ -265,8 +273,9 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         if services is not None:
             services.remote_counters["ros2"] = bridge.stats
     log.info(
-        "control loop at %.0f Hz on %s %s, source %s; latched until the drives are healthy and reset",
-        cfg.control.rate_hz, cfg.can.interface, cfg.can.channel, args.source,
+        "control loop at %.0f Hz on %s %s, source %s; latched until the drives are healthy and reset "
+        "(start-up took %.1f s)",
+        cfg.control.rate_hz, cfg.can.interface, cfg.can.channel, args.source, time.monotonic() - started,
     )  # fmt: skip
     code = 1
     try:

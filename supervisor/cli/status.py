@@ -5,15 +5,28 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from typing import Any
 
-from supervisor.cli._control import add_socket_command, ask
+from supervisor.cli._control import add_socket_command, socket_path
+from supervisor.daemon.control_socket import request
+from supervisor.errors import ControlSocketError
+
+WAIT_S = 30.0
+_SIMULATED = "SIMULATED (in this process, --simulated-drives); "
+_POLL_S = 0.5
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     add_socket_command(
         sub, "status", "show the running daemon's state (over its control socket)", run,
-        {0: "the daemon answered", 1: "no daemon on the socket, or it refused", 2: "bad config or arguments"},
+        {0: "the daemon answered", 1: "no daemon on the socket (after --wait), or it refused",
+         2: "bad config or arguments"},
+    )  # fmt: skip
+    parser = sub.choices["status"]
+    parser.add_argument(
+        "--wait", type=float, default=WAIT_S, metavar="S",
+        help=f"wait up to S s for a daemon still starting (loading models); default {WAIT_S:g}, 0: ask once",
     )  # fmt: skip
 
 
@@ -34,6 +47,35 @@ def _fmt_drives(drives: dict[str, Any]) -> str:
         else:
             parts.append(f"{name}: {info}")
     return "; ".join(parts)
+
+
+def _fmt_pose(pose: dict[str, Any] | None) -> str:
+    if not pose:
+        return "- (no odometry yet)"
+    return f"x={pose['x_m']:+.3f} m y={pose['y_m']:+.3f} m theta={pose['theta_rad']:+.3f} rad (odometry)"
+
+
+def _fmt_wheels(wheels: dict[str, Any] | None) -> str:
+    if not wheels:
+        return "-"
+    return (f"left {wheels['left_counts_s']:+d} right {wheels['right_counts_s']:+d} counts/s = "
+            f"{wheels['linear_mps']:+.2f} m/s {wheels['angular_radps']:+.2f} rad/s")  # fmt: skip
+
+
+def _fmt_recording(recording: dict[str, Any] | None) -> str:
+    if not recording:
+        return "off"
+    parts = []
+    rec = recording.get("recorder")
+    if rec:
+        lost = rec.get("dropped", 0) + rec.get("failed", 0)
+        text = f"{rec.get('recordings', 0)} written to {rec.get('dir')}"
+        text += f", {lost} LOST" if lost else ""
+        parts.append(text + (f" (last {rec['last']})" if rec.get("last") else ""))
+    live = recording.get("live_view")
+    if live:
+        parts.append(f"live view {live.get('url')}" + (" (token)" if live.get("token") else ""))
+    return "; ".join(parts) or "off"
 
 
 def _fmt_dead_man(setup: dict[str, Any]) -> str:
@@ -61,20 +103,55 @@ def render(reply: dict[str, Any]) -> list[str]:
         f"command:  {reply.get('command', {}).get('action', '-')}",
         f"persons:  {_fmt_persons(reply.get('persons') or [])}",
         f"speed:    x{reply.get('speed_scale', 1.0)}",
-        f"drives:   {_fmt_drives(reply.get('drives') or {})}",
+        f"pose:     {_fmt_pose(reply.get('pose'))}",
+        f"wheels:   {_fmt_wheels(reply.get('wheels'))}",
+        f"drives:   {_SIMULATED if reply.get('simulated_drives') else ''}"
+        f"{_fmt_drives(reply.get('drives') or {})}",
         f"dead-man: {_fmt_dead_man(reply.get('drive_setup') or {})}",
         "rates:    " + (" ".join(f"{k}={v}" for k, v in rates.items()) or "-"),
         f"journal:  {'ok' if journal.get('healthy', True) else 'FAILING'} "
         f"(written={journal.get('written', 0)} lost={journal.get('lost', 0)}) {journal.get('path', '')}",
         f"reload:   {json.dumps(reply.get('last_reload')) if reply.get('last_reload') else '-'}",
         f"metrics:  {reply.get('metrics') or 'off'}",
+        f"recorder: {_fmt_recording(reply.get('recording'))}",
         f"uptime:   {reply.get('uptime_s', 0)} s, pid {reply.get('pid')}",
     ]
     return lines
 
 
+def _ask_waiting(args: argparse.Namespace) -> dict[str, Any] | int:
+    """Ask, and while no daemon answers yet (``run &`` loads its models before it opens the
+    socket) say so once and keep asking until ``--wait`` runs out."""
+    path = socket_path(args)
+    if path is None:
+        return 2
+    deadline = time.monotonic() + max(0.0, args.wait)
+    said = False
+    while True:
+        try:
+            reply = request(path, {"cmd": "status"}, args.timeout)
+        except ControlSocketError as exc:
+            if time.monotonic() >= deadline:
+                why = " (no daemon started within --wait)" if said else ""
+                print(f"status: {exc}{why}", file=sys.stderr)
+                return 1
+            if not said:
+                print(f"status: no daemon answering on {path} yet; if it is starting (loading models), "
+                      f"waiting up to {args.wait:g} s", file=sys.stderr)  # fmt: skip
+                said = True
+            time.sleep(_POLL_S)
+            continue
+        if reply.get("ok") and "rates" not in reply and time.monotonic() < deadline:
+            if not said:  # the socket is up but the loop has not ticked yet (drives being configured)
+                print("status: the daemon is still starting; waiting for its first tick", file=sys.stderr)
+                said = True
+            time.sleep(_POLL_S)
+            continue
+        return reply
+
+
 def run(args: argparse.Namespace) -> int:
-    reply = ask(args, "status")
+    reply = _ask_waiting(args)
     if isinstance(reply, int):
         return reply
     if not reply.get("ok"):

@@ -209,16 +209,16 @@ class SupervisorCore:
     def _gesture_tick(self, obs: Observation, odometry: Pose2D | None) -> None:
         held, now = obs.held, obs.now
         # a gesture held since before idle began (across a reset or a stop) must be released first
-        if (
-            self.state is State.IDLE
-            and held is not None
-            and self._navigable(held)
-            and held.since >= self._motion.idle_since
-        ):
-            self._motion.candidate = held.gesture
-            self._motion.candidate_action = held.action
-            self._motion.confirm_since = now
-            self._fire(Trigger.GESTURE_SEEN)
+        if self.state is State.IDLE and held is not None and self._navigable(held):
+            if held.since >= self._motion.idle_since:
+                self._motion.candidate = held.gesture
+                self._motion.candidate_action = held.action
+                self._motion.confirm_since = now
+                self._fire(Trigger.GESTURE_SEEN)
+            elif self._motion.ignored_since != held.since:  # say why nothing happens, once per hold
+                self._motion.ignored_since = held.since
+                why = "held since before idle began: lower your hand first, then show it again"
+                self._emit("gesture_ignored", gesture=held.gesture.value, reason=why)
         # timers that need the gesture to be *seen* run on capture time: a frozen frame confirms nothing
         seen_at = now if obs.evidence_t is None else min(now, obs.evidence_t)
         if self.state is State.CONFIRMING:
@@ -337,6 +337,7 @@ class _Motion:
     twist: tuple[float, float] = (0.0, 0.0)  # (linear, angular) before the speed scale
     direction: Direction | None = None
     stop_cause: str = STARTUP.name  # why the machine last came to idle
+    ignored_since: float | None = None  # the hold a "lower your hand first" was said for
 
 
 def _finite_pose(pose: Pose2D | None) -> bool:

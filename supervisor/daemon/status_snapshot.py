@@ -10,6 +10,7 @@ import math
 import threading
 from typing import TYPE_CHECKING
 
+from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.vocabulary import State
 
 if TYPE_CHECKING:
@@ -69,6 +70,11 @@ class StatusBoard:
                 }
                 for d in record.feedback.drives
             },
+            "pose": None if record.feedback.odometry is None else {
+                "x_m": round(record.feedback.odometry.x, 3), "y_m": round(record.feedback.odometry.y, 3),
+                "theta_rad": round(record.feedback.odometry.theta, 3),
+            },
+            "wheels": _wheels(record, loop),
             "rates": {
                 "loop_hz": round(rates.loop_rate.rate, 1),
                 "frame_hz": round(rates.frame_rate.rate, 1),
@@ -78,3 +84,17 @@ class StatusBoard:
         }  # fmt: skip
         with self._lock:
             self._snapshot = snapshot
+
+
+def _wheels(record: TickRecord, loop: ControlLoop | None) -> dict[str, object] | None:
+    """What the drives report turning (velocity actual, counts/s) and the body twist it makes."""
+    if loop is None:
+        return None
+    can_cfg = loop.config.can
+    speeds = {d.node_id: d.velocity_actual for d in record.feedback.drives}
+    left, right = speeds.get(can_cfg.left_node_id), speeds.get(can_cfg.right_node_id)
+    if left is None or right is None:
+        return None
+    linear, angular = BaseGeometry.from_config(can_cfg).body_twist(left, right)
+    return {"left_counts_s": left, "right_counts_s": right,
+            "linear_mps": round(linear, 3), "angular_radps": round(angular, 3)}  # fmt: skip

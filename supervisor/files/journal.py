@@ -31,6 +31,7 @@ RECORD_KINDS: dict[str, str] = {
     "fault_cleared": "a stop cause went away",
     "latch_cleared": "a latched cause was cleared",
     "reset": "the core judged a reset (source, accepted, cleared or reason)",
+    "gesture_ignored": "a motion gesture held since before idle: lower the hand first (gesture, reason)",
     "reset_request": "an operator reset over the socket (user, uid, result)",
     "reload": "a config reload (outcome, changed keys, errors)",
     "journal_recovered": "the journal could be written again (records lost meanwhile)",

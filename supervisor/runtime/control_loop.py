@@ -61,7 +61,7 @@ EXIT_OK = 0
 EXIT_FAILURE = 1
 # events logged once each (transitions separately); a refused reset is raised to WARNING
 _EVENT_LEVELS = {"fault": logging.WARNING, "fault_cleared": logging.INFO, "reset": logging.INFO,
-                 "latch_cleared": logging.INFO}  # fmt: skip
+                 "latch_cleared": logging.INFO, "gesture_ignored": logging.INFO}  # fmt: skip
 _SAFE_STATES = frozenset({State.IDLE, State.ESTOP})
 
 

@@ -82,3 +82,17 @@ def test_missing_directory_is_a_clear_error(tmp_path: Path) -> None:
     done = cli("journal", "--dir", str(tmp_path / "nope"))
 
     assert done.returncode == 1 and "no journal directory" in done.stderr
+
+
+def test_nothing_matched_is_said_on_stderr_with_the_filters(tmp_path: Path) -> None:
+    journal = _journal(tmp_path)
+    journal.record("start")
+    journal.record("fault", t=2.0, cause="bus_error", severity="estop")
+    journal.close()
+
+    none = cli("journal", "--dir", str(tmp_path), "--kind", "transition")
+    some = cli("journal", "--dir", str(tmp_path), "--kind", "fault")
+
+    assert none.returncode == 0 and none.stdout == ""  # stdout stays the records: none
+    assert f"journal: nothing matched (2 records in {tmp_path}; --kind transition)" in none.stderr
+    assert some.returncode == 0 and "nothing matched" not in some.stderr

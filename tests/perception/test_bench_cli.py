@@ -91,3 +91,19 @@ def test_check_config_refuses_a_file_that_is_not_a_bench_report(tmp_path: Path) 
     empty.write_text('{"rows": []}')
     assert_clean_failure(run_cli(["check-config", str(REPO / "config/default.yaml"), "--bench", str(empty)]),
                          2, "no 'loop' or 'pipeline' row")
+
+
+def test_bench_ends_with_a_verdict_on_the_configured_budget() -> None:
+    from supervisor.cli.bench import verdict
+    from supervisor.config.schema import SupervisorConfig
+
+    def row(person_p99_ms: float) -> dict[str, object]:
+        pair = {"p50_ms": 10.0, "p99_ms": person_p99_ms}
+        return {"name": "loop", "capture_to_evidence": {"p50_ms": 5.0, "p99_ms": 50.0},
+                "capture_to_person": pair, "capture_to_can": {"p50_ms": 20.0, "p99_ms": 100.0}}
+
+    cfg = SupervisorConfig()
+    assert verdict(cfg, [row(200.0)], None).startswith("verdict: this computer keeps the latency budget")
+    slow = verdict(cfg, [row(900.0)], None)
+    assert slow.startswith("verdict: TOO SLOW") and "capture→person p99 0.900 s" in slow
+    assert verdict(cfg, [{"name": "hand"}], None).startswith("verdict: none")

@@ -119,6 +119,8 @@ def test_replay_writes_events_and_an_annotated_video(
     capture = cv2.VideoCapture(str(annotated))
     assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 16
     capture.release()
+    # and one line for people on stdout, since the events went to the file
+    assert proc.stdout.startswith("replay: 16 frames, ") and "final state estop (estop_gesture" in proc.stdout
 
 
 @pytest.mark.models

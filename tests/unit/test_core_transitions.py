@@ -340,3 +340,20 @@ def test_reconfigure_in_idle_applies_the_new_map_without_restarting_a_held_gestu
     assert d.state is State.IDLE  # max duration; pointing still held
     d.core.reconfigure(make_config({"gestures": {"pointing": {"hold_s": 0.1}}}))
     assert d.run(2.0).state is State.IDLE  # the old hold still has to be released
+
+
+def test_a_gesture_held_across_a_stop_is_ignored_once_with_the_reason() -> None:
+    # the release-first rule: a fist shown while the robot drives ends the drive (hand lost) but
+    # does not home until the hand is lowered; the journal and the log say so once
+    d = executing()
+    d.hand = hand(Gesture.FIST)
+    d.run(3.0)
+    assert d.state is State.IDLE and last_transition(d) == ("executing", "idle", "hand_lost")
+    ignored = d.kinds("gesture_ignored")
+    assert len(ignored) == 1 and ignored[0]["gesture"] == "fist"
+    assert "lower your hand first" in str(ignored[0]["reason"])
+    d.hand = None
+    d.tick()
+    d.hand = hand(Gesture.FIST)
+    d.tick()
+    assert d.state is State.CONFIRMING  # lowered and shown again: it counts
