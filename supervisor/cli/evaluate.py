@@ -9,6 +9,9 @@ confusion matrix, the worst files, and what each extra look added and cost.
 labelled direction + rotation).
 ``--loso`` chooses the classifier's fitted borders on all sources but one, scores the one left
 out, for each source, and pools: the figure that counts for photos nobody tuned on.
+``--distance [M ...]`` also shows every photo as the camera model's frame of an operator at those
+distances (default 1.5, 2, 3, 4 m) and prints the rates by distance
+(:mod:`supervisor.evaluation.distance`).
 
 Exit codes: 0 after printing; 2 bad input (manifest, config, missing model or photo, a cache
 folder that is not safely ours); 1 MediaPipe failed while running. Manifests and the cache are
@@ -30,6 +33,8 @@ from supervisor.cli._perception import add_config_argument, load_cli_config
 
 if TYPE_CHECKING:
     from supervisor.config.schema import SupervisorConfig
+    from supervisor.evaluation.distance import AtDistance
+    from supervisor.evaluation.scoring import Sample
     from supervisor.evaluation.sighting import Sighting
     from supervisor.perception.pipeline import PerceptionPipeline
 
@@ -41,6 +46,7 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
             "gesture-supervisor evaluate my_photos/MANIFEST.csv",
             "gesture-supervisor evaluate a/MANIFEST.csv b/MANIFEST.csv --loso --rotate-pointing",
             "gesture-supervisor evaluate MANIFEST.csv --json --plot confusion.png --cache ~/.cache/seen",
+            "gesture-supervisor evaluate MANIFEST.csv --distance 2 3 --cache ~/.cache/seen",
         ],
         exit_codes={0: "every photo scored", 1: "MediaPipe failed while running",
                     2: "an unreadable manifest or photo, or missing or wrong models"},
@@ -54,6 +60,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
                         help="also score every pointing photo rotated in 45° steps")
     parser.add_argument("--loso", action="store_true",
                         help="leave-one-source-out: fit borders on the other sources, score the one left out")
+    parser.add_argument("--distance", nargs="*", type=_distance_m, metavar="M",
+                        help="also score every photo as an operator at these distances would appear in "
+                             "the camera model's frame (default 1.5 2 3 4 m; docs/recognition.md)")
     parser.add_argument("--cache", type=Path, metavar="DIR",
                         help="keep what the pipeline saw in DIR (JSON; DIR must be yours and not "
                              "group/world-writable), so re-scoring is fast")
@@ -63,6 +72,17 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument("--worst", type=int, default=20, metavar="N", help="worst files listed (default 20)")
     add_config_argument(parser)
     parser.set_defaults(func=run)
+
+
+def _distance_m(text: str) -> float:
+    """One ``--distance`` value: metres, 0.3-20."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a distance in metres: {text!r}") from None
+    if not 0.3 <= value <= 20.0:
+        raise argparse.ArgumentTypeError(f"{value:g} m is outside 0.3-20 m")
+    return value
 
 
 def _pipeline_factory(cfg: SupervisorConfig) -> tuple[Callable[[], PerceptionPipeline], str]:
@@ -222,6 +242,19 @@ def run(args: argparse.Namespace) -> int:
             "all_sources_borders": loso.borders_of(loso.fit_borders(cases)),
             "shipped_borders": loso.borders_of(DEFAULT_PARAMS),
         }
+    at_distances = None
+    if args.distance is not None:
+        try:
+            at_distances = _at_distances(args, cfg, photos, sightings, factory=factory, key=key)
+        except (SourceError, CacheError) as exc:
+            print(f"evaluate: {exc}", file=sys.stderr)
+            return 2
+        except ModelError as exc:
+            print(f"evaluate: {exc}", file=sys.stderr)
+            return 2 if isinstance(exc, ModelLoadError) else 1
+        from supervisor.evaluation.distance import distance_rows  # noqa: PLC0415
+
+        out["distance"] = distance_rows(at_distances)
     if args.plot is not None:
         from supervisor.evaluation.plot import write_plot  # noqa: PLC0415
 
@@ -250,4 +283,39 @@ def run(args: argparse.Namespace) -> int:
             print(f"rotated pointing, right sector: {held_out.sector_rate:.1%}")
         print(f"borders chosen on all sources: {loso_out['all_sources_borders']}")
         print(f"borders shipped:               {loso_out['shipped_borders']}")
+    if at_distances is not None:
+        from supervisor.evaluation.distance import distance_table  # noqa: PLC0415
+
+        print()
+        print(distance_table(at_distances))
     return 0
+
+
+def _at_distances(args: argparse.Namespace, cfg: SupervisorConfig, photos: list[tuple[Sample, Path]],
+                  sightings: list[Sighting], *, factory: Callable[[], PerceptionPipeline],
+                  key: str) -> list[AtDistance]:
+    """``--distance``: every upright photo as an operator at each distance (cached per distance).
+
+    Raises:
+        ModelError, SourceError, CacheError: as for the full-size photos.
+    """
+    from supervisor.evaluation import distance, runner  # noqa: PLC0415
+    from supervisor.evaluation.sighting_cache import SightingCache  # noqa: PLC0415
+    from supervisor.proximity.camera import CameraGeometry  # noqa: PLC0415
+
+    distances = tuple(args.distance) or distance.DISTANCES_M
+    camera = CameraGeometry.from_config(cfg.proximity.camera)
+    caches: list[SightingCache] = []
+
+    def cache_for(d: float) -> SightingCache:
+        cache = SightingCache(args.cache, f"{key}|{distance.frame_key(camera, d)}")
+        caches.append(cache)
+        return cache
+
+    try:
+        return distance.look_at_distances(
+            photos, sightings, factory, camera, distances, cache_for=cache_for,
+            progress=runner.Progress(len(photos) * len(distances)))
+    finally:
+        for cache in caches:
+            cache.close()

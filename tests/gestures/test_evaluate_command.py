@@ -96,3 +96,52 @@ def test_json_plot_and_cache_on_a_small_subset(
     for phrase in ("missed stop/detected", "false motion", "false stop", "per-class recall", "second look",
                    "zoom-out look"):
         assert phrase in text.stdout
+
+
+#: A handful of upper-body webcam photos (one man, one woman) that read right at 3 m.
+DISTANCE_PHOTOS = (
+    ("data", "gestures/open_palm/linto__hello__hello.02456470-1ae0-11ec-b478-84ef18797359.jpg"),
+    ("data", "gestures/open_palm/linto__hello__hello.217f0c74-1ae0-11ec-b478-84ef18797359.jpg"),
+    ("data", "gestures/negative/linto__callme__callme.684da920-1ae1-11ec-b478-84ef18797359.jpg"),
+    ("extra", "gestures/pointing/mari__D__0.jpg"),
+)
+
+
+@pytest.mark.models
+@pytest.mark.data
+def test_distance_table_shows_the_hand_at_the_camera_models_size_and_reads_it_at_3_m(
+    data_dir: Path, data_extra_dir: Path, hand_model_path: Path, pose_model_path: Path, tmp_path: Path
+) -> None:
+    rows = []
+    for which, file in DISTANCE_PHOTOS:
+        folder = data_dir if which == "data" else data_extra_dir
+        with (folder / "MANIFEST.csv").open(newline="", encoding="utf-8-sig") as handle:
+            rows += [r for r in csv.DictReader(handle) if r["file"] == file]
+        link = tmp_path / file
+        link.parent.mkdir(parents=True, exist_ok=True)
+        link.symlink_to(folder / file)
+    assert len(rows) == len(DISTANCE_PHOTOS)
+    manifest = tmp_path / "MANIFEST.csv"
+    with manifest.open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=["file", "label", "direction", "source_repo"],
+                                extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    env = {"GESTURE_SUPERVISOR_HAND_MODEL": str(hand_model_path),
+           "GESTURE_SUPERVISOR_POSE_MODEL": str(pose_model_path)}
+    proc = _run(manifest, "--json", "--distance", "3", "--allow-outside", env=env)
+    assert proc.returncode == 0, proc.stderr
+    (at_3,) = json.loads(proc.stdout)["distance"]
+    assert at_3["distance_m"] == 3.0 and at_3["photos"] == len(DISTANCE_PHOTOS)
+    # the default camera (1280x720, 60°) makes a 0.095 m palm 35 px long at 3 m, and the frames
+    # built show the hands the pipeline finds at that size
+    assert at_3["palm_px"] == pytest.approx(35.1, abs=0.1)
+    assert at_3["palm_px_found_median"] == pytest.approx(35.1, rel=0.3)
+    assert at_3["missed_stop"]["count"] == 0 and at_3["missed_stop"]["stop_photos"] == 2
+    assert at_3["false_motion"]["count"] == 0
+    assert at_3["recall"]["pointing"]["right"] == 1
+    # a 35 px hand is found by the pose-guided second look, which is what makes the far operator work
+    assert at_3["found_by_look"]["second"] >= 1
+
+    bad = _run(manifest, "--distance", "0.1", "--allow-outside", env=env)
+    assert bad.returncode == 2 and "outside 0.3-20 m" in bad.stderr
