@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+from html import unescape
 from pathlib import Path
 
 import pytest
@@ -14,7 +16,8 @@ from supervisor.vocabulary import State
 
 REPO = Path(__file__).resolve().parents[2]
 DOCS = (REPO / "README.md", REPO / "docs" / "decision-core.md")
-FIX = "run: gesture-supervisor explain --update README.md docs/decision-core.md"
+FIX = "run: gesture-supervisor explain --update README.md docs/decision-core.md docs/state-machine.svg"
+PICTURE = REPO / "docs" / "state-machine.svg"
 
 
 @pytest.mark.parametrize("path", DOCS, ids=lambda p: p.name)
@@ -62,3 +65,24 @@ def test_update_refuses_a_file_without_a_block(tmp_path: Path) -> None:
 def test_explain_prints_the_block(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["explain", "--fsm"]) == 0
     assert capsys.readouterr().out == render("fsm")
+
+
+def test_the_committed_state_picture_is_the_code_s() -> None:
+    assert PICTURE.read_text(encoding="utf-8") == render("svg"), f"state-machine.svg is out of date; {FIX}"
+
+
+def test_the_state_picture_names_every_state_and_every_transition_row() -> None:
+    svg = render("svg")
+    texts = [unescape(t) for t in re.findall(r"<text[^>]*>([^<]*)</text>", svg)]
+    assert {s.value for s in State} <= set(texts)
+    for row in TRANSITIONS:  # each row's trigger (and guard) is written beside its arrow
+        guard = f" [{row.condition}]" if row.condition else ""
+        assert f"{row.trigger.value}{guard}" in texts, row
+    pairs = {(row.source, row.dest) for row in TRANSITIONS}
+    assert svg.count("marker-end=") == len(pairs) + 1  # one arrow per state pair, plus boot
+
+
+def test_update_writes_the_svg_picture(tmp_path: Path) -> None:
+    picture = tmp_path / "fsm.svg"
+    assert main(["explain", "--update", str(picture)]) == 0
+    assert picture.read_text(encoding="utf-8") == render("svg")
