@@ -230,6 +230,9 @@ can:
   supervisor_node_id: 127          # our NMT heartbeat is 0x700 + this (what the drives' 0x1016 watches)
   nmt_heartbeat_period_s: 0.05     # NMT heartbeat period (operational)
   sdo_timeout_s: 1.0               # boot configuration: no SDO answer this long refuses the drive
+  boot_time_limit_s: 10.0          # one drive's whole boot configuration, once it answers
+  boot_retries: 3                  # device type probes of a silent drive, then it waits for its boot-up
+  boot_retry_interval_s: 1.0
   limits:                          # acceleration limiter between the core and the drives (and their ramps)
     max_linear_acceleration_mps2: 0.5     # speeding up (0x6083 with the angular term)
     max_angular_acceleration_radps2: 2.0

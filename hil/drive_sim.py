@@ -138,6 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"gesture-drive-sim: cannot open {args.interface} {args.channel}: {exc}", file=sys.stderr)
         return 1
     stop = threading.Event()
+    ready = threading.Event()
 
     def _on_signal(signum: int, _frame: FrameType | None) -> None:
         if signum == signal.SIGUSR1:
@@ -147,8 +148,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             stop.set()
 
+    early: list[dict[str, object]] = []  # what it does while it is built (its boot): after "ready"
+
+    def _on_event(event: dict[str, object]) -> None:
+        if ready.is_set():
+            _print_event(event)
+        else:
+            early.append(event)
+
     try:
-        sim = DriveSim(bus, options, on_event=_print_event)
+        sim = DriveSim(bus, options, on_event=_on_event)
     except (OSError, ValueError, KeyError) as exc:
         bus.shutdown()
         print(f"gesture-drive-sim: cannot load {options.eds_path()}: {exc}", file=sys.stderr)
@@ -159,6 +168,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     threading.Thread(target=_stdin_commands, args=(commands,), daemon=True, name="stdin").start()
     _print_event({"event": "ready", "node": args.node, "interface": args.interface, "channel": args.channel,
                   "profile": args.profile, "eds": str(options.eds_path())})  # fmt: skip
+    ready.set()
+    for event in early:
+        _print_event(event)
     start = next_t = time.monotonic()
     last_velocity: int | None = None
     try:

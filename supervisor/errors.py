@@ -12,8 +12,11 @@
      ├── CacheError                  an ``evaluate --cache`` folder others could write (or not a folder)
      ├── BusError                    the CAN bus edge
      │    ├── BusOpenError           the configured interface/channel cannot be opened
-     │    └── DriveConfigError       a drive refused by its boot configuration (identity, SDO
-     │                               abort or timeout, missing object, no dead-man): drive_config
+     │    ├── DriveConfigError       a drive refused by its boot configuration (identity, SDO
+     │    │    │                     abort or odd answer, missing object, no dead-man): drive_config
+     │    │    └── DriveSilentError  the drive answered nothing: it stays 'waiting for boot-up'
+     │    └── BootInterruptedError   a boot attempt stopped (the drive rebooted meanwhile, or the
+     │                               daemon stops); never leaves the boot process's thread
      ├── DaemonStartError            a daemon service (control socket, metrics) cannot start
      ├── ControlSocketError          the control socket cannot be created (daemon) or reached (client)
      └── Ros2Error                   DDS refused the ros2 settings, or a sample could not be written
@@ -88,6 +91,19 @@ class DriveConfigError(BusError):
     def __init__(self, node_id: int, message: str) -> None:
         super().__init__(f"node {node_id}: {message}")
         self.node_id = node_id
+
+
+class DriveSilentError(DriveConfigError):
+    """The drive did not answer an SDO request at all (not there, unpowered, still booting).
+
+    The boot process (:mod:`supervisor.actuation.drive_boot`) keeps such a drive waiting for its
+    boot-up message; it is not refused.
+    """
+
+
+class BootInterruptedError(BusError):
+    """A drive's boot attempt stops: the drive rebooted meanwhile (its boot starts over) or the
+    daemon stops. Raised and caught inside the boot process's thread only."""
 
 
 class DaemonStartError(SupervisorError):

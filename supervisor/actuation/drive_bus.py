@@ -13,24 +13,35 @@ Tick path, called from the control loop only (no threads, no notifier):
   their periods. The twist goes through the :class:`~supervisor.actuation.accel_limit.AccelerationLimiter`;
   leaving a motion ramps down (controlled stop), e-stop resets it (quick stop).
 
-Set-up path: :meth:`DriveBus.configure_drives` configures both drives by SDO
-(:mod:`supervisor.actuation.drive_setup`) before the loop starts; a refused drive is the latched
-fault ``drive_config`` in every :meth:`DriveBus.read`.
+Boot: :meth:`DriveBus.configure_drives` starts each drive's boot process
+(:mod:`supervisor.actuation.drive_boot`, threads of its own: probe, configure by SDO, start).
+Until a drive is *configured* it is the latched fault ``drive_config`` in every
+:meth:`DriveBus.read`, with its phase as the reason (waiting for boot-up, configuring k of n,
+refused: why), and nothing else is concluded from it (no ``drive_heartbeat_lost`` for a drive
+that is not configured). A configured drive that reboots (a boot-up message, a pre-operational
+heartbeat after it was operational, a heartbeat that stopped and came back) is ``drive_config``
+again at once, naming the drive and what it did, and its boot process runs again; once it is
+configured again the fault clears and an operator reset resumes (no daemon restart).
 
 Nothing here raises into the loop: a failed send or receive (``can.CanError``, ``OSError``
 such as ENETDOWN/ENOBUFS) is counted and reported as ``bus_error`` in the next
 :meth:`read`. A frame received on one of the supervisor's own transmit ids means another node
-uses our id: also ``bus_error``. That includes the drives' command ids (RPDO1..4 of both nodes):
-our own frames never come back to us (no ``receive_own_messages``), so any RPDO received for our
-drives is a command some other node sent them. CAN carries no sender identity: this detects
-such a node, it cannot stop the drives from obeying its frames.
+uses our id: also ``bus_error``. That includes the drives' command ids (RPDO1..4 of both nodes),
+our NMT heartbeat 0x700 + ``supervisor_node_id`` (what the drives' dead-man watches: a second
+master, e.g. an old daemon still running, would keep it fed) and NMT commands on 0x000 other than
+the boot process's own (it announces each one before sending it on its bus): our own frames
+never come back to us (no ``receive_own_messages``), so any such frame is some other node's.
+CAN carries no sender identity: this detects such a node, it cannot stop the drives from
+obeying its frames.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 from typing import Protocol
@@ -40,8 +51,9 @@ import can
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.accel_limit import AccelerationLimiter
 from supervisor.actuation.cia402 import Controlword, DriveState
+from supervisor.actuation.drive_boot import REBOOTED, BootMaster, BootPhase, settle_time_s
 from supervisor.actuation.drive_control import DriveController
-from supervisor.actuation.drive_setup import SetupReport, configure_drives
+from supervisor.actuation.drive_setup import SetupReport
 from supervisor.actuation.feedback import DriveFeedback
 from supervisor.actuation.kinematics import BaseGeometry, Odometry
 from supervisor.actuation.reset_panel import ResetRequestFilter, ResetVerdict
@@ -64,6 +76,7 @@ MAX_QUEUED_FRAME_AGE_S = 60.0  # older receive stamps than this are a clock jump
 # far less; a preemption between the two clock reads can take a few ms
 MAX_WALL_CLOCK_DRIFT_S = 0.05
 DEFAULT_TICK_PERIOD_S = 0.02  # until the loop says its period (set_tick_period)
+OWN_NMT_WINDOW_S = 5.0  # an NMT command the boot process announced comes back within this
 _MOTION_STATES = frozenset({State.EXECUTING, State.HOME})
 _MOTION_ACTIONS = frozenset({CommandAction.NAVIGATE, CommandAction.HOME})
 
@@ -123,6 +136,7 @@ class DriveBus:
         self.left = DriveController(cfg.left_node_id, cfg)
         self.right = DriveController(cfg.right_node_id, cfg)
         self._by_node = {cfg.left_node_id: self.left, cfg.right_node_id: self.right}
+        self._nmt_heartbeat_id = co.HEARTBEAT_COB_BASE + cfg.supervisor_node_id
         self._reset_filter = ResetRequestFilter(self._codec, cfg.reset_release_timeout_s)
         self.taps: list[FrameTap] = list(taps or [])
         self._wall_clock = wall_clock
@@ -138,7 +152,13 @@ class DriveBus:
         self._last_heartbeat_t = float("-inf")
         self._last_nmt_heartbeat_t = float("-inf")
         self.limiter = AccelerationLimiter(cfg.limits, DEFAULT_TICK_PERIOD_S)
-        self.setup_report: SetupReport | None = None
+        self._boot: BootMaster | None = None
+        self._reboots: dict[int, tuple[str, int]] = {}  # node -> (what it did, its generation then)
+        self._operational_in: dict[int, int] = {}  # node -> generation it reported operational in
+        # node -> (last heartbeat, its generation, measured on receive stamps)
+        self._heard: dict[int, tuple[float, int, bool]] = {}
+        self._own_nmt: deque[tuple[bytes, float]] = deque(maxlen=64)
+        self._own_nmt_lock = threading.Lock()
         self._last_estop_t = float("-inf")
         self._last_state: State | None = None
         self._active_faults: frozenset[Fault] = frozenset()
@@ -182,17 +202,111 @@ class DriveBus:
         """The loop's nominal period: the limiter's largest step (the loop calls it)."""
         self.limiter = AccelerationLimiter(self._cfg.limits, period_s)
 
-    def configure_drives(self, max_speed: tuple[float, float]) -> SetupReport:
-        """Boot configuration of both drives by SDO, on a bus of its own (set-up path, blocking).
+    def configure_drives(self, max_speed: tuple[float, float], *, wait: bool = True) -> SetupReport:
+        """Start both drives' boot processes on a bus of their own (set-up path).
 
-        ``max_speed``: the core's (m/s, rad/s) limits, for the drives' 0x607F. A refused drive
-        is reported as ``drive_config`` by every later :meth:`read`.
+        ``max_speed``: the core's (m/s, rad/s) limits, for the drives' 0x607F. ``wait``: block
+        until both have settled (configured, refused, or waiting for a boot-up that has not come;
+        at most :func:`~supervisor.actuation.drive_boot.settle_time_s`); the daemon does not
+        wait, its loop runs latched meanwhile. A drive not configured is ``drive_config`` in
+        every :meth:`read`.
 
         Raises:
-            BusOpenError: the configuration's bus cannot be opened.
+            BusOpenError: the boot bus cannot be opened.
         """
-        self.setup_report = configure_drives(self._cfg, max_speed, lambda: open_bus(self._cfg))
-        return self.setup_report
+        self._boot = BootMaster(self._cfg, max_speed, lambda: open_bus(self._cfg), on_nmt=self._announce_nmt)
+        if wait:
+            self._boot.wait_settled(settle_time_s(self._cfg))
+        return self._boot.report()
+
+    @property
+    def setup_report(self) -> SetupReport | None:
+        """Where each drive's boot stands now (``None``: no boot process was started)."""
+        return None if self._boot is None else self._boot.report()
+
+    def _announce_nmt(self, frame: co.Frame) -> None:
+        """The boot process (its own thread) is about to send this NMT command: ours."""
+        with self._own_nmt_lock:
+            self._own_nmt.append((frame.data, self._monotonic_clock() + OWN_NMT_WINDOW_S))
+
+    def _is_own_nmt(self, data: bytes) -> bool:
+        with self._own_nmt_lock:
+            now = self._monotonic_clock()
+            for k, (sent, until) in enumerate(self._own_nmt):
+                if sent == data and now <= until:
+                    del self._own_nmt[k]
+                    return True
+            return False
+
+    def _not_configured(self, side: str, node_id: int) -> str | None:
+        """Why this drive may not be powered (its boot phase, a reboot seen), or ``None``."""
+        if self._boot is None:
+            return None  # no boot process (a tool driving preconfigured drives)
+        status = self._boot.status(node_id)
+        seen = self._reboots.get(node_id)
+        if status.phase == BootPhase.CONFIGURED and (seen is None or status.generation > seen[1]):
+            if seen is not None:
+                del self._reboots[node_id]
+                logger.warning(
+                    "drive_config: %s drive (node %d) configured again after it %s; an operator "
+                    "reset resumes", side, node_id, seen[0],
+                )  # fmt: skip
+            return None
+        if status.phase == BootPhase.REFUSED and seen is None:
+            return str(status.refused)
+        cause = seen[0] if seen is not None else status.cause
+        head = f"{side} drive (node {node_id})" + (f" {cause}" if cause else "")
+        if seen is not None and status.phase == BootPhase.CONFIGURED:
+            return f"{head}: to be configured again"
+        return f"{head}: {status.describe()}"
+
+    def _watch_reboot(
+        self, drive: DriveController, state: co.NmtState, at: float, stamp: float
+    ) -> DriveController:
+        """A configured drive's heartbeat that shows it rebooted: latch, boot it again. Returns the
+        drive's controller (a fresh one after a reboot: nothing it concluded before holds).
+        ``at``: when it arrived on the loop clock; ``stamp``: its receive stamp (wall clock). The
+        gap between two heartbeats is measured on their receive stamps where they are sound: a
+        loop that stalled reads queued heartbeats late, but they were not late."""
+        if self._boot is None:
+            return drive
+        node_id = drive.node_id
+        status = self._boot.status(node_id)
+        if 0.0 < stamp < status.configured_wall:
+            return drive  # queued since before its configuration (the boot-up it was configured after)
+        on_stamps = stamp > 0.0 and not self._stamps_suspect
+        at = stamp if on_stamps else at
+        last = self._heard.get(node_id)
+        self._heard[node_id] = (at, status.generation, on_stamps)
+        if status.phase != BootPhase.CONFIGURED or node_id in self._reboots:
+            return drive
+        what = None
+        if state == co.NmtState.BOOT_UP:
+            what = REBOOTED
+        elif state == co.NmtState.PRE_OPERATIONAL and self._operational_in.get(node_id) == status.generation:
+            what = "reported pre-operational after operational (a reset or a reboot)"
+        elif (
+            last is not None
+            and last[1:] == (status.generation, on_stamps)  # the same boot, the same clock
+            and at - last[0] > self._cfg.drive_heartbeat_timeout_s
+        ):
+            what = f"stopped its heartbeat for {at - last[0]:.1f} s and came back"
+        if state == co.NmtState.OPERATIONAL:
+            self._operational_in[node_id] = status.generation
+        if what is None:
+            return drive
+        self._reboots[node_id] = (what, status.generation)
+        side = "left" if drive is self.left else "right"
+        logger.warning("drive_config: %s drive (node %d) %s: latched, configuring it again",
+                       side, node_id, what)  # fmt: skip
+        self._boot.restart(node_id, what)
+        fresh = DriveController(node_id, self._cfg)
+        if drive is self.left:
+            self.left = fresh
+        else:
+            self.right = fresh
+        self._by_node[node_id] = fresh
+        return fresh
 
     @property
     def reset_refusals(self) -> dict[str, int]:
@@ -229,11 +343,24 @@ class DriveBus:
             self._positions_changed = False
             self._update_odometry()
         reasons: dict[Fault, str] = {}
+        not_configured: list[str] = []
         for side, drive in (("left", self.left), ("right", self.right)):
-            for fault, reason in drive.faults(now).items():
+            own = drive.faults(now)
+            why = self._not_configured(side, drive.node_id)
+            if why is not None:
+                not_configured.append(why)
+                # until it is configured nothing it says counts; that it is not heard at all
+                # (waiting for its boot-up) is still true, and keeps the daemon from READY=1
+                phase = None if self._boot is None else self._boot.status(drive.node_id).phase
+                age = drive.snapshot(now).heartbeat_age_s
+                silent = age is None or age > self._cfg.drive_heartbeat_timeout_s
+                lost = own.get(Fault.DRIVE_HEARTBEAT_LOST)
+                keep = phase is BootPhase.WAITING and silent and lost is not None
+                own = {Fault.DRIVE_HEARTBEAT_LOST: lost} if keep and lost is not None else {}
+            for fault, reason in own.items():
                 reasons.setdefault(fault, f"{side} drive (node {drive.node_id}): {reason}")
-        if self.setup_report is not None and self.setup_report.refused:
-            reasons[Fault.DRIVE_CONFIG] = "; ".join(str(e) for e in self.setup_report.refused)
+        if not_configured:
+            reasons[Fault.DRIVE_CONFIG] = "; ".join(not_configured)
         if self._bus_error is not None:
             reasons[Fault.BUS_ERROR] = self._bus_error
             self._bus_error = None
@@ -274,9 +401,14 @@ class DriveBus:
                     self._reset_filter.refused[verdict],
                 )
             return
-        if cob_id in (self._codec.heartbeat_id, self._codec.estop_id):
+        if cob_id in (self._codec.heartbeat_id, self._codec.estop_id, self._nmt_heartbeat_id):
             self.counters["foreign_own_id"] += 1
             self._note_bus_error(None, f"another node sends on our id 0x{cob_id:03X}")
+            return
+        if cob_id == co.NMT_COB_ID:
+            if not self._is_own_nmt(data):
+                self.counters["foreign_own_id"] += 1
+                self._note_bus_error(None, f"another node sends NMT commands (0x000 {data.hex(' ')})")
             return
         function, node_id = cob_id & 0x780, cob_id & 0x07F
         drive = self._by_node.get(node_id)
@@ -288,6 +420,8 @@ class DriveBus:
         elif function == co.HEARTBEAT_COB_BASE:
             state = co.decode_heartbeat(data)
             if state is not None:
+                heard = self._received_at(msg, now)
+                drive = self._watch_reboot(drive, state, now if heard is None else heard, msg.timestamp)
                 drive.on_heartbeat(state, now)
         elif function == co.PDO_COB_BASE[co.Pdo.TPDO1]:
             tpdo1 = co.decode_tpdo1(data)
@@ -345,7 +479,7 @@ class DriveBus:
                 want_motion=want_motion, target_velocity=velocity, latched=latched, now=now,
                 ramping=self.limiter.moving,
             )  # fmt: skip
-            if plan.nmt_start:
+            if plan.nmt_start and self._boot_done(drive.node_id):  # never into a boot in progress
                 self._send(co.encode_nmt(co.NmtCommand.START, drive.node_id))
             self._send(co.encode_rpdo1(drive.node_id, co.Rpdo1(int(plan.controlword), plan.target_velocity)))
         if elapsed(self._last_heartbeat_t, now, self._cfg.supervisor_heartbeat_period_s):
@@ -367,6 +501,11 @@ class DriveBus:
         if elapsed(self._last_nmt_heartbeat_t, now, self._cfg.nmt_heartbeat_period_s):
             self._last_nmt_heartbeat_t = now
             self._send(co.encode_heartbeat(self._cfg.supervisor_node_id, co.NmtState.OPERATIONAL))
+
+    def _boot_done(self, node_id: int) -> bool:
+        if self._boot is None:
+            return True
+        return self._boot.status(node_id).phase == BootPhase.CONFIGURED and node_id not in self._reboots
 
     def emergency_stop(self, cause: str, now: float) -> None:
         """Best-effort quick stop of both drives and an EStop frame (shutdown and crash path).
@@ -457,6 +596,8 @@ class DriveBus:
         if self._closed:
             return
         self._closed = True
+        if self._boot is not None:
+            self._boot.close()
         for tap in self.taps:
             stop = getattr(tap, "stop", None)
             if callable(stop):

@@ -1,8 +1,8 @@
 """Boot-up configuration of the CiA 402 drives by SDO, from each drive's EDS (set-up path).
 
-Runs once, before the control loop starts, on its own python-can bus with canopen's SDO client
-(canopen's notifier thread lives only as long as the configuration; it never touches a tick).
-Per drive, in this order, every write read back:
+Runs in each drive's boot process (:mod:`supervisor.actuation.drive_boot`: a thread of its
+own, at start and again after every reboot of the drive), on the boot bus with canopen's SDO
+client; it never touches a tick. Per drive, in this order, every write read back:
 
 1. NMT enter pre-operational (PDO configuration is changed only there);
 2. identity: 0x1000 must be a CiA 402 device, 0x1018:01/02 the configured vendor id and product
@@ -22,19 +22,26 @@ Per drive, in this order, every write read back:
 7. where the drive has them: consumer heartbeat 0x1016 on the supervisor's NMT heartbeat,
    abort connection option 0x6007 = quick stop, quick stop option 0x605A, profile acceleration
    / deceleration 0x6083 / 0x6084, max profile velocity 0x607F; and the RPDO event timer
-   0x1400:05 when the config asks for it.
+   0x1400:05 when the config asks for it;
+8. one command path: every other RPDO and TPDO the dictionary has (0x1400ff, 0x1800ff) is
+   disabled (COB-ID bit 31, the rest of the COB-ID kept) and read back;
+9. NMT start.
 
 A write the config needs on an object the EDS lacks, an SDO abort, a timeout, a read-back that
-differs, or a drive with no dead-man of its own and no declared external stop chain refuses
-the drive: :class:`DriveConfigError`, one line naming the node, the object and the CiA 301 abort
-text. canopen's own ``PdoMap.save()`` is not used for step 4 because it reads nothing back and
-its abort does not say which object failed.
+differs, any odd answer (a short frame, a wrong toggle bit, more or fewer bytes than the
+object's type; an endless segmented upload is cut off at :data:`MAX_UPLOAD_BYTES`), or a drive
+with no dead-man of its own and no declared external stop chain refuses the drive:
+:class:`DriveConfigError`, one line naming the node, the object (hex; COB-IDs and mapping entries
+in hex too) and the CiA 301 abort text. No answer at all is :class:`DriveSilentError` (the boot
+process keeps the drive waiting for its boot-up). canopen's own ``PdoMap.save()`` is not used
+for step 4 because it reads nothing back and its abort does not say which object failed.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -46,10 +53,9 @@ from supervisor.actuation.eds import eds_path
 from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import DriveSetup
-from supervisor.errors import DriveConfigError
+from supervisor.errors import DriveConfigError, DriveSilentError
 
 if TYPE_CHECKING:
-    import can
     import canopen
     from canopen.objectdictionary import ObjectDictionary, ODVariable
 
@@ -125,16 +131,22 @@ class DriveConfigured:
 
 @dataclass(frozen=True, slots=True)
 class SetupReport:
-    """The outcome for both drives; ``refused`` is empty when the loop may power them."""
+    """Where both drives' boot stands; the loop may power them once both are ``configured``.
+
+    ``waiting``: (side, node id, phase text) of a drive still waiting for its boot-up or being
+    configured (:mod:`supervisor.actuation.drive_boot`).
+    """
 
     configured: tuple[DriveConfigured, ...]
     refused: tuple[DriveConfigError, ...]
+    waiting: tuple[tuple[str, int, str], ...] = ()
 
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {}
         for d in self.configured:
             out[d.side] = {
                 "node": d.node_id,
+                "phase": "configured",
                 "dead_man": d.dead_man.describe(),
                 "external_stop_chain": d.external_stop_chain,
                 "boot_ms": round(d.boot_s * 1000.0, 1),
@@ -142,6 +154,8 @@ class SetupReport:
             }
         for err in self.refused:
             out[f"refused_node_{err.node_id}"] = str(err)
+        for side, node_id, phase in self.waiting:
+            out[side] = {"node": node_id, "phase": phase}
         return out
 
 
@@ -276,6 +290,9 @@ def static_errors(cfg: CanConfig, setup: DriveSetup, node_id: int, od: ObjectDic
     return errors
 
 
+_ODD_ANSWERS: tuple[type[Exception], ...] = (struct.error, IndexError, ValueError, TypeError)
+
+
 def describe_abort(exc: Exception) -> str:
     """``SDO abort 0x06020000 (Object does not exist)`` or the timeout / communication text."""
     from canopen.sdo.exceptions import SdoAbortedError  # noqa: PLC0415
@@ -286,8 +303,25 @@ def describe_abort(exc: Exception) -> str:
     return f"SDO failed: {exc}"
 
 
-class _Sdo:
-    """Read/write one drive's objects through canopen's SDO client, with errors that name them."""
+#: what a drive may say to an upload of an integer object: at most this many bytes (8 for the
+#: widest integer type); a drive that keeps sending segments beyond it is refused, not followed
+MAX_UPLOAD_BYTES = 8
+_SDO_ABORT_LENGTH = 0x06070010  # "data type does not match, length of service parameter does not match"
+
+
+def _odd_answer(exc: Exception) -> bool:
+    """An exception from canopen's SDO client that means the drive answered something malformed
+    (canopen unpacks frames without checking their length)."""
+    return isinstance(exc, _ODD_ANSWERS)
+
+
+class Sdo:
+    """Read/write one drive's objects through canopen's SDO client, with errors that name them.
+
+    Every answer is checked: an abort, a timeout, a malformed or short frame, a wrong toggle bit,
+    more data than the object's type holds (an endless segmented upload is cut off) or less:
+    :class:`DriveConfigError` naming node and object, never an exception of canopen's.
+    """
 
     def __init__(self, node: canopen.RemoteNode, od: ObjectDictionary) -> None:
         self._node = node
@@ -303,15 +337,45 @@ class _Sdo:
     def node_id(self) -> int:
         return int(self._node.id or 0)
 
-    def read(self, index: int, subindex: int, what: str) -> int:
+    def _failed(self, doing: str, exc: Exception) -> DriveConfigError:
+        from canopen.sdo.exceptions import SdoCommunicationError  # noqa: PLC0415
+
+        if isinstance(exc, SdoCommunicationError) and "No SDO response" in str(exc):
+            return DriveSilentError(self.node_id, f"{doing}: {describe_abort(exc)}")
+        if _odd_answer(exc):
+            return DriveConfigError(self.node_id, f"{doing}: malformed SDO answer ({exc})")
+        return DriveConfigError(self.node_id, f"{doing}: {describe_abort(exc)}")
+
+    def _upload(self, index: int, subindex: int, doing: str) -> bytes:
         from canopen.sdo.exceptions import SdoError  # noqa: PLC0415
 
         try:
-            raw = self._node.sdo.upload(index, subindex)
-        except SdoError as exc:
+            with self._node.sdo.open(index, subindex, buffering=0) as fp:
+                size_given = fp.size is not None
+                data = b""
+                while len(data) <= MAX_UPLOAD_BYTES and (chunk := fp.read(7)):
+                    data += bytes(chunk)
+                if len(data) > MAX_UPLOAD_BYTES:
+                    self._node.sdo.abort(_SDO_ABORT_LENGTH)
+                    raise DriveConfigError(
+                        self.node_id, f"{doing}: the drive sends more than {MAX_UPLOAD_BYTES} bytes"
+                    )
+        except DriveConfigError:
+            raise
+        except (SdoError, struct.error, IndexError, ValueError, TypeError) as exc:
+            raise self._failed(doing, exc) from exc
+        want = len(self._var(index, subindex)) // 8
+        if not size_given and len(data) == 4 and want < 4:  # expedited, size not indicated: 4 bytes
+            data = data[:want]
+        if len(data) != want:
             raise DriveConfigError(
-                self.node_id, f"reading 0x{index:04X}:{subindex:02X} {what}: {describe_abort(exc)}"
-            ) from exc
+                self.node_id, f"{doing}: answered {len(data)} bytes, its type has {want}"
+            )
+        return data
+
+    def read(self, index: int, subindex: int, what: str) -> int:
+        doing = f"reading 0x{index:04X}:{subindex:02X} {what}"
+        raw = self._upload(index, subindex, doing)
         value = self._var(index, subindex).decode_raw(raw)
         if not isinstance(value, int):
             raise DriveConfigError(self.node_id, f"0x{index:04X}:{subindex:02X} {what}: not an integer")
@@ -321,18 +385,52 @@ class _Sdo:
         from canopen.sdo.exceptions import SdoError  # noqa: PLC0415
 
         var = self._var(w.index, w.subindex)
+        doing = f"writing {w.where()} {w.what} = {w.show(w.value)}"
         try:
             self._node.sdo.download(w.index, w.subindex, var.encode_raw(w.value))
-        except SdoError as exc:
-            raise DriveConfigError(
-                self.node_id, f"writing {w.where()} {w.what} = {w.show(w.value)}: {describe_abort(exc)}"
-            ) from exc
+        except (SdoError, struct.error, IndexError, ValueError, TypeError) as exc:
+            raise self._failed(doing, exc) from exc
         back = self.read(w.index, w.subindex, w.what)
         if back != w.value:
             raise DriveConfigError(
                 self.node_id, f"{w.where()} {w.what}: wrote {w.show(w.value)}, read back {w.show(back)}"
             )
         return back
+
+
+def unused_pdos(od: ObjectDictionary) -> list[int]:
+    """Communication parameter records (0x1400ff RPDOs, 0x1800ff TPDOs) of the PDOs the loop does
+    not use: disabled at boot so that the loop's PDOs are the only command and status path."""
+    used = {comm for comm, _ in _PDO_RECORDS.values()}
+    return [
+        index
+        for index in [*range(0x1400, 0x1600), *range(0x1800, 0x1A00)]
+        if index not in used and _has(od, index, 1)
+    ]
+
+
+def _disable_pdo(sdo: Sdo, comm: int) -> int:
+    """Set bit 31 (not valid) of one PDO's COB-ID, read back; the rest of the COB-ID is kept."""
+    kind = "RPDO" if comm < 0x1800 else "TPDO"
+    name = f"{kind}{(comm & 0x1FF) + 1} COB-ID"
+    cob_id = sdo.read(comm, 1, name)
+    if cob_id & PDO_INVALID:
+        return cob_id
+    return sdo.write(Write(comm, 1, cob_id | PDO_INVALID, f"{name} disable (not used)", packed=True))
+
+
+@dataclass(frozen=True, slots=True)
+class BootHooks:
+    """How a boot attempt reports progress and is stopped (the boot process's thread passes them).
+
+    ``progress(done, total)`` after each object; ``check()`` before each SDO transfer raises
+    :class:`BootInterruptedError` or :class:`DriveConfigError` (the boot time limit); ``send_nmt(frame)``
+    sends an NMT command on the boot bus (and tells the tick's edge that it is ours).
+    """
+
+    progress: Callable[[int, int], None]
+    check: Callable[[], None]
+    send_nmt: Callable[[co.Frame], None]
 
 
 def configure_drive(
@@ -343,11 +441,13 @@ def configure_drive(
     node_id: int,
     setup: DriveSetup,
     max_speed: tuple[float, float],
+    hooks: BootHooks,
 ) -> DriveConfigured:
-    """Configure one drive (the module docstring's steps).
+    """Configure one drive (the module docstring's steps), then NMT start it.
 
     Raises:
-        DriveConfigError: the drive is refused.
+        DriveConfigError: the drive is refused (:class:`DriveSilentError`: it did not answer at all).
+        BootInterruptedError: ``hooks.check`` stopped it.
     """
     start = time.monotonic()
     od = load_od(setup, node_id)
@@ -357,72 +457,41 @@ def configure_drive(
     node = network.add_node(node_id, od)
     node.sdo.RESPONSE_TIMEOUT = cfg.sdo_timeout_s
     node.sdo.MAX_RETRIES = 2
-    sdo = _Sdo(node, od)
+    sdo = Sdo(node, od)
+    writes = [
+        w
+        for w in planned_writes(cfg, setup, node_id, max_speed, quick_stop_object(od))
+        if w.required or _has(od, w.index, w.subindex)
+    ]
+    unused = unused_pdos(od)
+    total = len(writes) + len(unused)
     try:
-        network.send_message(co.NMT_COB_ID, co.encode_nmt(co.NmtCommand.ENTER_PRE_OPERATIONAL, node_id).data)
+        hooks.check()
+        hooks.send_nmt(co.encode_nmt(co.NmtCommand.ENTER_PRE_OPERATIONAL, node_id))
         device_type = sdo.read(0x1000, 0, "device type")
         if device_type & 0xFFFF != CIA402_PROFILE:
             raise DriveConfigError(node_id, f"0x1000:00 device type 0x{device_type:08X} is not CiA 402")
         identity = ((1, "vendor id", setup.vendor_id), (2, "product code", setup.product_code))
         for subindex, what, expected in identity:
+            hooks.check()
             found = sdo.read(0x1018, subindex, what)
             if found != expected:
                 wanted = f"the config expects 0x{expected:08X}"
                 raise DriveConfigError(node_id, f"0x1018:{subindex:02X} {what} 0x{found:08X}, {wanted}")
         values: dict[str, int] = {}
-        for write in planned_writes(cfg, setup, node_id, max_speed, quick_stop_object(od)):
-            if not write.required and not _has(od, write.index, write.subindex):
-                continue
+        hooks.progress(0, total)
+        for write in writes:
+            hooks.check()
             values[f"{write.where()} {write.what}"] = sdo.write(write)
+            hooks.progress(len(values), total)
+        for k, comm in enumerate(unused, start=1):
+            hooks.check()
+            values[f"0x{comm:04X}:01 unused PDO COB-ID"] = _disable_pdo(sdo, comm)
+            hooks.progress(len(writes) + k, total)
+        hooks.check()
+        hooks.send_nmt(co.encode_nmt(co.NmtCommand.START, node_id))
     finally:
         network.nodes.pop(node_id, None)
     return DriveConfigured(
         side, node_id, dead_man(setup, od), setup.external_stop_chain, values, time.monotonic() - start
     )
-
-
-def configure_drives(
-    cfg: CanConfig,
-    max_speed: tuple[float, float],
-    open_bus: Callable[[], can.BusABC],
-) -> SetupReport:
-    """Configure both drives on a bus of their own (``open_bus``, shut down afterwards).
-
-    Never raises for a drive's answer: a refusal is in ``SetupReport.refused``. A bus that
-    cannot be opened propagates (the caller's start-up error).
-    """
-    import canopen  # noqa: PLC0415
-
-    network = canopen.Network(open_bus())
-    network.NOTIFIER_CYCLE = 0.1  # so that disconnect() does not wait a second for the thread
-    network.connect()
-    configured: list[DriveConfigured] = []
-    refused: list[DriveConfigError] = []
-    try:
-        for side, node_id, setup in (
-            ("left", cfg.left_node_id, cfg.left_drive),
-            ("right", cfg.right_node_id, cfg.right_drive),
-        ):
-            try:
-                done = configure_drive(
-                    network, cfg, side=side, node_id=node_id, setup=setup, max_speed=max_speed
-                )
-            except DriveConfigError as exc:
-                logger.error("drive_config: %s drive refused: %s", side, exc)
-                refused.append(exc)
-                continue
-            configured.append(done)
-            logger.info(
-                "drive_config: %s configured by SDO in %.0f ms (%d objects written and read back)",
-                done.describe(), done.boot_s * 1000.0, len(done.values),
-            )  # fmt: skip
-            if done.dead_man.kind == DeadManKind.NONE:
-                logger.warning(
-                    "drive_config: %s drive (node %d) has no dead-man of its own; powered only because "
-                    "the config declares external_stop_chain: true (something outside this software "
-                    "must stop it when the supervisor dies)",
-                    side, node_id,
-                )  # fmt: skip
-    finally:
-        network.disconnect()
-    return SetupReport(tuple(configured), tuple(refused))

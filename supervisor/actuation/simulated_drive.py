@@ -166,7 +166,7 @@ class DriveSim:
         self._tpdos: list[_Pdo] = []
         self._tpdo_sent: dict[int, tuple[float, bytes]] = {}
         self.nmt_state = co.NmtState.BOOT_UP
-        self.powered = True
+        self.powered = options.power_on_after is None  # switched on late: off until then
         self._boot_pending = True  # the boot-up message goes out in the next powered step
         self._power_on_t: float | None = None
         self.state = DriveState.SWITCH_ON_DISABLED
@@ -181,6 +181,8 @@ class DriveSim:
         self._consumed: dict[int, float] = {}  # watched node -> last heartbeat
         self._stop_then_fault: int | None = None  # EMCY code to raise once the stop ends
         self.emcy_sent: list[int] = []
+        if options.power_on_after is None:
+            self._boot()  # powered from the start: the boot-up message comes before any SDO answer
 
     # --- the object dictionary ------------------------------------------------------------
     def has(self, index: int, subindex: int = 0) -> bool:
@@ -260,7 +262,6 @@ class DriveSim:
             self._start_t = now
             self._last_step_t = now
             if self.options.power_on_after is not None:
-                self.powered = False
                 self._power_on_t = now + self.options.power_on_after
         if self._power_on_t is not None and now >= self._power_on_t:
             self._power_on_t = None
@@ -270,13 +271,7 @@ class DriveSim:
             self._drain()
             return
         if self._boot_pending:
-            self._boot_pending = False
-            self._send(co.encode_heartbeat(self.node_id, co.NmtState.BOOT_UP))
-            self._set_nmt(
-                co.NmtState.OPERATIONAL
-                if self.options.profile == Profile.ADI_AGV
-                else co.NmtState.PRE_OPERATIONAL
-            )
+            self._boot()
         self._apply_schedule(now)
         self._refresh_pdos()
         self._receive(now)
@@ -296,11 +291,11 @@ class DriveSim:
         self.nmt_state = co.NmtState.BOOT_UP
 
     def power_on(self) -> None:
-        """Supply back: the next step boots (boot-up message, then NMT as the profile does)."""
+        """Supply back: it boots (boot-up message, then NMT as the profile does)."""
         if not self.powered:
             self._event("power", on=True)
             self.powered = True
-            self._boot_pending = True
+            self._boot()
 
     def power_cycle(self) -> None:
         """Off and at once on again (a brown-out, a drive's own reset)."""
@@ -419,6 +414,13 @@ class DriveSim:
             self._forget_configuration("nmt reset")
             self.nmt_state = co.NmtState.BOOT_UP
             self._boot_pending = True
+
+    def _boot(self) -> None:
+        self._boot_pending = False
+        self.nmt_state = co.NmtState.BOOT_UP
+        self._send(co.encode_heartbeat(self.node_id, co.NmtState.BOOT_UP))
+        adi = self.options.profile == Profile.ADI_AGV  # that firmware starts straight into operational
+        self._set_nmt(co.NmtState.OPERATIONAL if adi else co.NmtState.PRE_OPERATIONAL)
 
     def _forget_configuration(self, why: str) -> None:
         """Back to the state after power-on: unpowered motor, the dictionary from the EDS."""

@@ -214,7 +214,10 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
         simulated = simulated_drives(cfg.can)
         log.info("simulated drives: nodes %d and %d on virtual channel %s",
                  cfg.can.left_node_id, cfg.can.right_node_id, cfg.can.channel)  # fmt: skip
-    try:  # before the loop: a refused drive keeps the robot latched on drive_config
+    # each drive boots on a thread of its own, and again after every reboot; the first boot is
+    # waited for (bounded: a silent drive is probed can.boot_retries times, then the loop runs
+    # latched with it 'waiting for boot-up'), so that a scenario's first reset finds them configured
+    try:
         drives.configure_drives((cfg.control.max_linear_mps, cfg.control.max_angular_radps))
     except BusOpenError as exc:
         drives.close()

@@ -87,6 +87,21 @@ class CanConfig(StrictModel):
         default=1.0, ge=0.05, le=30.0,
         description="Boot configuration: an SDO transfer that gets no answer this long refuses the drive.",
     )  # fmt: skip
+    boot_time_limit_s: float = Field(
+        default=10.0, ge=0.5, le=300.0,
+        description="Boot of one drive (CiA 302 boot slave): once it answers, its whole configuration "
+        "(identity, every write read back, start) must be done within this time, else it is refused "
+        "(drive_config). Per drive, on its own thread: the control loop never waits for it.",
+    )  # fmt: skip
+    boot_retries: int = Field(
+        default=3, ge=1, le=100,
+        description="A drive that does not answer the device type probe (0x1000) is probed this often, "
+        "boot_retry_interval_s apart; after that it stays 'waiting for boot-up' (latched) until its "
+        "boot-up message or heartbeat arrives, and is then configured.",
+    )  # fmt: skip
+    boot_retry_interval_s: float = Field(
+        default=1.0, ge=0.05, le=60.0, description="Time between two device type probes of a silent drive."
+    )
     limits: MotionLimits = Field(
         default_factory=MotionLimits, description="Acceleration limits between the core and the drives."
     )

@@ -22,10 +22,10 @@ from hil.devices import (
     device_eds,
 )
 from supervisor.actuation import canopen_frames as co
+from supervisor.actuation.drive_boot import configure_drives
 from supervisor.actuation.drive_setup import (
     DeadManKind,
     SetupReport,
-    configure_drives,
     load_od,
     static_errors,
 )
@@ -125,6 +125,13 @@ def test_adi_drive_is_configured_from_its_eds_and_has_no_dead_man(name: str) -> 
         key = "0x6084:00 profile deceleration = quick stop deceleration (no 0x6085)"
         assert abs(report.configured[0].values[key] - quick) <= 1
         assert sim.get(0x6084) == report.configured[1].values[key]  # in the drive, read back
+        # one command path: every PDO the loop does not use is disabled (bit 31), and read back
+        unused = [c for c in (*range(0x1400, 0x1600), *range(0x1800, 0x1A00))
+                  if sim.has(c, 1) and c not in (0x1400, 0x1800, 0x1801)]  # fmt: skip
+        assert {0x1401, 0x1402, 0x1403, 0x1802, 0x1803} <= set(unused)
+        for comm in unused:
+            assert sim.get(comm, 1) & 0x8000_0000, f"0x{comm:04X} still valid"
+            assert report.configured[1].values[f"0x{comm:04X}:01 unused PDO COB-ID"] == sim.get(comm, 1)
     finally:
         bench.close()
 
@@ -178,14 +185,17 @@ def test_a_drive_with_no_quick_stop_deceleration_object_is_refused_before_any_tr
     assert "quick_stop_deceleration_mps2 cannot be set in this drive" in errors[0]
 
 
-def test_no_answer_is_refused_after_the_sdo_timeout() -> None:
+def test_a_drive_that_never_answers_stays_waiting_for_its_boot_up_and_nothing_hangs() -> None:
     channel = f"silent-{os.getpid()}"
-    cfg = CanConfig.model_validate({"interface": "virtual", "channel": channel, "sdo_timeout_s": 0.05})
+    quick = {"sdo_timeout_s": 0.05, "boot_retries": 2, "boot_retry_interval_s": 0.05}
+    cfg = CanConfig.model_validate({"interface": "virtual", "channel": channel, **quick})
     report = configure_drives(cfg, MAX_SPEED, lambda: can.Bus(interface="virtual", channel=channel))
-    assert [str(e) for e in report.refused] == [
-        "node 1: reading 0x1000:00 device type: SDO failed: No SDO response received",
-        "node 2: reading 0x1000:00 device type: SDO failed: No SDO response received",
-    ]
+    assert not report.configured and not report.refused
+    why = "no answer to 0x1000 in 2 tries; configured when its boot-up message or heartbeat arrives"
+    assert report.waiting == (
+        ("left", 1, f"waiting for boot-up ({why})"),
+        ("right", 2, f"waiting for boot-up ({why})"),
+    )
 
 
 def test_status_shows_each_drives_dead_man_and_a_refusal(bench: Bench) -> None:

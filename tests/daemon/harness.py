@@ -1,7 +1,7 @@
 """Runs the real ``gesture-supervisor run`` as a subprocess for the daemon tests.
 
 On this host the bus is python-can's ``virtual`` interface, which does not cross processes: the
-daemon runs with no drive answering, so it stays latched with ``drive_heartbeat_lost`` (a real
+daemon runs with no drive answering, so it stays latched with ``drive_config`` (a real
 fault, reported as on a robot whose drives are off). What needs drives answering on the bus
 (stop frames, bus down/up, drive faults, SIGKILL → drives stop) is in
 ``tests/vcan/test_daemon_services_vcan.py``; READY=1 and operator resets against live drives are
@@ -79,9 +79,9 @@ class Daemon:
             daemon[key] = {**daemon.get(key, {}), **value} if isinstance(value, dict) else value
         self.incidents_dir = work / "incidents"
         self.config_data: dict[str, Any] = {
-            # no drive answers here: its boot configuration gives up fast (a drive_config refusal)
+            # no drive answers here: both stay 'waiting for boot-up' (drive_config), probed briefly
             "can": {"interface": "virtual", "channel": f"daemon-test-{os.getpid()}-{id(self)}",
-                    "sdo_timeout_s": 0.05},
+                    "sdo_timeout_s": 0.05, "boot_retries": 1},
             "daemon": daemon,
             "recorder": {"dir": str(self.incidents_dir)},  # never the user's state directory
             **config,

@@ -1,8 +1,8 @@
 """The real daemon as a subprocess on this host: status, reset, reload, journal, signals, logs.
 
 See ``harness.py`` for why the drives are silent here (the daemon stays latched with
-``drive_heartbeat_lost``, a real fault). Every test checks what an operator would see: the
-``status`` command, the ``journal`` command, the exit code and the log.
+``drive_config``: waiting for boot-up, a real fault). Every test checks what an operator would
+see: the ``status`` command, the ``journal`` command, the exit code and the log.
 """
 
 from __future__ import annotations
@@ -55,12 +55,14 @@ def test_status_shows_latched_state_cause_drives_rates_and_metrics(
 
     # latched by the start, as STATUS= says; what is active now is in faults
     assert status["state"] == "estop" and status["cause"] == "startup"
-    assert "drive_heartbeat_lost" in status["faults"] and status["ready"] is False
+    # no drive answers: both wait for their boot-up, and are not heard
+    assert {"drive_config", "drive_heartbeat_lost"} <= set(status["faults"]) and status["ready"] is False
+    assert "waiting for boot-up" in status["fault_reasons"]["drive_config"]
     assert set(status["drives"]) == {"node1", "node2"}
     assert status["metrics"].startswith("http://127.0.0.1:")
     assert text.returncode == 0 and "state:    estop (startup)" in text.stdout
     assert 'gesture_supervisor_state{gesture_supervisor_state="estop"} 1.0' in metrics
-    assert 'gesture_supervisor_fault_active{fault="drive_heartbeat_lost"} 1.0' in metrics
+    assert 'gesture_supervisor_fault_active{fault="drive_config"} 1.0' in metrics
     for stage in ("bus_read", "source_poll", "core", "bus_write", "tick_to_bus"):
         assert f'gesture_supervisor_stage_latency_seconds_count{{stage="{stage}"}}' in metrics, stage
     assert stat.S_IMODE(daemon.socket.stat().st_mode) == 0o660
@@ -73,7 +75,7 @@ def test_reset_with_an_active_fault_is_refused_and_journaled(daemons: list[Daemo
     reply = json.loads(done.stdout)
 
     assert done.returncode == 1
-    assert reply["result"] == "refused" and "drive_heartbeat_lost" in reply["reason"]
+    assert reply["result"] == "refused" and "drive_config" in reply["reason"]
     assert reply["state"] == "estop"
     assert daemon.status()["command"]["action"] == "estop"
     records = daemon.journal("--kind", "reset_request")

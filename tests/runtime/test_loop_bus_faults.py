@@ -186,6 +186,42 @@ def test_a_foreign_command_to_our_drives_is_a_bus_error_in_the_tick_that_reads_i
         h.close()
 
 
+@pytest.mark.parametrize(
+    ("cob_id", "data", "reason"),
+    [
+        (0x77F, b"\x05", "another node sends on our id 0x77F"),  # our NMT heartbeat: the drives' dead-man
+        (0x000, b"\x01\x00", "another node sends NMT commands (0x000 01 00)"),  # start all nodes
+        (0x000, b"\x80\x01", "another node sends NMT commands (0x000 80 01)"),
+    ],
+)
+def test_a_foreign_frame_on_our_nmt_heartbeat_or_nmt_id_is_a_bus_error(
+    cob_id: int, data: bytes, reason: str
+) -> None:
+    # a second master (an old daemon still running) would keep the drives' consumer heartbeat fed
+    h = build_harness(StaticSource())
+    try:
+        h.run_until(lambda r: not r.inputs.faults, max_ticks=50)
+        h.send_panel(co.Frame(cob_id, data))
+        (rec,) = h.run_ticks(1)
+        assert Fault.BUS_ERROR in rec.inputs.faults and rec.result.state is State.ESTOP
+        assert rec.feedback.fault_reasons[Fault.BUS_ERROR] == reason
+        assert h.loop.drives.counters["foreign_own_id"] == 1
+    finally:
+        h.close()
+
+
+def test_the_boot_process_nmt_commands_are_ours_not_a_bus_error() -> None:
+    h = build_harness(StaticSource(), boot=True)  # boot: NMT pre-operational and start, on its own bus
+    try:
+        records = h.run_ticks(20)
+        assert not any(Fault.BUS_ERROR in r.inputs.faults for r in records)
+        assert h.loop.drives.counters["foreign_own_id"] == 0
+        nmt = [f for f in h.frames if f.arbitration_id == 0x000]
+        assert {f.data[0] for f in nmt} >= {0x80, 0x01}  # they were on the bus
+    finally:
+        h.close()
+
+
 def test_a_foreign_command_while_moving_stops_the_robot_in_that_tick() -> None:
     source = StaticSource()
     h = build_harness(source)

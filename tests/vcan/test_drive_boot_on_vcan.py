@@ -117,7 +117,7 @@ def test_wrong_identity_is_refused(rig: Rig) -> None:
         ("--abort-write=0x6085=0x08000022", "writing 0x6085:00 quick stop deceleration = 122231: SDO abort "
          "0x08000022 (Data can not be transferred or stored to the application because of the present "
          "device state)"),
-        ("--drop-object=0x60FF", "writing 0x1600:03 RPDO1 mapping entry 3 = 1627324448: SDO abort 0x06040041 "
+        ("--drop-object=0x60FF", "writing 0x1600:03 RPDO1 mapping entry 3 = 0x60FF0020: SDO abort 0x06040041 "
          "(Object cannot be mapped to the PDO)"),
     ],
     ids=["sdo_abort", "missing_object"],

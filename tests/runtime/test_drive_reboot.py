@@ -1,0 +1,172 @@
+"""Drives that boot when they boot: a power cycle mid-run, a drive switched on after the daemon.
+
+Real time, all real parts in one process: :class:`ControlLoop` on the monotonic clock,
+:class:`DriveBus` with its boot processes (threads of their own) on python-can's ``virtual``
+bus, two simulated drives stepped on the loop's clock (as ``run --simulated-drives`` does), and
+an operator who points and presses reset through the evidence source. Waits are on conditions,
+never on the clock; nothing here asserts a duration.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import threading
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import can
+import pytest
+
+from supervisor.actuation.cia402 import DriveState
+from supervisor.actuation.drive_boot import BootPhase
+from supervisor.actuation.drive_bus import DriveBus
+from supervisor.actuation.simulated_drive import DriveSim, DriveSimOptions
+from supervisor.actuation.simulated_drives import SimulatedDrives, sdo_bus
+from supervisor.files.config_file import load_config
+from supervisor.runtime.control_loop import ControlLoop, MonotonicClock, TickRecord
+from supervisor.vocabulary import Direction, EvidenceSample, Fault, Gesture, HandEvidence, State
+
+POINT = HandEvidence(Gesture.POINTING, 0.95, direction=Direction.N)
+_channels = itertools.count()
+
+
+def wait_for(condition: Callable[[], Any], timeout: float, what: str) -> Any:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.02)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+class Operator:
+    """The evidence source: the hand the test sets, and one reset press when asked."""
+
+    def __init__(self) -> None:
+        self.hand: HandEvidence | None = None
+        self.press = threading.Event()
+
+    def poll(self, now: float) -> EvidenceSample:
+        reset = self.press.is_set()
+        self.press.clear()
+        return EvidenceSample(evidence_t=now, hand=self.hand, reset_requested=reset)
+
+    def close(self) -> None:
+        pass
+
+
+class Rig:
+    """See the module docstring; ``sim_options`` per node id."""
+
+    def __init__(self, sim_options: dict[int, dict[str, object]] | None = None) -> None:
+        channel = f"reboot-{os.getpid()}-{next(_channels)}"
+        self.cfg = load_config(None, overrides={"can": {"interface": "virtual", "channel": channel}})
+        can_cfg = self.cfg.can
+        self.sims = SimulatedDrives([
+            DriveSim(
+                can.Bus(interface="virtual", channel=channel),
+                DriveSimOptions(node_id=n, **(sim_options or {}).get(n, {})),  # type: ignore[arg-type]
+                sdo_bus=sdo_bus(can_cfg, n),
+            )
+            for n in (can_cfg.left_node_id, can_cfg.right_node_id)
+        ])  # fmt: skip
+        self.drives = DriveBus.open(can_cfg)
+        self.operator = Operator()
+        self.records: list[TickRecord] = []
+        self._in_loop: list[Callable[[], None]] = []
+        self.loop = ControlLoop(self.cfg, self.operator, self.drives, clock=self.sims.clock(MonotonicClock()),
+                                observers=[self])  # fmt: skip
+        self.drives.configure_drives((self.cfg.control.max_linear_mps, self.cfg.control.max_angular_radps),
+                                     wait=False)  # fmt: skip
+        self._runner = threading.Thread(
+            target=lambda: self.loop.run(install_signal_handlers=False), daemon=True
+        )
+        self._runner.start()
+
+    def on_tick(self, record: TickRecord) -> None:
+        self.records.append(record)
+        while self._in_loop:  # on the loop's thread: the drives are stepped there
+            self._in_loop.pop(0)()
+
+    def in_loop(self, fn: Callable[[], None]) -> None:
+        self._in_loop.append(fn)
+
+    def recent(self, fault: Fault) -> TickRecord | None:
+        """The first of the last few ticks with ``fault`` active."""
+        return next((r for r in self.records[-5:] if fault in r.inputs.faults), None)
+
+    @property
+    def last(self) -> TickRecord:
+        return self.records[-1]
+
+    def phase(self, node: int) -> BootPhase:
+        return self.drives._boot.status(node).phase  # type: ignore[union-attr]
+
+    def reset_and_drive(self) -> None:
+        """One reset press, then pointing until both wheels turn."""
+        wait_for(lambda: self.records and not self.last.inputs.faults, 30, "both drives configured, healthy")
+        self.operator.hand = None
+        self.operator.press.set()
+        wait_for(lambda: self.last.result.state is State.IDLE, 10, "reset accepted")
+        self.operator.hand = POINT
+        wait_for(lambda: self.last.result.state is State.EXECUTING, 10, "executing")
+        wait_for(lambda: all(s.velocity > 0 for s in self.sims.sims), 10, "both wheels turning")
+
+    def close(self) -> None:
+        self.loop.request_stop("test over")
+        self._runner.join(10)
+        self.loop.close()
+        self.sims.close()
+
+
+@pytest.fixture
+def rigs() -> Iterator[list[Rig]]:
+    made: list[Rig] = []
+    yield made
+    for rig in made:
+        rig.close()
+
+
+def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_reset(rigs: list[Rig]) -> None:
+    rig = Rig()
+    rigs.append(rig)
+    rig.reset_and_drive()
+    left = rig.sims.sims[0]
+    configured_before = left.get(0x1016, 1)
+    assert configured_before == 127 << 16 | 250  # the boot wrote its consumer heartbeat
+
+    rig.in_loop(left.power_cycle)  # a brown-out: the dictionary is back to its EDS defaults
+
+    latched = wait_for(lambda: rig.recent(Fault.DRIVE_CONFIG), 10, "the latch")
+    assert latched.result.state is State.ESTOP
+    reason = latched.feedback.fault_reasons[Fault.DRIVE_CONFIG]
+    assert reason.startswith("left drive (node 1) sent a boot-up message (it rebooted): "), reason
+    assert "right" not in reason
+    wait_for(lambda: Fault.DRIVE_CONFIG not in rig.last.inputs.faults, 30, "configured again")
+    assert rig.phase(1) is BootPhase.CONFIGURED
+    assert left.get(0x1016, 1) == configured_before  # written again after the power cycle
+    assert rig.last.result.state is State.ESTOP  # still latched: the operator decides
+    assert all(s.velocity == 0.0 for s in rig.sims.sims)
+
+    resets_before = sum(r.inputs.reset_requested for r in rig.records)
+    rig.reset_and_drive()  # one press, and the robot moves again: no daemon restart
+    assert sum(r.inputs.reset_requested for r in rig.records) == resets_before + 1
+    assert left.state is DriveState.OPERATION_ENABLED
+
+
+def test_a_drive_switched_on_3_s_after_the_daemon_is_configured_when_it_boots(rigs: list[Rig]) -> None:
+    rig = Rig({1: {"power_on_after": 3.0}})
+    rigs.append(rig)
+    wait_for(lambda: rig.phase(2) is BootPhase.CONFIGURED, 30, "the right drive configured")
+    assert rig.phase(1) is BootPhase.WAITING  # silent so far: waiting, the robot latched
+    assert not rig.sims.sims[0].powered
+    waiting = wait_for(lambda: rig.recent(Fault.DRIVE_CONFIG), 10, "drive_config while it is off")
+    assert "left drive (node 1): waiting for boot-up" in waiting.feedback.fault_reasons[Fault.DRIVE_CONFIG]
+    assert waiting.result.state is State.ESTOP
+
+    wait_for(lambda: rig.phase(1) is BootPhase.CONFIGURED, 30, "the left drive configured once it booted")
+    assert rig.sims.sims[0].get(0x1016, 1) == 127 << 16 | 250
+    rig.reset_and_drive()
