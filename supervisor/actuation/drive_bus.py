@@ -81,6 +81,24 @@ _MOTION_STATES = frozenset({State.EXECUTING, State.HOME})
 _MOTION_ACTIONS = frozenset({CommandAction.NAVIGATE, CommandAction.HOME})
 
 
+class PeriodicDue:
+    """A periodic frame sent from the tick at its configured period, not rounded up to ticks:
+    due times are phase-locked (the next is the last due time plus the period), so the mean
+    interval is the period; after a stall of more than a period it restarts from ``now`` instead
+    of sending a burst (:mod:`supervisor.config.heartbeats` refuses periods the loop cannot keep)."""
+
+    def __init__(self, period_s: float) -> None:
+        self._period = period_s
+        self._next = float("-inf")
+
+    def due(self, now: float) -> bool:
+        if now < self._next - 1e-9:
+            return False
+        late = now - self._next
+        self._next = now + self._period if late >= self._period else self._next + self._period
+        return True
+
+
 class FrameTap(Protocol):
     """Something that wants to see every frame this edge sends or receives (recorder, demo)."""
 
@@ -149,8 +167,8 @@ class DriveBus:
         self._refusal_logged: dict[ResetVerdict, float] = {}
         self._heartbeat_counter = 0
         self._estop_counter = 0
-        self._last_heartbeat_t = float("-inf")
-        self._last_nmt_heartbeat_t = float("-inf")
+        self._heartbeat_due = PeriodicDue(cfg.supervisor_heartbeat_period_s)
+        self._nmt_heartbeat_due = PeriodicDue(cfg.nmt_heartbeat_period_s)
         self.limiter = AccelerationLimiter(cfg.limits, DEFAULT_TICK_PERIOD_S)
         self._boot: BootMaster | None = None
         self._reboots: dict[int, tuple[str, int]] = {}  # node -> (what it did, its generation then)
@@ -482,8 +500,7 @@ class DriveBus:
             if plan.nmt_start and self._boot_done(drive.node_id):  # never into a boot in progress
                 self._send(co.encode_nmt(co.NmtCommand.START, drive.node_id))
             self._send(co.encode_rpdo1(drive.node_id, co.Rpdo1(int(plan.controlword), plan.target_velocity)))
-        if elapsed(self._last_heartbeat_t, now, self._cfg.supervisor_heartbeat_period_s):
-            self._last_heartbeat_t = now
+        if self._heartbeat_due.due(now):
             self._send(
                 self._codec.encode_heartbeat(
                     HeartbeatFields(
@@ -498,8 +515,7 @@ class DriveBus:
                 )
             )
             self._heartbeat_counter = (self._heartbeat_counter + 1) % 256
-        if elapsed(self._last_nmt_heartbeat_t, now, self._cfg.nmt_heartbeat_period_s):
-            self._last_nmt_heartbeat_t = now
+        if self._nmt_heartbeat_due.due(now):
             self._send(co.encode_heartbeat(self._cfg.supervisor_node_id, co.NmtState.OPERATIONAL))
 
     def _boot_done(self, node_id: int) -> bool:

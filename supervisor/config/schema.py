@@ -10,6 +10,7 @@ from supervisor.config.can import CanConfig
 from supervisor.config.control import ControlConfig
 from supervisor.config.daemon import DaemonConfig
 from supervisor.config.gestures import GesturesConfig, Twist
+from supervisor.config.heartbeats import heartbeat_conflicts
 from supervisor.config.live_view import LiveViewConfig
 from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
@@ -85,4 +86,5 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[Conflict]:
             "would be too short",
             (("can", "limits", "quick_stop_deceleration_mps2"),),
         ))
+    errors += heartbeat_conflicts(cfg.can, cfg.control.period_s)  # the periods the loop can keep
     return errors
