@@ -49,7 +49,7 @@ from enum import StrEnum
 from typing import TYPE_CHECKING
 
 from supervisor.actuation import canopen_frames as co
-from supervisor.actuation.eds import eds_path
+from supervisor.actuation.eds import check_text, eds_path, read_text, section_line
 from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import DriveSetup
@@ -159,19 +159,91 @@ class SetupReport:
         return out
 
 
+_EDS_LINES = "_supervisor_eds_lines"  # attribute of a loaded dictionary: (path, line of each section)
+
+
 def load_od(setup: DriveSetup, node_id: int) -> ObjectDictionary:
-    """The drive's object dictionary from its EDS.
+    """The drive's object dictionary from its EDS, read by :mod:`~supervisor.actuation.eds`
+    (bounded, a regular file, well formed) before canopen parses it.
 
     Raises:
-        DriveConfigError: the EDS is missing or unreadable.
+        DriveConfigError: the EDS is missing, unreadable or malformed (``EDS FILE:LINE: what``).
     """
+    import io  # noqa: PLC0415
+
     import canopen  # noqa: PLC0415
 
     path = eds_path(setup)
+    text = read_text(path, node_id)
+    sections = check_text(text, path, node_id)
+    source = io.StringIO(text)
+    source.name = str(path)  # canopen picks the format by the name
     try:
-        return canopen.import_od(str(path), node_id)
-    except (OSError, ValueError, KeyError) as exc:
-        raise DriveConfigError(node_id, f"cannot read EDS {path}: {exc}") from exc
+        od = canopen.import_od(source, node_id)
+    except Exception as exc:  # configparser and canopen raise many kinds on what a file says
+        raise DriveConfigError(node_id, f"EDS {path}: {type(exc).__name__}: {exc}") from exc
+    setattr(od, _EDS_LINES, (path, sections))
+    return od
+
+
+def _where_in_eds(od: ObjectDictionary, index: int, subindex: int) -> str:
+    """``FILE:LINE`` of an object's section in the EDS it came from (``FILE`` alone if unknown)."""
+    path, sections = getattr(od, _EDS_LINES, (None, {}))
+    record = index in od and hasattr(od[index], "subindices")
+    line = section_line(sections, index, subindex, record)
+    return f"{path}:{line}" if line is not None else str(path)
+
+
+def _type_name(data_type: int) -> str:
+    from canopen.objectdictionary import datatypes  # noqa: PLC0415
+
+    names = {getattr(datatypes, n): n for n in dir(datatypes) if n.isupper()}
+    return str(names.get(data_type, f"0x{data_type:04X}"))
+
+
+def type_errors(cfg: CanConfig, setup: DriveSetup, node_id: int, od: ObjectDictionary) -> list[str]:
+    """Objects the master writes, reads or maps whose EDS type cannot hold what it needs (pure)."""
+    from canopen.objectdictionary import datatypes  # noqa: PLC0415
+
+    needs: list[tuple[int, int, str, int | None, int | None]] = [  # index, sub, what, value, bits
+        (0x1000, 0, "device type", None, 32),
+        (0x1018, 1, "vendor id", None, 32),
+        (0x1018, 2, "product code", None, 32),
+    ]
+    for w in planned_writes(cfg, setup, node_id, (1.0, 1.0), quick_stop_object(od)):
+        needs.append((w.index, w.subindex, w.what, w.value, None))
+    needs += [(comm, 1, "PDO COB-ID", None, 32) for comm in unused_pdos(od)]
+    for pdo, layout in co.PDO_LAYOUTS.items():
+        needs += [(i, s, f"mapped in {pdo.value.upper()}", None, _BITS[code]) for i, s, code in layout]
+    errors: list[str] = []
+    told: set[tuple[int, int]] = set()
+    for index, subindex, what, value, bits in needs:
+        if not _has(od, index, subindex) or (index, subindex) in told:
+            continue  # a missing object is another check's message; one message per object
+        var = _od_var(od, index, subindex)
+        kind = "no type" if var.data_type is None else _type_name(var.data_type)
+        where = _where_in_eds(od, index, subindex)
+        at = f"0x{index:04X}:{subindex:02X} {what}: the EDS types it {kind} ({where})"
+        before = len(errors)
+        if var.data_type not in datatypes.INTEGER_TYPES:
+            errors.append(f"{at}, not an integer")
+        elif bits is not None and len(var) != bits:
+            errors.append(f"{at}, the master needs {bits} bits")
+        elif value is not None:
+            try:
+                var.encode_raw(value)
+            except (struct.error, ValueError, TypeError, OverflowError):
+                errors.append(f"{at}, too narrow for {value}")
+        if len(errors) > before:
+            told.add((index, subindex))
+    return errors
+
+
+def _od_var(od: ObjectDictionary, index: int, subindex: int) -> ODVariable:
+    from canopen.objectdictionary import ODVariable  # noqa: PLC0415
+
+    obj = od[index]
+    return obj if isinstance(obj, ODVariable) else obj[subindex]
 
 
 def _has(od: ObjectDictionary, index: int, subindex: int) -> bool:
@@ -281,6 +353,7 @@ def static_errors(cfg: CanConfig, setup: DriveSetup, node_id: int, od: ObjectDic
     for index, what in ((0x1000, "device type"), (0x1018, "identity")):
         if index not in od:
             errors.append(f"0x{index:04X} {what}: required, but not in the EDS {eds_path(setup)}")
+    errors += type_errors(cfg, setup, node_id, od)
     if dead_man(setup, od).kind == DeadManKind.NONE and not setup.external_stop_chain:
         errors.append(
             "no dead-man: nothing on this drive stops it when the supervisor dies (no consumer "
