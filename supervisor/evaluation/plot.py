@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from supervisor.evaluation.scoring import LABELS, PREDICTIONS, Report
+from supervisor.evaluation.scoring import LABELS, PREDICTIONS, Rates, Report
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 
 def write_plot(report: Report, path: Path, title: str = "gesture recognition") -> None:
@@ -21,7 +26,9 @@ def write_plot(report: Report, path: Path, title: str = "gesture recognition") -
     overall = report.overall
     matrix = [[overall.confusion[label][p] for p in PREDICTIONS] for label in LABELS]
     sources = list(report.per_source)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(15, 6), gridspec_kw={"width_ratios": [1, 1.3]})
+    # the per-source panel is horizontal, so whole source names fit; it grows with the sources
+    height = max(6.0, 0.9 * len(sources) + 1.5)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(17, height), gridspec_kw={"width_ratios": [1, 1.4]})
     left.imshow(matrix, cmap="Blues")
     left.set_xticks(range(len(PREDICTIONS)), PREDICTIONS, rotation=45, ha="right")
     left.set_yticks(range(len(LABELS)), LABELS)
@@ -35,21 +42,47 @@ def write_plot(report: Report, path: Path, title: str = "gesture recognition") -
                 left.text(j, i, str(count), ha="center", va="center", color=colour, fontsize=9)
     left.set_title(f"confusion, {overall.photos} photos, accuracy {overall.accuracy:.1%}")
 
-    series = (
-        ("missed stop (of all stop photos)", [report.per_source[s].missed_stop_of_all for s in sources]),
-        ("false motion (of negatives)", [report.per_source[s].false_motion_rate for s in sources]),
-        ("false stop (of negatives)", [report.per_source[s].false_stop_rate for s in sources]),
-        ("error (1 - accuracy)", [1.0 - report.per_source[s].accuracy for s in sources]),
-    )
-    width = 0.8 / len(series)
-    for k, (name, values) in enumerate(series):
-        right.bar([i + (k - 1.5) * width for i in range(len(sources))], values, width, label=name)
-    right.set_xticks(range(len(sources)), [s.split("/")[-1][:22] for s in sources], rotation=45, ha="right")
-    right.set_ylabel("rate")
-    right.set_ylim(0, 1)
-    right.legend(fontsize=8)
-    right.set_title("per source")
+    _per_source(right, report, sources)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+# (legend, colour, count, whole) per rate; whole 0 is "not applicable" (no such photos), not 0 %
+_SERIES: tuple[tuple[str, str, Callable[[Rates], tuple[int, int]]], ...] = (
+    ("missed stop (of all stop photos)", "tab:red", lambda r: (r.missed_stop, r.stop_photos)),
+    ("false motion (of negatives)", "tab:orange", lambda r: (r.false_motion, r.negatives)),
+    ("false stop (of negatives)", "tab:blue", lambda r: (r.false_stop, r.negatives)),
+    ("error (1 - accuracy)", "tab:grey", lambda r: (r.photos - r.correct, r.photos)),
+)
+
+
+def _per_source(ax: Axes, report: Report, sources: list[str]) -> None:
+    """Grouped horizontal bars per source, the axis scaled to the data, each bar labelled with
+    its count (``2/12``), and "n/a" where a source has no photos of that kind."""
+    from matplotlib.patches import Patch  # noqa: PLC0415
+    from matplotlib.ticker import PercentFormatter  # noqa: PLC0415
+
+    bar = 0.8 / len(_SERIES)
+    peak = 0.0
+    for k, (_name, colour, pick) in enumerate(_SERIES):
+        for i, source in enumerate(sources):
+            count, whole = pick(report.per_source[source])
+            y = i + (k - (len(_SERIES) - 1) / 2) * bar
+            if whole == 0:
+                ax.text(0.0, y, " n/a", va="center", fontsize=7, color="dimgrey", style="italic")
+                continue
+            value = count / whole
+            peak = max(peak, value)
+            ax.barh(y, value, bar, color=colour)
+            ax.text(value, y, f" {count}/{whole}", va="center", fontsize=7)
+    ax.set_yticks(range(len(sources)), sources, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, max(0.05, peak * 1.3))  # to the data, room for the labels
+    ax.xaxis.set_major_formatter(PercentFormatter(1.0))
+    ax.set_xlabel("rate (label: count / photos; n/a: no such photos in the source)")
+    # every series in the legend in its colour, drawn or not (a source set may have no bar of one)
+    ax.legend(handles=[Patch(color=colour, label=name) for name, colour, _ in _SERIES], fontsize=8,
+              loc="best")  # fmt: skip
+    ax.set_title("per source")
