@@ -12,8 +12,10 @@ The script repeats a 12 s operator cycle: reset, point N (navigate), hand lost (
 (e-stop), reset, fist (home), a person walking into the warning zone and out again.
 
 Every ``--sample-s`` it records RSS, thread count and open file descriptors of this process and
-prints a table at the end; exit code 1 if any grew beyond noise after the first sample
-(RSS by more than ``--rss-tolerance-mib``, threads or fds by more than 0).
+prints a table at the end; exit code 1 if any grew beyond noise after the first sample: RSS by
+more than ``--rss-tolerance-mib`` at the last sample; threads or fds by more than 0 in *every*
+sample of the second half (a leak stays; a worker thread or a connection that happens to be
+alive at one sample on a loaded machine does not, and is not a leak).
 
     .venv/bin/python scripts/soak.py --minutes 10            # the figures in the closing note
     .venv/bin/python scripts/soak.py --minutes 0.4 --sample-s 4   # the test suite's short run
@@ -104,6 +106,11 @@ def take_sample(start: float, loop: ControlLoop, services: DaemonServices) -> Sa
         ticks=loop.ticks,
         journal_lines=health.written if health else 0,
     )
+
+
+def settled_growth(values: list[int]) -> int:
+    """Growth that stayed: the least value of the second half of the samples minus the first."""
+    return min(values[len(values) // 2 :]) - values[0]
 
 
 def operator_at(phase: float) -> tuple[HandEvidence | None, tuple[PersonEvidence, ...], bool]:
@@ -273,8 +280,8 @@ def main(argv: list[str] | None = None) -> int:
     first, last = samples[0], samples[-1]
     growth = {
         "rss_mib": (last.rss_kib - first.rss_kib) / 1024,
-        "threads": last.threads - first.threads,
-        "fds": last.fds - first.fds,
+        "threads": settled_growth([s.threads for s in samples]),
+        "fds": settled_growth([s.fds for s in samples]),
     }
     print(f"growth after warm-up: rss {growth['rss_mib']:+.1f} MiB, threads {growth['threads']:+d}, "
           f"fds {growth['fds']:+d}")  # fmt: skip

@@ -128,6 +128,23 @@ class EventJournal:
         self._thread = threading.Thread(target=self._run, name="journal-writer", daemon=True)
         self._thread.start()
 
+    def flush(self, timeout_s: float = 5.0) -> bool:
+        """Wait until every record queued before this call is written and fsynced.
+
+        Setup-path (tests, shutdown): never call it from the tick. Returns False when the writer
+        did not get there within ``timeout_s`` (no writer thread, a full queue, a slow disk);
+        a record that could not be written counts as lost, as always, not as pending.
+        """
+        if self._thread is None:
+            return False
+        done = threading.Event()
+        deadline = time.monotonic() + timeout_s
+        try:
+            self._queue.put(done, timeout=timeout_s)
+        except queue.Full:
+            return False
+        return done.wait(max(0.0, deadline - time.monotonic()))
+
     def close(self, timeout_s: float = 5.0) -> None:
         """Write what is queued, fsync, close. Safe to call twice."""
         if self._thread is not None:
@@ -156,25 +173,33 @@ class EventJournal:
             item = None
         now = time.monotonic()
         if item is _STOP:
-            self._drain(now)
+            flushes = self._drain(now)
             self._sync(now)
+            for done in flushes:  # flush() calls racing close(): answered once synced
+                done.set()
             return True
         if isinstance(item, dict):
             self._write(item, now)
+        elif isinstance(item, threading.Event):  # flush(): all before it is written; sync, answer
+            self._sync(now)
+            item.set()
         if self._unsynced and now - self._last_sync >= interval:
             self._sync(now)
         elif self._fd is None and not self._healthy and now >= self._next_retry:
             self._ensure_open(now)  # recover (and say so) even when nothing new is queued
         return False
 
-    def _drain(self, now: float) -> None:
+    def _drain(self, now: float) -> list[threading.Event]:
+        flushes: list[threading.Event] = []
         while True:
             try:
                 item = self._queue.get_nowait()
             except queue.Empty:
-                return
+                return flushes
             if isinstance(item, dict):
                 self._write(item, now)
+            elif isinstance(item, threading.Event):
+                flushes.append(item)
 
     def _write(self, entry: dict[str, object], now: float) -> None:
         if not self._ensure_open(now):

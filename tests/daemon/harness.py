@@ -16,6 +16,7 @@ import signal
 import subprocess
 import sys
 import time
+import urllib.request
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -145,6 +146,21 @@ class Daemon:
 
         result: dict[str, Any] = wait_for(check, timeout, what, poll=0.1)
         return result
+
+    def ticks(self) -> int:
+        """Control ticks run so far: one ``core`` latency observation per tick (metrics endpoint)."""
+        endpoint = self.status()["metrics"]
+        assert endpoint, "the daemon serves no metrics"
+        body = urllib.request.urlopen(endpoint, timeout=5).read().decode()
+        prefix = 'gesture_supervisor_stage_latency_seconds_count{stage="core"} '
+        line = next((line for line in body.splitlines() if line.startswith(prefix)), None)
+        return 0 if line is None else int(float(line[len(prefix):]))
+
+    def wait_ticks(self, count: int, timeout: float = 30.0) -> None:
+        """Wait until the loop has run ``count`` more ticks: time on the daemon's clock, not ours
+        (a loaded machine runs fewer ticks per second of sleep)."""
+        start = self.ticks()
+        wait_for(lambda: self.ticks() >= start + count or not self.alive, timeout, f"{count} ticks", 0.1)
 
     def journal(self, *args: str) -> list[dict[str, Any]]:
         done = cli("journal", "--json", "--dir", str(self.journal_dir), *args)

@@ -17,7 +17,6 @@ import stat
 import subprocess
 import sys
 import tempfile
-import time
 import urllib.request
 from collections.abc import Iterator
 from pathlib import Path
@@ -238,7 +237,8 @@ def test_a_finished_scenario_ends_the_daemon_cleanly_or_keeps_it_latched_with_li
     lingering = Daemon(tmp_path / "lingers")
     daemons.append(lingering)
     lingering.start("--linger", source=f"scenario:{lingering.scenario(duration=1.0)}")
-    time.sleep(3.0)
+    wait_for(lambda: "evidence source finished" in lingering.log_text(), 30, "the scenario's end")
+    lingering.wait_ticks(100)  # 2 s of ticks past the end
     assert lingering.alive
     status = lingering.status()
     assert status["state"] == "estop" and "stale_evidence" in status["causes"]
@@ -302,7 +302,7 @@ def test_an_unreadable_model_file_refuses_to_start_with_a_clear_message(
 def test_logs_do_not_flood_at_the_control_rate(daemons: list[Daemon], tmp_path: Path) -> None:
     daemon = _start(daemons, tmp_path)
     before = len(daemon.log_text().splitlines())
-    time.sleep(3.0)  # 150 ticks at 50 Hz
+    daemon.wait_ticks(150)  # 3 s at 50 Hz, however long they take here
     lines = daemon.log_text().splitlines()[before:]
 
     assert len(lines) < 10, lines
@@ -446,8 +446,10 @@ def test_a_video_source_that_ends_is_a_camera_stall_and_the_daemon_stays_latched
     daemon.start("--linger", source=f"camera:{video}", env=env)
 
     status = daemon.wait_status(lambda s: "camera_stall" in s["faults"], "camera_stall", timeout=60)
-    time.sleep(1.0)
+    daemon.wait_ticks(50)  # it lingers: a second of ticks later still up, still latched
+    later = daemon.status()
 
     assert status["state"] == "estop" and "camera_stall" in status["causes"]
+    assert later["state"] == "estop" and "camera_stall" in later["causes"]
     assert daemon.alive, daemon.log_text()
     assert "camera_stall" in [r["cause"] for r in daemon.journal("--kind", "fault")]

@@ -182,14 +182,17 @@ def metrics_port() -> Iterator[tuple[DaemonMetrics, int]]:
 def test_300_idle_metrics_connections_cost_no_thread_and_a_scrape_still_works(
     metrics_port: tuple[DaemonMetrics, int],
 ) -> None:
-    _, port = metrics_port
+    metrics, port = metrics_port
+    server = metrics.server
+    assert server is not None
     before = threading.active_count()
     idle = []
     try:
         for _ in range(300):
             sock = socket.create_connection(("127.0.0.1", port), timeout=5.0)
             idle.append(sock)
-        time.sleep(0.3)  # a thread-per-connection server would have started them by now
+        # every one accepted: a thread-per-connection server would have started its threads now
+        wait_for(lambda: server.counters.accepted >= 300, 20, "300 connections accepted")
         threads = threading.active_count() - before
         body = urllib.request.urlopen(f"http://127.0.0.1:{port}/metrics", timeout=3).read()
     finally:

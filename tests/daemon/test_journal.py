@@ -70,6 +70,23 @@ def test_records_reach_the_disk_within_the_flush_interval_without_close(tmp_path
         journal.close()
 
 
+def test_flush_returns_once_everything_queued_before_it_is_on_disk(tmp_path: Path) -> None:
+    journal = _journal(tmp_path, flush_interval_s=5.0)  # the interval alone would take 5 s
+    try:
+        for index in range(50):
+            journal.record("command", index=index)
+        started = time.monotonic()
+        flushed = journal.flush()
+        took = time.monotonic() - started
+        records = list(read_journal(tmp_path))
+    finally:
+        journal.close()
+
+    assert flushed and took < 4.0
+    assert [r["index"] for r in records] == list(range(50))
+    assert journal.flush() is False  # closed: no writer to wait for
+
+
 def test_rotation_keeps_at_most_rotate_count_files_and_reads_oldest_first(tmp_path: Path) -> None:
     journal = _journal(tmp_path, max_bytes=4096, rotate_count=2)
     for index in range(400):  # ~60 bytes each: several rotations

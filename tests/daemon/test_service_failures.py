@@ -84,8 +84,7 @@ def test_a_failing_status_snapshot_is_never_served_as_current(tmp_path: Path) ->
 
         reply = wait_for(refused, 5, "status refused")
         alive = rig.loop.ticks
-        time.sleep(0.2)
-        still_ticking = rig.loop.ticks > alive
+        still_ticking = wait_for(lambda: rig.loop.ticks > alive + 5, 10, "the loop ticking on")
     finally:
         rig.close()
 
@@ -122,8 +121,7 @@ def test_a_control_socket_thread_that_dies_is_reported_and_journaled(tmp_path: P
                         rig.services.status()["status_line"], 5, "reported")  # fmt: skip
         records = rig.journal("service_failure")
         ticking = rig.loop.ticks
-        time.sleep(0.2)
-        still_ticking = rig.loop.ticks > ticking
+        still_ticking = wait_for(lambda: rig.loop.ticks > ticking + 5, 10, "the loop ticking on")
     finally:
         rig.close()
 

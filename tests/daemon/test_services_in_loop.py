@@ -12,7 +12,6 @@ import dataclasses
 import os
 import socket
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -48,13 +47,15 @@ class LiveOperator:
 
 
 class Recorder:
-    """Loop observer keeping every tick's state and command (to check what the drives were told)."""
+    """Loop observer keeping every tick's state, command and time (what the drives were told)."""
 
     def __init__(self) -> None:
         self.ticks: list[tuple[State, bool]] = []
+        self.times: list[float] = []  # the loop clock's time of each tick
 
     def on_tick(self, record: TickRecord) -> None:
         self.ticks.append((record.result.state, record.result.command.is_motion))
+        self.times.append(record.now)
 
 
 class Rig:
@@ -107,8 +108,9 @@ class Rig:
         wait_for(lambda: self.state() == state, timeout, f"state {state}")
 
     def journal(self, kind: str) -> list[dict[str, object]]:
-        time.sleep(0.2)  # > flush interval
-        return [r for r in read_journal(self.services.journal.dir) if r["kind"] == kind]  # type: ignore[union-attr]
+        journal = self.services.journal
+        assert journal is not None and journal.flush(), "the journal writer did not flush"
+        return [r for r in read_journal(journal.dir) if r["kind"] == kind]
 
 
 @pytest.fixture
@@ -128,10 +130,14 @@ def test_operator_reset_clears_the_latch_but_never_restarts_motion(rig: Rig) -> 
     rig.operator.hand = PALM
     rig.wait_state("estop")
     rig.operator.hand = POINT  # the operator keeps pointing while someone resets
+    seen = len(rig.recorder.ticks)  # ... and was seen pointing before the reset, not in its tick
+    wait_for(lambda: len(rig.recorder.ticks) > seen + 3, 10, "the pointing hand seen in estop")
 
     reply = rig.ask("reset")
     ticks_at_reset = len(rig.recorder.ticks)
-    time.sleep(0.3)  # < hold time (1 s)
+    # longer than the hold time on the loop's own clock: a restart would have happened by then
+    until = rig.recorder.times[ticks_at_reset - 1] + rig.config.gestures.pointing.hold_s + 0.2
+    wait_for(lambda: rig.recorder.times[-1] > until, 20, "a hold time of ticks after the reset")
 
     assert reply["result"] == "accepted" and reply["before"] == "estop" and reply["state"] == "idle"
     after = rig.recorder.ticks[ticks_at_reset - 2 :]
@@ -220,9 +226,11 @@ def test_status_and_metrics_show_what_socket_clients_caused(rig: Rig) -> None:
     fields = {f.name for f in dataclasses.fields(ServerCounters)}
     assert set(remote) == fields | {"served"}
     assert remote["too_large"] >= 1 and remote["served"] >= 1 and remote["accepted"] >= 3
-    ticks = len(rig.recorder.ticks)
-    wait_for(lambda: len(rig.recorder.ticks) > ticks + 1, 10, "a tick after the status requests")
     sample = rig.services.metrics.registry.get_sample_value
-    labels = {"source": "control_socket"}
-    assert sample("gesture_supervisor_remote_events_total", {**labels, "kind": "too_large"}) >= 1
-    assert sample("gesture_supervisor_remote_events_total", {**labels, "kind": "served"}) >= 2
+
+    def counted(kind: str) -> float:  # advanced at the status interval, from the same counters
+        labels = {"source": "control_socket", "kind": kind}
+        return sample("gesture_supervisor_remote_events_total", labels) or 0.0
+
+    wait_for(lambda: counted("served") >= 2, 10, "the metric counting the served requests")
+    assert counted("too_large") >= 1
