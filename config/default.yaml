@@ -14,7 +14,7 @@
 #   hold_s          how long the gesture must be held at or above min_confidence to act
 #   min_confidence  evidence below this confidence counts as no gesture
 #
-# Recognition policy (README "Recognition policy"; enforced by supervisor/gestures/classifier.py
+# Recognition policy (docs/recognition.md; enforced by supervisor/gestures/classifier.py
 # and measured by `gesture-supervisor evaluate`): errors do not cost the same.
 #   1. a missed stop is the worst: the stop hand (open_palm) is four extended fingers with the
 #      thumb spread OR alongside (fingers together), palm or back, upright, tilted or hanging;
@@ -180,7 +180,7 @@ perception:
     num_poses: 4                   # every person counts, not only the operator
     input_width_px: 640            # wider frames are shrunk to this for the pose model (area
                                    # averaging): as many people found, for less time; null: as is
-    concurrent: true               # pose on its own thread, alongside the hands (README: Performance)
+    concurrent: true               # pose on its own thread, alongside the hands (docs/performance.md)
     max_wait_s: 0.01               # wait this long after the hands for the same frame's pose, else
                                    # use the newest finished one; its persons carry that frame's age
   landmark_filter:                 # constant-velocity Kalman filter per hand landmark
@@ -298,7 +298,7 @@ daemon:
   status_interval_s: 0.2           # refresh of the status snapshot served on the socket
 
 # --- ros2 section: see supervisor/config/ros2.py ---
-# ROS 2 over DDS (optional extra: pip install -e '.[ros2]'; README "Fleet: ROS 2"). Off: nothing
+# ROS 2 over DDS (optional extra: pip install -e '.[ros2]'; docs/ros2.md). Off: nothing
 # DDS is loaded. On: gesture_commands, state, persons, diagnostics published under the namespace,
 # and one input, <namespace>/estop (std_msgs/Bool true latches remote_estop). A DDS failure is
 # logged and counted; it never stops or starts the robot. Changing it needs a restart.
