@@ -12,18 +12,24 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from supervisor.actuation.drive_capabilities import drive_models
 from supervisor.config.document import Origins
 from supervisor.config.schema import SupervisorConfig
 from supervisor.daemon.host_checks import host_problems
 from supervisor.files.config_file import load_config
-from supervisor.safety.envelope import Envelope, Problem, compute_envelope
+
+if TYPE_CHECKING:
+    from supervisor.safety.envelope import Envelope, Problem
 
 
 def envelope_of(cfg: SupervisorConfig, measured_latency_s: float | None = None) -> Envelope:
     """The safety envelope of ``cfg`` with its drives as their EDS files describe them."""
+    # imported when a config has got this far: the envelope runs the evidence filter (filterpy,
+    # scipy: ~1 s of imports under load), which a file refused while it is read never needs
+    from supervisor.safety.envelope import compute_envelope  # noqa: PLC0415
+
     return compute_envelope(cfg, drive_models(cfg), measured_latency_s)
 
 
