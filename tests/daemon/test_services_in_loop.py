@@ -185,6 +185,27 @@ def test_a_good_reload_waits_while_executing_and_is_applied_when_idle(rig: Rig) 
     assert not rig.recorder.ticks or not rig.recorder.ticks[-1][1]  # nothing moving after it
 
 
+def test_a_reload_is_parsed_in_the_validating_child_never_in_the_daemon(
+    rig: Rig, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # a reload validated in a thread of the daemon once held its GIL for ~10 s on a small slow
+    # file (heartbeat gaps up to 2.4 s); here loading a file in this process fails loudly
+    def parsed_here(*_args: object, **_kwargs: object) -> None:
+        raise AssertionError("a reload's file was parsed in the daemon's process")
+
+    monkeypatch.setattr("supervisor.daemon.config_checks.load_config", parsed_here)
+    data = {
+        **rig.config.model_dump(mode="json", include={"can", "daemon"}),
+        "proximity": {"warning_distance_m": 3.0},
+    }
+    write_yaml(rig.config_path, data)
+
+    reply = rig.ask("reload")
+
+    assert reply["outcome"] in ("applied", "pending"), reply
+    wait_for(lambda: rig.loop.config.proximity.warning_distance_m == 3.0, 10, "config swapped")
+
+
 def test_ready_and_watchdog_reach_systemd_once_the_drives_answer(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
