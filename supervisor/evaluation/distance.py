@@ -41,7 +41,7 @@ import numpy as np
 import numpy.typing as npt
 
 from supervisor.evaluation.runner import Progress, cases_of, classify, look_at
-from supervisor.evaluation.scoring import Outcome, Report, Sample, report
+from supervisor.evaluation.scoring import Outcome, Rates, Report, Sample, report
 from supervisor.evaluation.sighting import Sighting
 from supervisor.evaluation.sighting_cache import SightingCache
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
@@ -147,6 +147,11 @@ class AtDistance:
         rows = [o for o in self.outcomes if body_seen is None or (o.sample in self.body_seen) == body_seen]
         return report(rows)
 
+    def report_where_pose_saw_a_face(self) -> Report:
+        """The scoring of the frames in which the pose found a face at this distance: the person
+        was seen, so the second look could run."""
+        return report(o for o, s in zip(self.outcomes, self.sightings, strict=True) if s.faces)
+
     def palm_px_found(self) -> float | None:
         """Median palm length of the operator hands found in the built frames (the check that a
         frame shows the hand at the scale intended)."""
@@ -216,13 +221,18 @@ def distance_rows(results: Sequence[AtDistance]) -> list[dict[str, object]]:
             "palm_px": round(r.target_palm_px, 1),
             "palm_px_found_median": None if found is None else round(found, 1),
             **every.as_dict(),
-            "body_seen": {"photos": body.photos, "accuracy": round(body.accuracy, 4),
-                          "missed_stop": body.missed_stop, "stop_photos": body.stop_photos,
-                          "false_motion": body.false_motion, "negatives": body.negatives},
+            "body_seen": _brief(body),
+            "pose_saw_a_face": _brief(r.report_where_pose_saw_a_face().overall),
             "found_by_look": {look: sum(o.look == look for o in r.outcomes)
                               for look in ("first", "second", "zoom_out", "close_up")},
         })
     return rows
+
+
+def _brief(r: Rates) -> dict[str, object]:
+    return {"photos": r.photos, "accuracy": round(r.accuracy, 4), "missed_stop": r.missed_stop,
+            "stop_photos": r.stop_photos, "false_motion": r.false_motion, "false_stop": r.false_stop,
+            "negatives": r.negatives}
 
 
 def _frac(part: int, whole: int) -> str:
@@ -244,8 +254,9 @@ def distance_table(results: Sequence[AtDistance]) -> str:
                      f"{_frac(o.false_stop, o.negatives):>14}  {_frac(o.detected, o.photos):>16}  {looks}")
         recall = ", ".join(f"{k} {right}/{n}" for k, (right, n) in o.recall.items())
         lines.append(f"{'':14}recall: {recall}")
-        b = r.report(body_seen=True).overall
-        lines.append(f"{'':14}photos showing a face ({b.photos}): accuracy "
-                     f"{_frac(b.correct, b.photos)}, missed stop {_frac(b.missed_stop, b.stop_photos)}, "
-                     f"false motion {_frac(b.false_motion, b.negatives)}")
+        for what, b in (("photos showing a face at full size", r.report(body_seen=True).overall),
+                        ("frames in which the pose found a face", r.report_where_pose_saw_a_face().overall)):
+            lines.append(f"{'':14}{what} ({b.photos}): accuracy "
+                         f"{_frac(b.correct, b.photos)}, missed stop {_frac(b.missed_stop, b.stop_photos)}, "
+                         f"false motion {_frac(b.false_motion, b.negatives)}")
     return "\n".join(lines)
