@@ -83,7 +83,7 @@ class _EstopListener(Listener):
 
     def __init__(self, on_estop: EstopCallback, counts: Counter[str], lock: threading.Lock,
                  limiter: LogLimiter, *, reports_matching: bool) -> None:
-        super().__init__()  # type: ignore[no-untyped-call]
+        super().__init__()
         self._on_estop = on_estop
         self.reader: DataReader[Bool] | None = None  # set once the reader exists
         self.counts = counts  # shared by both readers, under lock
