@@ -157,6 +157,8 @@ def _read_line(stream: IO[bytes], deadline: float) -> str | None:
 def _serve() -> None:
     """The child: bound itself, then answer one JSON line per path line until stdin closes."""
     resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT_BYTES, MEMORY_LIMIT_BYTES))
+    with contextlib.suppress(OSError):  # if the unit's memory runs out, the kernel takes this, not the daemon
+        Path("/proc/self/oom_score_adj").write_text("1000")
     import supervisor.safety.envelope  # noqa: F401, PLC0415 - its imports (scipy) before the first file's CPU bound
     from supervisor.daemon.config_checks import load_checked_config  # noqa: PLC0415 - imported within the bound
 

@@ -47,6 +47,14 @@ def test_the_child_gives_the_config_or_the_located_errors(child: ValidatorChild,
     assert child.killed == 0
 
 
+def test_the_child_is_the_kernel_s_first_choice_when_memory_runs_out(child: ValidatorChild) -> None:
+    # the unit's MemoryMax=1G holds the daemon and its child: a child near its 768 MiB bound must
+    # not make the kernel kill the daemon instead (the unit says OOMPolicy=continue with this)
+    child.validate(REPO / "config" / "default.yaml")  # the child has started and bounded itself
+    assert child._proc is not None
+    assert Path(f"/proc/{child._proc.pid}/oom_score_adj").read_text().strip() == "1000"
+
+
 def test_a_child_that_does_not_answer_is_killed_at_the_wall_bound_and_replaced(tmp_path: Path) -> None:
     script = "import sys, time; print('ready', flush=True); sys.stdin.readline(); time.sleep(60)"
     hang = [sys.executable, "-c", script]

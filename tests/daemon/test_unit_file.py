@@ -46,6 +46,7 @@ def test_unit_bounds_memory_and_tasks() -> None:
     s = _settings()
 
     assert s["MemoryMax"] == ["1G"]
+    assert s["OOMPolicy"] == ["continue"]  # a reload child killed for memory is a refused reload
     assert 32 <= int(s["TasksMax"][0]) <= 128
 
 
