@@ -8,8 +8,11 @@ lost: it stops), an open palm (e-stop), a thumbs up (reset), a fist (home), the 
 
 Only photos whose repositories state a licence that allows redistribution are used (Apache-2.0
 and MIT; ``docs/walk/CREDITS.md`` names each source, commit and path). They are hand close-ups:
-the pose model finds no person in them, so nothing is inside the protective zone and the base
-may move. Each photo was checked to read as its gesture with ``gesture-supervisor detect``.
+the pose model finds nobody in them, or at times a "person" some metres away, beyond the distance
+that keeps the base still. Each photo was checked, in a video as the daemon reads it, to read as
+its gesture on every frame with the first look (``gesture-supervisor detect VIDEO``): a hand the
+pipeline finds only with its close-up look costs a second model run per frame, and a busy
+computer then lets the evidence go stale (the first pointing photo did).
 
     scripts/make_walk_video.py [--data ../shared/data] [--out docs/walk/walk.mp4]
 """
@@ -28,7 +31,7 @@ REPO = Path(__file__).resolve().parents[1]
 WIDTH, HEIGHT, FPS = 640, 480, 10.0
 WALL = "gestures/negative/ruchit__background_no_hand__background_20250619_191256_715584.jpg"
 THUMBS_UP = "gestures/thumbs_up/ruchit__thumbs_up__thumbs_up_20250619_123348_254615.jpg"
-POINTING = "gestures/pointing/subhih__1-hand__3_pic00054.jpg"
+POINTING = "gestures/pointing/sld__digit1__IMG_1190.jpg"
 OPEN_PALM = "gestures/open_palm/sld__digit5__IMG_1133.jpg"
 FIST = "gestures/fist/subhih__0-hand__3_pic00064.jpg"
 # (photo, seconds, caption): the walk's story
