@@ -46,10 +46,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from supervisor.actuation import canopen_frames as co
-from supervisor.actuation.eds import check_text, eds_path, read_text, section_line
+from supervisor.actuation.eds import EdsLines, check_text, eds_path, read_text
 from supervisor.actuation.kinematics import BaseGeometry
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import DriveSetup
@@ -159,7 +160,7 @@ class SetupReport:
         return out
 
 
-_EDS_LINES = "_supervisor_eds_lines"  # attribute of a loaded dictionary: (path, line of each section)
+_EDS_LINES = "_supervisor_eds_lines"  # attribute of a loaded dictionary: its EdsLines
 
 
 def load_od(setup: DriveSetup, node_id: int) -> ObjectDictionary:
@@ -175,23 +176,27 @@ def load_od(setup: DriveSetup, node_id: int) -> ObjectDictionary:
 
     path = eds_path(setup)
     text = read_text(path, node_id)
-    sections = check_text(text, path, node_id)
+    lines = check_text(text, path, node_id)
     source = io.StringIO(text)
     source.name = str(path)  # canopen picks the format by the name
     try:
         od = canopen.import_od(source, node_id)
     except Exception as exc:  # configparser and canopen raise many kinds on what a file says
         raise DriveConfigError(node_id, f"EDS {path}: {type(exc).__name__}: {exc}") from exc
-    setattr(od, _EDS_LINES, (path, sections))
+    setattr(od, _EDS_LINES, lines)
     return od
+
+
+def _eds_lines(od: ObjectDictionary) -> EdsLines:
+    lines = getattr(od, _EDS_LINES, None)
+    return lines if isinstance(lines, EdsLines) else EdsLines(Path("<EDS>"))
 
 
 def _where_in_eds(od: ObjectDictionary, index: int, subindex: int) -> str:
     """``FILE:LINE`` of an object's section in the EDS it came from (``FILE`` alone if unknown)."""
-    path, sections = getattr(od, _EDS_LINES, (None, {}))
+    lines = _eds_lines(od)
     record = index in od and hasattr(od[index], "subindices")
-    line = section_line(sections, index, subindex, record)
-    return f"{path}:{line}" if line is not None else str(path)
+    return lines.where(lines.section_line(index, subindex, record))
 
 
 def _type_name(data_type: int) -> str:
@@ -338,6 +343,62 @@ def planned_writes(
     return writes
 
 
+@dataclass(frozen=True, slots=True)
+class IdentityCheck:
+    """The configured identity against what the EDS says the drive is (:func:`check_identity`)."""
+
+    errors: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
+
+
+_IDENTITY = (
+    (1, "vendor id", "vendor_id", "VendorNumber", "vendor_number"),
+    (2, "product code", "product_code", "ProductNumber", "product_number"),
+)
+
+
+def check_identity(setup: DriveSetup, od: ObjectDictionary) -> IdentityCheck:
+    """The configured ``vendor_id`` / ``product_code`` against the EDS (pure).
+
+    The EDS says what the drive is twice: ``[DeviceInfo] VendorNumber / ProductNumber`` and the
+    default values of 0x1018:01/02 (CiA 306 makes them the same; real files do not always agree:
+    the ADI AGV controller's says ProductNumber=123 and 0x1018:02 = 0, and the drive reports 0).
+    A configured value that is neither is an error here (the drive would be refused at boot, on
+    its first day); one that is only one of two disagreeing statements is a note.
+    """
+    lines = _eds_lines(od)
+    info = od.device_information
+    errors: list[str] = []
+    notes: list[str] = []
+    for subindex, what, key, option, attribute in _IDENTITY:
+        configured = int(getattr(setup, key))
+        said: list[tuple[int, str]] = []
+        stated = getattr(info, attribute, None)
+        if isinstance(stated, int):
+            where = lines.where(lines.option_line("DeviceInfo", option))
+            said.append((stated, f"[DeviceInfo] {option}, {where}"))
+        if _has(od, 0x1018, subindex):
+            default = _od_var(od, 0x1018, subindex).default
+            if isinstance(default, int):
+                line = lines.option_line(f"1018sub{subindex:X}", "DefaultValue")
+                where = lines.where(line or lines.section_line(0x1018, subindex, True))
+                said.append((default, f"0x1018:{subindex:02X} DefaultValue, {where}"))
+        if not said:
+            continue
+        sources: dict[int, list[str]] = {}
+        for value, source in said:
+            sources.setdefault(value, []).append(source)
+        told = " and ".join(f"0x{value:08X} ({'; '.join(where)})" for value, where in sources.items())
+        head = f"0x1018:{subindex:02X} {what}: {key} 0x{configured:08X}"
+        if all(value != configured for value, _ in said):
+            errors.append(f"{head}, but the EDS says {told}: the drive would be refused at boot")
+        elif len(sources) > 1:
+            notes.append(
+                f"{head} is one of the EDS's disagreeing statements {told}; the drive's answer decides"
+            )
+    return IdentityCheck(tuple(errors), tuple(notes))
+
+
 def static_errors(cfg: CanConfig, setup: DriveSetup, node_id: int, od: ObjectDictionary) -> list[str]:
     """What refuses this drive before any bus traffic: required objects the EDS lacks, no dead-man."""
     errors = []
@@ -354,6 +415,7 @@ def static_errors(cfg: CanConfig, setup: DriveSetup, node_id: int, od: ObjectDic
         if index not in od:
             errors.append(f"0x{index:04X} {what}: required, but not in the EDS {eds_path(setup)}")
     errors += type_errors(cfg, setup, node_id, od)
+    errors += check_identity(setup, od).errors
     if dead_man(setup, od).kind == DeadManKind.NONE and not setup.external_stop_chain:
         errors.append(
             "no dead-man: nothing on this drive stops it when the supervisor dies (no consumer "

@@ -12,8 +12,8 @@ raises or silently takes the last of two duplicate options. Here, before it sees
   ``DataType``.
 
 Each problem is a :class:`~supervisor.errors.DriveConfigError` ``EDS FILE:LINE: what``;
-:func:`section_line` gives the line of an object's section for later messages (a type too
-narrow for what the master writes).
+:class:`EdsLines` gives the line of an object's section or of an option for later messages (a
+type too narrow for what the master writes, an identity the config does not name).
 
 The EDS is read here, in the actuation edge that hands it to canopen, not in
 :mod:`supervisor.files` (the edge for the project's YAML and journal files): the two edges are
@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 import re
 import stat
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from supervisor.config.drives import DriveSetup
@@ -80,13 +81,36 @@ def read_text(path: Path, node_id: int) -> str:
     return data.decode("latin-1")  # EDS files are ASCII; latin-1 decodes any byte
 
 
-def check_text(text: str, path: Path, node_id: int) -> dict[str, int]:
-    """The line of each section (upper-case name); raises on the first malformed line.
+@dataclass(frozen=True, slots=True)
+class EdsLines:
+    """Where things are in one EDS file: the line of each section and of each option (upper-case
+    names), for ``FILE:LINE`` in messages."""
+
+    path: Path
+    sections: dict[str, int] = field(default_factory=dict)
+    options: dict[tuple[str, str], int] = field(default_factory=dict)
+
+    def where(self, line: int | None) -> str:
+        return f"{self.path}:{line}" if line is not None else str(self.path)
+
+    def section_line(self, index: int, subindex: int, is_record: bool) -> int | None:
+        """The line of an object's section: ``[6060]`` or, in a record/array, ``[1016sub1]``."""
+        if is_record:
+            return self.sections.get(f"{index:04X}SUB{subindex:X}")
+        return self.sections.get(f"{index:04X}")
+
+    def option_line(self, section: str, option: str) -> int | None:
+        return self.options.get((section.upper(), option.upper()))
+
+
+def check_text(text: str, path: Path, node_id: int) -> EdsLines:
+    """Where each section and option is; raises on the first malformed line.
 
     Raises:
         DriveConfigError: ``EDS FILE:LINE: what``.
     """
-    sections: dict[str, int] = {}
+    lines = EdsLines(path)
+    sections = lines.sections
     options: dict[str, int] = {}
     section: str | None = None
     types: dict[str, tuple[int, str | None, str | None]] = {}  # section -> (line, ObjectType, DataType)
@@ -122,6 +146,7 @@ def check_text(text: str, path: Path, node_id: int) -> dict[str, int]:
                 f"(first at line {options[key]})",
             )
         options[key] = number
+        lines.options[(section, key)] = number
         if section in types and key in ("OBJECTTYPE", "DATATYPE"):
             first, object_type, data_type = types[section]
             value = value.split(";")[0].strip()
@@ -132,7 +157,7 @@ def check_text(text: str, path: Path, node_id: int) -> dict[str, int]:
         is_var = object_type is None or _int(object_type) == 0x7
         if is_var and data_type is None:
             raise DriveConfigError(node_id, f"EDS {path}:{number}: [{name}] has no DataType")
-    return sections
+    return lines
 
 
 def _int(text: str) -> int | None:
@@ -141,9 +166,3 @@ def _int(text: str) -> int | None:
     except ValueError:
         return None
 
-
-def section_line(sections: dict[str, int], index: int, subindex: int, is_record: bool) -> int | None:
-    """The line of an object's section: ``[6060]`` or, in a record/array, ``[1016sub1]``."""
-    if is_record:
-        return sections.get(f"{index:04X}SUB{subindex:X}")
-    return sections.get(f"{index:04X}")

@@ -81,7 +81,12 @@ def drive_lines(cfg: SupervisorConfig) -> tuple[list[str], list[tuple[Loc, str]]
     """Per drive: its EDS and dead-man (what stops it when the supervisor dies), and what refuses
     it (YAML path, message)."""
     # reads the EDS files (canopen): imported here so the CLI starts fast
-    from supervisor.actuation.drive_setup import dead_man, load_od, static_errors  # noqa: PLC0415
+    from supervisor.actuation.drive_setup import (  # noqa: PLC0415
+        check_identity,
+        dead_man,
+        load_od,
+        static_errors,
+    )
     from supervisor.errors import DriveConfigError  # noqa: PLC0415
 
     lines: list[str] = []
@@ -99,6 +104,7 @@ def drive_lines(cfg: SupervisorConfig) -> tuple[list[str], list[tuple[Loc, str]]
             f"{side} drive (node {node_id}): EDS {display_path(eds_path(setup))}, "
             f"dead-man {dead_man(setup, od).describe()}{chain}"
         )
+        lines += [f"  note: {note}" for note in check_identity(setup, od).notes]
         where: Loc = ("can", f"{side}_drive")
         errors += [(where, f"node {node_id}: {e}") for e in static_errors(can, setup, node_id, od)]
     return lines, errors

@@ -26,6 +26,7 @@ from supervisor.actuation.drive_boot import configure_drives
 from supervisor.actuation.drive_setup import (
     DeadManKind,
     SetupReport,
+    check_identity,
     load_od,
     static_errors,
 )
@@ -136,12 +137,60 @@ def test_adi_drive_is_configured_from_its_eds_and_has_no_dead_man(name: str) -> 
         bench.close()
 
 
-def test_wrong_identity_is_refused_naming_node_object_and_values(bench: Bench) -> None:
-    report = bench.boot(product_code=0x1234)
+def _eds_with(tmp_path: Path, old: str, new: str) -> Path:
+    text = PROJECT_EDS.read_text()
+    assert old in text
+    eds = tmp_path / "drive.eds"
+    eds.write_text(text.replace(old, new, 1))
+    return eds
+
+
+def test_a_drive_that_reports_another_identity_than_its_eds_is_refused_naming_node_object_and_values(
+    tmp_path: Path,
+) -> None:
+    # its firmware says product 0x1234 where the EDS (and the config) say 0x402
+    eds = _eds_with(tmp_path, "DefaultValue=0x00000402", "DefaultValue=0x00001234")
+    bench = Bench(eds=eds)
+    try:
+        report = bench.boot()
+    finally:
+        bench.close()
     assert not report.configured
     assert str(report.refused[0]) == (
-        "node 1: 0x1018:02 product code 0x00000402, the config expects 0x00001234"
+        "node 1: 0x1018:02 product code 0x00001234, the config expects 0x00000402"
     )
+
+
+def test_an_identity_the_eds_does_not_state_is_refused_before_any_traffic() -> None:
+    cfg = _config("unused", product_code=0x1234)
+    errors = static_errors(cfg, cfg.left_drive, 1, load_od(cfg.left_drive, 1))
+    eds = PROJECT_EDS
+    assert errors == [
+        "0x1018:02 product code: product_code 0x00001234, but the EDS says 0x00000402 ([DeviceInfo] "
+        f"ProductNumber, {eds}:{_line_of(eds, 'ProductNumber=')}; 0x1018:02 DefaultValue, "
+        f"{eds}:{_line_of(eds, 'DefaultValue=0x00000402')}): the drive would be refused at boot"
+    ]
+
+
+def test_the_adi_eds_with_the_default_identity_is_refused_and_its_own_passes_with_a_note() -> None:
+    eds = device_eds(ADI_FIRMWARE_EDS)
+    if isinstance(eds, str):
+        pytest.skip(eds)
+    default = _config("unused", eds=str(eds), consumer_heartbeat_ms=0, external_stop_chain=True)
+    errors = static_errors(default, default.left_drive, 1, load_od(default.left_drive, 1))
+    assert [e.split(": ")[0] for e in errors] == ["0x1018:01 vendor id", "0x1018:02 product code"]
+    assert "vendor_id 0x00000000, but the EDS says 0xFFFF1234 ([DeviceInfo] VendorNumber" in errors[0]
+    own = _config("unused", eds=str(eds), vendor_id=ADI_VENDOR_ID, product_code=ADI_PRODUCT_CODE,
+                  consumer_heartbeat_ms=0, external_stop_chain=True)  # fmt: skip
+    od = load_od(own.left_drive, 1)
+    assert static_errors(own, own.left_drive, 1, od) == []
+    (note,) = check_identity(own.left_drive, od).notes  # [DeviceInfo] says 123, 0x1018:02 says 0
+    assert "0x0000007B ([DeviceInfo] ProductNumber" in note and "0x00000000 (0x1018:02 DefaultValue" in note
+
+
+def _line_of(path: Path, marker: str) -> int:
+    text = path.read_text()
+    return text[: text.index(marker)].count("\n") + 1
 
 
 @pytest.mark.parametrize("bench", [{"abort_writes": {0x6083: 0x08000022}}], indirect=True)
@@ -204,6 +253,6 @@ def test_status_shows_each_drives_dead_man_and_a_refusal(bench: Bench) -> None:
     report = bench.boot()
     lines = render({"drive_setup": report.as_dict()})
     assert "dead-man: left (node 1): consumer heartbeat of 250 ms, boot " in "\n".join(lines)
-    refused = bench.boot(product_code=1)
+    refused = bench.boot(product_code=1)  # the EDS says 0x402: refused before any traffic
     text = "\n".join(render({"drive_setup": refused.as_dict()}))
-    assert "REFUSED node 1: 0x1018:02 product code 0x00000402, the config expects 0x00000001" in text
+    assert "REFUSED node 1: 0x1018:02 product code: product_code 0x00000001, but the EDS says" in text

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import pytest
 
+from hil.devices import ADI_FIRMWARE_EDS, ADI_PRODUCT_CODE, ADI_VENDOR_ID, device_eds
 from supervisor.actuation.drive_setup import load_od
 from supervisor.actuation.eds import PROJECT_EDS
 from supervisor.config.drives import DriveSetup
@@ -121,3 +122,26 @@ def test_a_hostile_eds_is_one_check_config_error_naming_file_and_line(tmp_path: 
 def test_dev_zero_is_refused_without_reading_it() -> None:
     with pytest.raises(DriveConfigError, match=r"node 1: EDS /dev/zero: not a regular file"):
         load_od(DriveSetup(eds="/dev/zero"), 1)
+
+
+def test_check_config_refuses_an_identity_the_eds_does_not_state(tmp_path: Path) -> None:
+    # the ADI controller's EDS with the default identity (vendor 0, product 0x402) passed
+    # check-config, and the drive was then refused at boot
+    eds = device_eds(ADI_FIRMWARE_EDS)
+    if isinstance(eds, str):
+        pytest.skip(eds)
+    config = tmp_path / "c.yaml"
+    drive = f"    eds: {eds}\n    consumer_heartbeat_ms: 0\n    external_stop_chain: true\n"
+    config.write_text(f"can:\n  left_drive:\n{drive}  right_drive:\n{drive}")
+    done = check_config(config)
+    out = done.stdout + done.stderr
+    assert done.returncode == 2 and "Traceback" not in out, out
+    assert out.count("0x1018:01 vendor id: vendor_id 0x00000000, but the EDS says 0xFFFF1234") == 2, out
+    config.write_text(config.read_text().replace(
+        "external_stop_chain: true\n",
+        f"external_stop_chain: true\n    vendor_id: {ADI_VENDOR_ID}\n    product_code: {ADI_PRODUCT_CODE}\n",
+    ))  # fmt: skip
+    done = check_config(config)
+    assert done.returncode == 0, done.stdout + done.stderr
+    note = "note: 0x1018:02 product code: product_code 0x00000000 is one of the EDS's disagreeing"
+    assert note in done.stdout

@@ -65,9 +65,13 @@ def _wait_refused(rig: Rig, daemon: Proc) -> str:
     return next(line for line in daemon.log().splitlines() if "refused" in line)
 
 
-def _no_power_ever(rig: Rig) -> None:
+def _no_power_ever(rig: Rig, daemon: Proc) -> None:
+    """Through 3 s more of the daemon's heartbeats (recorded, not slept for), it never powered a drive."""
     from supervisor.actuation.cia402 import Controlword
 
+    now = time.time()
+    rig.heartbeats_through(now, now + 3.0, "3 s more of the refused drives")
+    assert daemon.alive, daemon.tail()
     powering = {Controlword.SHUTDOWN, Controlword.SWITCH_ON, Controlword.ENABLE_OPERATION}
     for node in rig.nodes:
         words = {r.value.controlword for r in rig.rpdos(node)}
@@ -102,13 +106,17 @@ def test_boot_configuration_by_sdo_then_the_robot_drives(rig: Rig, eds_name: str
 
 
 def test_wrong_identity_is_refused(rig: Rig) -> None:
-    rig.start_drives()
-    daemon = rig.start_daemon(rig.write_scenario([*RESET, {"t": 3.0, **POINT_N}], LONG),
-                              {"can": {"right_drive": {"product_code": 0x999}}})  # fmt: skip
+    # the drive's firmware reports another product than its EDS (and the config) say: its answer
+    # to the 0x1018:02 upload refuses it (a config that contradicts the EDS is check-config's error)
+    from supervisor.actuation.eds import PROJECT_EDS
+
+    other = rig.work / "other_product.eds"
+    other.write_text(PROJECT_EDS.read_text().replace("DefaultValue=0x00000402", "DefaultValue=0x00000999", 1))
+    rig.start_drives({rig.nodes[1]: ["--eds", str(other)]})
+    daemon = rig.start_daemon(rig.write_scenario([*RESET, {"t": 3.0, **POINT_N}], LONG))
     line = _wait_refused(rig, daemon)
-    assert "node 2: 0x1018:02 product code 0x00000402, the config expects 0x00000999" in line
-    time.sleep(3.0)
-    _no_power_ever(rig)
+    assert "node 2: 0x1018:02 product code 0x00000999, the config expects 0x00000402" in line
+    _no_power_ever(rig, daemon)
 
 
 @pytest.mark.parametrize(
@@ -127,8 +135,7 @@ def test_sdo_abort_or_missing_object_is_refused(rig: Rig, drive_arg: str, messag
     daemon = rig.start_daemon(rig.write_scenario([*RESET, {"t": 3.0, **POINT_N}], LONG))
     line = _wait_refused(rig, daemon)
     assert f"node 1: {message}" in line, line
-    time.sleep(3.0)
-    _no_power_ever(rig)
+    _no_power_ever(rig, daemon)
 
 
 def test_adi_drive_without_external_stop_chain_is_refused_for_motion(rig: Rig) -> None:
@@ -138,8 +145,7 @@ def test_adi_drive_without_external_stop_chain_is_refused_for_motion(rig: Rig) -
     line = _wait_refused(rig, daemon)
     assert "node 1: no dead-man: nothing on this drive stops it when the supervisor dies" in line
     assert "declare it with external_stop_chain: true" in line
-    time.sleep(3.0)
-    _no_power_ever(rig)
+    _no_power_ever(rig, daemon)
 
 
 def test_sigkill_full_profile_drive_quick_stops_within_its_consumer_heartbeat(rig: Rig) -> None:
@@ -220,7 +226,12 @@ def test_controlled_stop_ramp_differs_from_quick_stop_and_no_rpdo_exceeds_the_li
     daemon = rig.start_daemon(scenario)
     _wait_configured(daemon)
     rig.wait_heartbeat(lambda h: h.state == "estop" and h.cause.name == "ESTOP_GESTURE", "open-palm e-stop")
-    time.sleep(3.0)
+
+    def quick_stops_done() -> bool:
+        return all(any(state == "quick_stop_active" for state, _ in _ramp_downs(_velocity_reports(drives[n])))
+                   for n in rig.nodes)  # fmt: skip
+
+    wait_until(quick_stops_done, STATE_TIMEOUT_S, "both drives' quick stop ramps down to zero")
     cfg = CanConfig()
     geometry = BaseGeometry.from_config(cfg)
     stop_decel = geometry.counts_per_metre * cfg.limits.stop_deceleration_mps2  # 0x6084
