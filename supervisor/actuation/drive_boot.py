@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 from supervisor.actuation import canopen_frames as co
 from supervisor.actuation.drive_setup import (
     BootHooks,
+    BootPhaseView,
     DeadManKind,
     DriveConfigured,
     Sdo,
@@ -343,6 +344,10 @@ class BootMaster:
         configured = [s.configured for s in statuses if s.phase == BootPhase.CONFIGURED]
         refused = [s.refused for s in statuses if s.phase == BootPhase.REFUSED]
         return SetupReport(
+            phases=tuple(
+                BootPhaseView(s.side, s.node_id, s.phase.value, s.describe(), s.generation, s.cause)
+                for s in statuses
+            ),
             configured=tuple(c for c in configured if c is not None),
             refused=tuple(r for r in refused if r is not None),
             waiting=tuple(

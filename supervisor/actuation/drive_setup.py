@@ -131,6 +131,26 @@ class DriveConfigured:
 
 
 @dataclass(frozen=True, slots=True)
+class BootPhaseView:
+    """Where one drive's boot process stands (:mod:`supervisor.actuation.drive_boot`).
+
+    ``phase``: ``waiting for boot-up``, ``configuring``, ``configured`` or ``refused``; ``text``
+    says more (probing try k of n, k of n objects, the refusal); ``configurations`` counts the
+    times it was configured (each reboot adds one); ``cause``: why the current boot runs."""
+
+    side: str
+    node_id: int
+    phase: str
+    text: str
+    configurations: int
+    cause: str = ""
+
+    def as_dict(self) -> dict[str, object]:
+        return {"node": self.node_id, "phase": self.phase, "text": self.text,
+                "configurations": self.configurations, "cause": self.cause}  # fmt: skip
+
+
+@dataclass(frozen=True, slots=True)
 class SetupReport:
     """Where both drives' boot stands; the loop may power them once both are ``configured``.
 
@@ -141,6 +161,11 @@ class SetupReport:
     configured: tuple[DriveConfigured, ...]
     refused: tuple[DriveConfigError, ...]
     waiting: tuple[tuple[str, int, str], ...] = ()
+    phases: tuple[BootPhaseView, ...] = ()
+
+    def phases_dict(self) -> dict[str, dict[str, object]]:
+        """Each drive's boot phase, for ``status`` and the journal."""
+        return {p.side: p.as_dict() for p in self.phases}
 
     def as_dict(self) -> dict[str, object]:
         out: dict[str, object] = {}

@@ -256,7 +256,7 @@ def _run(args: argparse.Namespace, signals: StartupSignals) -> int:
             return 1
         loop.observers.append(recorder)
     if services is not None:
-        services.attach(loop, drive_setup=drives.setup_report)
+        services.attach(loop, drive_setup=lambda: drives.setup_report)
     try:
         recording = _attach_recording(cfg, loop, services)
     except OSError as exc:  # the live view's address is taken or not ours

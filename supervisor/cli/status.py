@@ -78,6 +78,17 @@ def _fmt_recording(recording: dict[str, Any] | None) -> str:
     return "; ".join(parts) or "off"
 
 
+def _fmt_boot(boot: dict[str, Any]) -> str:
+    """Per drive its boot phase (waiting for boot-up, configuring k of n, configured, refused)."""
+    parts = []
+    for side, info in boot.items():
+        if isinstance(info, dict):
+            times = info.get("configurations") or 0
+            again = f", configured {times} times" if times > 1 else ""
+            parts.append(f"{side} (node {info.get('node')}): {info.get('text')}{again}")
+    return "; ".join(parts) or "-"
+
+
 def _fmt_dead_man(setup: dict[str, Any]) -> str:
     """Per drive what stops it when the daemon dies, from the boot configuration."""
     parts = []
@@ -107,6 +118,7 @@ def render(reply: dict[str, Any]) -> list[str]:
         f"wheels:   {_fmt_wheels(reply.get('wheels'))}",
         f"drives:   {_SIMULATED if reply.get('simulated_drives') else ''}"
         f"{_fmt_drives(reply.get('drives') or {})}",
+        f"drives:   {_fmt_boot(reply.get('drive_boot') or {})}",
         f"dead-man: {_fmt_dead_man(reply.get('drive_setup') or {})}",
         "rates:    " + (" ".join(f"{k}={v}" for k, v in rates.items()) or "-"),
         f"journal:  {'ok' if journal.get('healthy', True) else 'FAILING'} "

@@ -34,6 +34,8 @@ from supervisor.vocabulary import State
 log = logging.getLogger(__name__)
 
 PREFIX = "gesture_supervisor"
+#: the phases of :class:`supervisor.actuation.drive_boot.BootPhase` (held by a test)
+BOOT_PHASES = ("waiting for boot-up", "configuring", "configured", "refused")
 # capture → perception → core → frame on the bus: a few ms to a few hundred ms
 LATENCY_BUCKETS = (0.001, 0.002, 0.005, 0.01, 0.02, 0.035, 0.05, 0.075, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0, 2.0)
 
@@ -98,6 +100,14 @@ class DaemonMetrics:
             f"{PREFIX}_journal_healthy", "1 while the journal is writable.", registry=r
         )
         self.up = Gauge(f"{PREFIX}_ready", "1 once start-up finished (READY=1).", registry=r)
+        self.drive_boot = EnumMetric(
+            f"{PREFIX}_drive_boot_phase", "Boot phase of each drive (CiA 302 boot slave).", ["side"],
+            states=list(BOOT_PHASES), registry=r,
+        )  # fmt: skip
+        self.drive_configurations = Gauge(
+            f"{PREFIX}_drive_configurations", "Times each drive was configured (a reboot adds one).",
+            ["side"], registry=r,
+        )  # fmt: skip
         self.simulated_drives = Gauge(
             f"{PREFIX}_simulated_drives", "1 when the drives are simulated in the daemon (not a robot).",
             registry=r,
@@ -175,6 +185,11 @@ class DaemonMetrics:
         for kind, total in totals.items():
             counter = self.remote_events.labels(source=source, kind=kind)
             self.set_total(counter, total, f"remote:{source}:{kind}")
+
+    def set_drive_boot(self, side: str, phase: str, configurations: int) -> None:
+        if phase in BOOT_PHASES:
+            self.drive_boot.labels(side=side).state(phase)
+        self.drive_configurations.labels(side=side).set(configurations)
 
     def set_faults(self, active: Iterable[str], known: Iterable[str]) -> None:
         """1 for each active fault, 0 for the other known ones."""

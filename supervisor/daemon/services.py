@@ -17,7 +17,7 @@ Use (the ``run`` command)::
     services = DaemonServices(config, config_path, source=spec)
     services.start()                      # DaemonStartError: refuse to run
     loop = ControlLoop(config, source, drives, observers=[services])
-    services.attach(loop, drive_setup=drives.setup_report)
+    services.attach(loop, drive_setup=lambda: drives.setup_report)
     code = loop.run()
     services.stop(loop, code)
 
@@ -119,7 +119,8 @@ class DaemonServices:
         )  # fmt: skip
         self.socket = ControlSocketServer(daemon.socket, socket_path(daemon.socket), self._handle)
         self._loop: ControlLoop | None = None
-        self._drive_setup: SetupReport | None = None
+        self._drive_setup: Callable[[], SetupReport | None] = lambda: None
+        self._boot_seen: dict[str, tuple[object, ...]] = {}  # side -> what was journalled of its boot
         self._metrics_bound: tuple[str, int] | None = None
         self.tick_metrics = TickMetrics(self.metrics)
         self.board = StatusBoard()
@@ -186,19 +187,38 @@ class DaemonServices:
         self._install_sighup()
         self.notifier.status("starting")
 
-    def attach(self, loop: ControlLoop, drive_setup: SetupReport | None = None) -> None:
+    def attach(self, loop: ControlLoop, drive_setup: Callable[[], SetupReport | None] | None = None) -> None:
         """Bind to the loop whose hooks resets, reloads and journal stops use.
 
-        ``drive_setup``: what the boot configuration set and read back before the loop
-        (``DriveBus.configure_drives``), journalled now and shown by ``status``.
+        ``drive_setup``: where the drives' boot stands now (``DriveBus.setup_report``: each
+        drive boots on threads of its own, and again after a reboot). What it set and read back
+        is journalled now (``drive_config``), every change of a drive's boot phase later
+        (``drive_boot``); ``status`` and the metrics show the phases.
         """
         self._loop = loop
         if self not in loop.observers:
             loop.observers.append(self)
         self.remote_counters["can"] = lambda: loop.drives.counters
-        self._drive_setup = drive_setup
         if drive_setup is not None:
-            self._record("drive_config", None, **drive_setup.as_dict())
+            self._drive_setup = drive_setup
+        report = self._drive_setup()
+        if report is not None:
+            self._record("drive_config", None, **report.as_dict())
+            self._watch_boot(report, None)
+
+    def _watch_boot(self, report: SetupReport | None, t: float | None) -> None:
+        """Journal and count each change of a drive's boot phase (not each object configured)."""
+        if report is None:
+            return
+        for view in report.phases:
+            seen = (view.phase, view.configurations, view.cause, view.text if view.phase == "refused" else "")
+            if self._boot_seen.get(view.side) == seen:
+                continue
+            self._boot_seen[view.side] = seen
+            self.metrics.set_drive_boot(view.side, view.phase, view.configurations)
+            self._record("drive_boot", t, side=view.side, **view.as_dict())
+            if view.phase == "configured" and view.configurations > 1:  # configured again: what it set
+                self._record("drive_config", t, **report.as_dict())
 
     def stop(self, loop: ControlLoop | None, exit_code: int) -> None:
         """Journal the stop and close everything (idempotent; call it from ``finally``)."""
@@ -248,6 +268,7 @@ class DaemonServices:
             else:
                 self.board.failed = self.health.failing.get("status")
             duty("metrics", self._remote_metrics)
+        duty("journal", self._watch_boot, self._drive_setup(), now)
         duty("journal", self._check_journal)
         duty("services", self._check_threads)
         self.notifier.tick(now, self._status_line())  # the loop runs: WATCHDOG=1, whatever failed
@@ -363,6 +384,7 @@ class DaemonServices:
                     "status_line": self._status_line(), "services": self.health.as_dict()}  # fmt: skip
         snapshot = self.board.get()
         journal = self.journal.health() if self.journal is not None else None
+        report = self._drive_setup()  # the boot threads' snapshot, under their locks only
         snapshot.update(
             ok=True,
             pid=os.getpid(),
@@ -378,7 +400,8 @@ class DaemonServices:
                 "errors": journal.errors, "lost": journal.lost, "last_error": journal.last_error,
             },
             last_reload=self.reload.last.as_dict() if self.reload.last else None,
-            drive_setup=self._drive_setup.as_dict() if self._drive_setup is not None else None,
+            drive_setup=None if report is None else report.as_dict(),
+            drive_boot=None if report is None else report.phases_dict(),
             reload_pending=self.reload.pending,
             remote=self.remote_counts(),
             services=self.health.as_dict(),

@@ -25,6 +25,7 @@ RECORD_KINDS: dict[str, str] = {
     "ready": "bus, models and source open, both drives healthy (READY=1)",
     "stop": "the daemon stopped (reason, state, exit code)",
     "drive_config": "a drive's boot configuration by SDO (configured: dead-man, objects; or refused: why)",
+    "drive_boot": "a drive's boot phase changed (side, node, phase, text, configurations, cause)",
     "transition": "the state machine moved (from, to, cause)",
     "command": "the motion command changed (action, direction, twist, speed scale)",
     "fault": "a stop cause became active (cause, severity)",

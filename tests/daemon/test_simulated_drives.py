@@ -65,7 +65,21 @@ def test_simulated_drives_reset_navigate_and_estop_then_an_operator_reset(daemon
     assert status["simulated_drives"] is True  # nobody reads this as a robot (status, journal, metrics)
     assert daemon.journal("--kind", "start")[0]["simulated_drives"] is True
     with urllib.request.urlopen(str(status["metrics"]), timeout=5) as scrape:
-        assert "gesture_supervisor_simulated_drives 1.0" in scrape.read().decode()
+        metrics = scrape.read().decode()
+    assert "gesture_supervisor_simulated_drives 1.0" in metrics
+    # each drive's boot phase: status, metrics and the journal
+    assert {side: b["phase"] for side, b in status["drive_boot"].items()} == {
+        "left": "configured", "right": "configured"
+    }
+    for side in ("left", "right"):
+        phase = f'gesture_supervisor_drive_boot_phase="configured",side="{side}"'
+        assert f"gesture_supervisor_drive_boot_phase{{{phase}}} 1.0" in metrics
+        assert f'gesture_supervisor_drive_configurations{{side="{side}"}} 1.0' in metrics
+    boots = {(r["side"], r["phase"]) for r in daemon.journal("--kind", "drive_boot")}
+    assert {("left", "configured"), ("right", "configured")} <= boots
+    assert "drives:   left (node 1): configured; right (node 2): configured" in cli(
+        "status", "--socket", str(daemon.socket)
+    ).stdout
     assert {d["nmt"] for d in status["drives"].values()} == {"operational"}
     reload = cli("reload", "--socket", str(daemon.socket))
     assert reload.returncode == 0, reload.stderr

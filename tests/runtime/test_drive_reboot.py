@@ -151,6 +151,10 @@ def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_re
     assert rig.last.result.state is State.ESTOP  # still latched: the operator decides
     assert all(s.velocity == 0.0 for s in rig.sims.sims)
 
+    (left_boot, _) = rig.drives.setup_report.phases  # type: ignore[union-attr]
+    assert (left_boot.phase, left_boot.configurations) == ("configured", 2)
+    assert left_boot.cause == ""  # the boot that ran said why: see the reason above
+
     resets_before = sum(r.inputs.reset_requested for r in rig.records)
     rig.reset_and_drive()  # one press, and the robot moves again: no daemon restart
     assert sum(r.inputs.reset_requested for r in rig.records) == resets_before + 1
@@ -170,3 +174,9 @@ def test_a_drive_switched_on_3_s_after_the_daemon_is_configured_when_it_boots(ri
     wait_for(lambda: rig.phase(1) is BootPhase.CONFIGURED, 30, "the left drive configured once it booted")
     assert rig.sims.sims[0].get(0x1016, 1) == 127 << 16 | 250
     rig.reset_and_drive()
+
+
+def test_the_metrics_know_every_boot_phase() -> None:
+    from supervisor.daemon.metrics import BOOT_PHASES
+
+    assert tuple(p.value for p in BootPhase) == BOOT_PHASES
