@@ -43,6 +43,7 @@ from supervisor.actuation.drive_setup import (
     SetupReport,
     configure_drive,
     load_od,
+    static_errors,
 )
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import DriveSetup
@@ -235,8 +236,10 @@ class DriveBoot:
         return False
 
     def _attempt(self, reason: str) -> None:
-        try:
-            load_od(self._setup, self.node_id)
+        try:  # what the EDS and the config say refuses a drive before any traffic, answering or not
+            errors = static_errors(self._cfg, self._setup, self.node_id, load_od(self._setup, self.node_id))
+            if errors:
+                raise DriveConfigError(self.node_id, errors[0])
         except DriveConfigError as exc:
             self._set(phase=BootPhase.REFUSED, refused=exc, settled=True, configured=None)
             return

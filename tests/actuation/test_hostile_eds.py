@@ -145,3 +145,26 @@ def test_check_config_refuses_an_identity_the_eds_does_not_state(tmp_path: Path)
     assert done.returncode == 0, done.stdout + done.stderr
     note = "note: 0x1018:02 product code: product_code 0x00000000 is one of the EDS's disagreeing"
     assert note in done.stdout
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_a_hostile_eds_at_run_is_drive_config_with_one_message(tmp_path: Path, case: str) -> None:
+    # what `run` does with it: the drive's boot process refuses it (latched drive_config), the
+    # other drive boots on; nothing raises, nothing blocks
+    import can
+
+    from supervisor.actuation.drive_boot import configure_drives
+    from supervisor.config.can import CanConfig
+
+    make, expected = CASES[case]
+    eds = make(tmp_path / "drive.eds")
+    channel = f"hostile-eds-{os.getpid()}-{case}"
+    cfg = CanConfig.model_validate({
+        "interface": "virtual", "channel": channel, "left_drive": {"eds": str(eds)},
+        "sdo_timeout_s": 0.05, "boot_retries": 1,
+    })  # fmt: skip
+    report = configure_drives(cfg, (0.5, 1.5), lambda: can.Bus(interface="virtual", channel=channel))
+    (refused,) = report.refused
+    assert str(refused).startswith("node 1: ") and "\n" not in str(refused)
+    assert expected.format(eds=eds) in str(refused), str(refused)
+    assert [(side, node) for side, node, _ in report.waiting] == [("right", 2)]  # nobody answers here
