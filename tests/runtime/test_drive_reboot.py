@@ -73,6 +73,9 @@ class Rig:
             )
             for n in (can_cfg.left_node_id, can_cfg.right_node_id)
         ])  # fmt: skip
+        self.stamps: dict[int, list[float]] = {}  # arbitration id -> send stamps, as a listener sees them
+        self._listener_bus = can.Bus(interface="virtual", channel=channel)
+        self._notifier = can.Notifier(self._listener_bus, [self._heard])
         self.drives = DriveBus.open(can_cfg)
         self.operator = Operator()
         self.records: list[TickRecord] = []
@@ -85,6 +88,9 @@ class Rig:
             target=lambda: self.loop.run(install_signal_handlers=False), daemon=True
         )
         self._runner.start()
+
+    def _heard(self, msg: can.Message) -> None:
+        self.stamps.setdefault(msg.arbitration_id, []).append(msg.timestamp)
 
     def on_tick(self, record: TickRecord) -> None:
         self.records.append(record)
@@ -120,6 +126,8 @@ class Rig:
         self._runner.join(10)
         self.loop.close()
         self.sims.close()
+        self._notifier.stop()
+        self._listener_bus.shutdown()
 
 
 @pytest.fixture
@@ -138,6 +146,7 @@ def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_re
     configured_before = left.get(0x1016, 1)
     assert configured_before == 127 << 16 | 250  # the boot wrote its consumer heartbeat
 
+    cycled = time.monotonic()
     rig.in_loop(left.power_cycle)  # a brown-out: the dictionary is back to its EDS defaults
 
     latched = wait_for(lambda: rig.recent(Fault.DRIVE_CONFIG), 10, "the latch")
@@ -146,6 +155,7 @@ def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_re
     assert reason.startswith("left drive (node 1) sent a boot-up message (it rebooted): "), reason
     assert "right" not in reason
     wait_for(lambda: Fault.DRIVE_CONFIG not in rig.last.inputs.faults, 30, "configured again")
+    print(f"virtual bus: configured again {time.monotonic() - cycled:.3f} s after the power cycle")
     assert rig.phase(1) is BootPhase.CONFIGURED
     assert left.get(0x1016, 1) == configured_before  # written again after the power cycle
     assert rig.last.result.state is State.ESTOP  # still latched: the operator decides
@@ -180,3 +190,21 @@ def test_the_metrics_know_every_boot_phase() -> None:
     from supervisor.daemon.metrics import BOOT_PHASES
 
     assert tuple(p.value for p in BootPhase) == BOOT_PHASES
+
+
+def test_the_heartbeats_keep_their_configured_periods_in_real_time(rigs: list[Rig]) -> None:
+    import statistics
+    from itertools import pairwise
+
+    rig = Rig()
+    rigs.append(rig)
+    can_cfg = rig.cfg.can
+    beats = {0x700 + can_cfg.supervisor_node_id: can_cfg.nmt_heartbeat_period_s,
+             rig.drives._codec.heartbeat_id: can_cfg.supervisor_heartbeat_period_s}  # fmt: skip
+    wait_for(lambda: all(len(rig.stamps.get(i, [])) > 200 for i in beats), 60, "200 of each heartbeat")
+    for frame_id, period in beats.items():
+        gaps = sorted(b - a for a, b in pairwise(rig.stamps[frame_id][:201]))
+        mean, p95 = statistics.fmean(gaps), gaps[int(0.95 * (len(gaps) - 1))]
+        print(f"virtual bus 0x{frame_id:03X}: mean {mean * 1000:.2f} ms, p95 {p95 * 1000:.1f} ms, "
+              f"max {gaps[-1] * 1000:.1f} ms, configured {period * 1000:g} ms")  # fmt: skip
+        assert mean == pytest.approx(period, rel=0.05)
