@@ -172,6 +172,8 @@ perception:
                                    #   quarter of its size (a hand filling or cut by the frame)
     close_up: true                 # zoomed out still none: the landmark model on the whole frame,
                                    #   then on windows of it, without the palm detector
+    far: true                      # still none: the hand landmarker on tiles of the frame, half
+                                   #   its shorter side (a far operator's small hand)
   pose:                            # MediaPipe PoseLandmarker (person distance)
     min_detection_confidence: 0.5
     min_presence_confidence: 0.5

@@ -250,7 +250,7 @@ def _record_pipeline(result: PerceptionResult, done: float, t_capture: float, c:
         # inference on the frame's path: the hand call, the second and zoom-out looks' hand calls, and
         # inline the pose call or, concurrent, the wait for the pose thread; the rest (hand-off,
         # ranging, smoothing, classifier) is ours
-        inference = sum(timings.get(k, 0.0) for k in ("hand", "second_look", "zoom_out", "close_up"))
+        inference = sum(timings.get(k, 0.0) for k in ("hand", "second_look", "zoom_out", "close_up", "far"))
         inference += timings.get("pose_wait", timings.get("pose", 0.0))
         non_inference = max(0.0, latency - inference)
     # -inf: no pose result yet; before `since`: from this configuration's previous slice

@@ -104,7 +104,8 @@ def _pipeline_factory(cfg: SupervisorConfig) -> tuple[Callable[[], PerceptionPip
                                   mode=RunMode.IMAGE)
 
     hands = cfg.perception.hands
-    looks = f"second_look={hands.second_look}|zoom_out={hands.zoom_out}|close_up={hands.close_up}"
+    looks = (f"second_look={hands.second_look}|zoom_out={hands.zoom_out}|close_up={hands.close_up}|"
+             f"far={hands.far}")
     key = f"{hand}:{hand.stat().st_size}|{pose}|{looks}"
     return factory, key
 

@@ -93,6 +93,12 @@ class HandsConfig(_LandmarkerThresholds):
         "windows of it, to the hand landmark model without its palm detector: a hand filling the "
         "frame (held up to the camera) or washed out, that the palm detector misses.",
     )
+    far: bool = Field(
+        default=True,
+        description="When no other look found a hand, give overlapping tiles of the frame (half its "
+        "shorter side) to the hand landmarker: a far operator's hand (a 35 px palm at 3 m in 720 p) "
+        "is too small for the palm detector in the whole frame.",
+    )
 
 
 class PoseConfig(_LandmarkerThresholds):

@@ -42,7 +42,7 @@ import numpy.typing as npt
 
 from supervisor.evaluation.runner import Progress, cases_of, classify, look_at
 from supervisor.evaluation.scoring import Outcome, Rates, Report, Sample, report
-from supervisor.evaluation.sighting import Sighting
+from supervisor.evaluation.sighting import LOOK_ORDER, Sighting
 from supervisor.evaluation.sighting_cache import SightingCache
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
 from supervisor.perception.frames import read_image
@@ -224,7 +224,7 @@ def distance_rows(results: Sequence[AtDistance]) -> list[dict[str, object]]:
             "body_seen": _brief(body),
             "pose_saw_a_face": _brief(r.report_where_pose_saw_a_face().overall),
             "found_by_look": {look: sum(o.look == look for o in r.outcomes)
-                              for look in ("first", "second", "zoom_out", "close_up")},
+                              for look in LOOK_ORDER},
         })
     return rows
 
@@ -244,11 +244,11 @@ def distance_table(results: Sequence[AtDistance]) -> str:
     lines = [f"BY DISTANCE (camera model; palm {PALM_LENGTH_M} m; whole photo scaled, see "
              "docs/recognition.md):",
              f"{'dist':>5} {'palm px':>7}  {'accuracy':>16}  {'missed stop':>14}  {'false motion':>14}  "
-             f"{'false stop':>14}  {'hand found':>16}  looks (first/second/zoom/close)"]
+             f"{'false stop':>14}  {'hand found':>16}  looks (first/second/zoom/close/far)"]
     for r in results:
         o = r.report().overall
         looks = "/".join(str(sum(x.look == k for x in r.outcomes))
-                         for k in ("first", "second", "zoom_out", "close_up"))
+                         for k in LOOK_ORDER)
         lines.append(f"{r.distance_m:4.1f}m {r.target_palm_px:7.1f}  {_frac(o.correct, o.photos):>16}  "
                      f"{_frac(o.missed_stop, o.stop_photos):>14}  {_frac(o.false_motion, o.negatives):>14}  "
                      f"{_frac(o.false_stop, o.negatives):>14}  {_frac(o.detected, o.photos):>16}  {looks}")

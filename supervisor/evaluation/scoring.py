@@ -53,7 +53,7 @@ class Outcome:
     direction: Direction | None = None
     confidence: float = 0.0
     rotation_deg: int = 0
-    look: str | None = None  # "first", "second", "zoom_out" or "close_up": the operator hand's look
+    look: str | None = None  # "first", "second", "zoom_out", "close_up" or "far": the operator hand's look
 
     @property
     def detected(self) -> bool:

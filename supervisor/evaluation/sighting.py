@@ -8,7 +8,7 @@ from supervisor.evaluation.scoring import Sample
 from supervisor.gestures.face import FaceZone
 from supervisor.gestures.landmarks import HandLandmarks
 
-LOOK_ORDER = ("first", "second", "zoom_out", "close_up")  # the pipeline's looks, in the order they run
+LOOK_ORDER = ("first", "second", "zoom_out", "close_up", "far")  # the pipeline's looks, in the order they run
 LOOKS = frozenset(LOOK_ORDER)
 
 
@@ -19,7 +19,7 @@ class Sighting:
     sample: Sample
     rotation_deg: int
     hands: tuple[HandLandmarks, ...]
-    looks: tuple[str, ...]  # "first" / "second" / "zoom_out" / "close_up" per hand, in that order
+    looks: tuple[str, ...]  # "first" / "second" / "zoom_out" / "close_up" / "far" per hand, in that order
     faces: tuple[FaceZone, ...]
     first_look_hands: int
     second_look_ran: bool

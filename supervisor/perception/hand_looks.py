@@ -5,9 +5,10 @@
     HandLandmarker (first look) ─▶ second look around pose wrists without a hand (SecondLook)
                                  ─▶ no hand at all: the frame zoomed out (ZoomOut)
                                  ─▶ still none: the landmark model on the whole frame (CloseUp)
+                                 ─▶ still none: the hand landmarker on tiles of the frame (FarLook)
 
-The second look needs the pose of the *same* frame (its wrists); the zoom-out and close-up looks
-run only when no earlier look found a hand, and after a look that found nothing each waits its
+The second look needs the pose of the *same* frame (its wrists); the zoom-out, close-up and far
+looks run only when no earlier look found a hand, and after a look that found nothing each waits its
 back-off (capture time) in a stream. Every hand carries the name of the look that found it.
 """
 
@@ -18,6 +19,7 @@ from pathlib import Path
 from supervisor.config.perception import HandsConfig
 from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.perception.close_up import CloseUp
+from supervisor.perception.far_look import FarLook
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
 from supervisor.perception.second_look import SecondLook
@@ -33,6 +35,9 @@ ZOOM_OUT_BACKOFF_S = 0.25
 CLOSE_UP_BACKOFF_S = 0.25
 #: Scan windows a close-up look tries per frame in a stream (a full scan takes several looks).
 CLOSE_UP_SCAN_PER_LOOK = 2
+#: The same for the far look, and the tiles it tries per frame in a stream (15 tiles at 720 p).
+FAR_LOOK_BACKOFF_S = 0.25
+FAR_LOOK_SCAN_PER_LOOK = 3
 
 
 class HandLooks:
@@ -49,6 +54,7 @@ class HandLooks:
         self._second: SecondLook | None = None
         self._zoom_out: ZoomOut | None = None
         self._close_up: CloseUp | None = None
+        self._far: FarLook | None = None
         try:
             if with_pose and hands.second_look:
                 backoff = SECOND_LOOK_BACKOFF_S if stream else 0.0
@@ -60,7 +66,10 @@ class HandLooks:
                     hand_model, hands, backoff_s=CLOSE_UP_BACKOFF_S if stream else 0.0,
                     scan_per_look=CLOSE_UP_SCAN_PER_LOOK if stream else None,
                 )  # fmt: skip
-        except BaseException:  # the close-up loads last: nothing else to release
+            if hands.far:
+                self._far = FarLook(hand_model, hands, backoff_s=FAR_LOOK_BACKOFF_S if stream else 0.0,
+                                    scan_per_look=FAR_LOOK_SCAN_PER_LOOK if stream else None)
+        except BaseException:  # what was loaded is released
             self.close()
             raise
 
@@ -101,6 +110,10 @@ class HandLooks:
             with timed(timings, "close_up"):
                 found = self._close_up.find(frame)
             hands, looks = found, ("close_up",) * len(found)
+        if self._far is not None and self._far.due(frame, hands):
+            with timed(timings, "far"):
+                found = self._far.find(frame)
+            hands, looks = found, ("far",) * len(found)
         return hands, looks
 
     def close(self) -> None:
@@ -110,4 +123,6 @@ class HandLooks:
             self._second.close()
         if self._zoom_out is not None:
             self._zoom_out.close()
+        if self._far is not None:
+            self._far.close()
         # CloseUp has no close(): its LiteRT interpreter is freed with the object

@@ -45,7 +45,7 @@ class HandObservation:
     angle_smoothed: float | None = None  # newest pointing angle of this track (stream only)
     is_operator: bool = False
     # "second": the second look around a pose wrist; "zoom_out": the padded frame; "close_up": the
-    # landmark model on the whole frame
+    # landmark model on the whole frame; "far": the hand landmarker on a tile of the frame
     look: str = "first"
 
     @property

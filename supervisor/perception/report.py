@@ -4,7 +4,7 @@ Field names follow the ``detect`` contract: a hand is
 ``{"gesture", "confidence", "direction", "angle_deg", "handedness", "score", "bbox", "look"}``
 (``look``: ``"first"``; ``"second"`` when the second look around a pose wrist found it,
 ``"zoom_out"`` when the look at the padded frame did, ``"close_up"`` when the landmark model on
-the whole frame did), a person
+the whole frame did, ``"far"`` when the hand landmarker on a tile of the frame did), a person
 ``{"distance_m", "uncertainty_m", "zone", "score", "bbox"}`` (bbox ``[x, y, w, h]`` in pixels).
 """
 
