@@ -15,9 +15,10 @@ mostly outside their tile are cut by its edge and dropped (an overlapping tile h
 whole); of hands found twice, the one most inside its tile is kept. Measured with ``evaluate
 --distance`` (docs/recognition.md).
 
-A still gets every tile. In a stream each look tries ``scan_per_look`` tiles, starting with the
-tile that held the last hand found (an operator who stands still stays in it) and then going on
-where the last scan stopped; after a look that found nothing the next waits its back-off.
+A still gets every tile. In a stream a look first tries the tile that held the last hand found,
+alone (an operator who stands still stays in it: one landmarker run per frame), and otherwise
+``scan_per_look`` tiles, going on where the last scan stopped; after a look that found nothing
+the next waits its back-off.
 """
 
 from __future__ import annotations
@@ -134,32 +135,40 @@ class FarLook:
         return (not hands and self._backoff.ready(frame.t_capture)
                 and bool(tiles(width, height, self._params)))
 
-    def _order(self, count: int) -> list[int] | None:
-        """The tiles of this look: all (stills), else the last hand's tile and the scan's next ones."""
+    def _scan(self, count: int) -> list[int] | None:
+        """The tiles of this look's scan: all (stills), else the next ``scan_per_look``."""
         if self._scan_per_look is None:
             return None
-        order = [self._last_found] if self._last_found is not None and self._last_found < count else []
+        order = []
         for _ in range(min(self._scan_per_look, count)):
             index = self._next % count
             self._next = index + 1
-            if index not in order:
-                order.append(index)
+            order.append(index)
         return order
 
     def find(self, frame: Frame) -> tuple[HandLandmarks, ...]:
         """Hands in the frame's tiles (tick-path; call only when :meth:`due`).
 
+        In a stream, the tile that held the last hand is looked at first, alone: an operator who
+        stands still costs one landmarker run per frame; only when it holds no hand does the
+        look go on with the scan.
+
         Raises:
             ModelError: the landmarker failed.
         """
         height, width = frame.image_bgr.shape[:2]
+        count = len(tiles(width, height, self._params))
 
         def detect(tile: Image) -> Sequence[HandLandmarks]:
             self.tiles_run += 1
             return self._edge.detect(Frame(tile, frame.t_capture, frame.index))
 
-        order = self._order(len(tiles(width, height, self._params)))
-        found, tile = far_look(frame.image_bgr, detect, self._params, order)
+        found: tuple[HandLandmarks, ...] = ()
+        tile: int | None = None
+        if self._scan_per_look is not None and self._last_found is not None and self._last_found < count:
+            found, tile = far_look(frame.image_bgr, detect, self._params, [self._last_found])
+        if not found:
+            found, tile = far_look(frame.image_bgr, detect, self._params, self._scan(count))
         self._last_found = tile
         if not found:
             self._backoff.found_nothing(frame.t_capture)
