@@ -118,7 +118,7 @@ def render(reply: dict[str, Any]) -> list[str]:
         f"wheels:   {_fmt_wheels(reply.get('wheels'))}",
         f"drives:   {_SIMULATED if reply.get('simulated_drives') else ''}"
         f"{_fmt_drives(reply.get('drives') or {})}",
-        f"drives:   {_fmt_boot(reply.get('drive_boot') or {})}",
+        f"boot:     {_fmt_boot(reply.get('drive_boot') or {})}",
         f"dead-man: {_fmt_dead_man(reply.get('drive_setup') or {})}",
         "rates:    " + (" ".join(f"{k}={v}" for k, v in rates.items()) or "-"),
         f"journal:  {'ok' if journal.get('healthy', True) else 'FAILING'} "

@@ -77,7 +77,7 @@ def test_simulated_drives_reset_navigate_and_estop_then_an_operator_reset(daemon
         assert f'gesture_supervisor_drive_configurations{{side="{side}"}} 1.0' in metrics
     boots = {(r["side"], r["phase"]) for r in daemon.journal("--kind", "drive_boot")}
     assert {("left", "configured"), ("right", "configured")} <= boots
-    assert "drives:   left (node 1): configured; right (node 2): configured" in cli(
+    assert "boot:     left (node 1): configured; right (node 2): configured" in cli(
         "status", "--socket", str(daemon.socket)
     ).stdout
     assert {d["nmt"] for d in status["drives"].values()} == {"operational"}
