@@ -208,3 +208,18 @@ def test_the_heartbeats_keep_their_configured_periods_in_real_time(rigs: list[Ri
         print(f"virtual bus 0x{frame_id:03X}: mean {mean * 1000:.2f} ms, p95 {p95 * 1000:.1f} ms, "
               f"max {gaps[-1] * 1000:.1f} ms, configured {period * 1000:g} ms")  # fmt: skip
         assert mean == pytest.approx(period, rel=0.05)
+
+
+def test_a_refused_drive_is_drive_config_alone_no_heartbeat_lost(rigs: list[Rig]) -> None:
+    rig = Rig({1: {"abort_writes": {0x6083: 0x08000022}}})  # it answers, and refuses a write
+    rigs.append(rig)
+    wait_for(lambda: rig.phase(1) is BootPhase.REFUSED and rig.phase(2) is BootPhase.CONFIGURED, 30,
+             "node 1 refused, node 2 configured")  # fmt: skip
+    # the configured drive goes operational (its NMT start) a few ticks later
+    wait_for(lambda: rig.last.inputs.faults == {Fault.DRIVE_CONFIG}, 30, "drive_config alone")
+    start = len(rig.records)
+    wait_for(lambda: len(rig.records) > start + 50, 30, "50 more ticks")
+    later = rig.records[start:]
+    seen = {f for r in later for f in r.inputs.faults}
+    assert all(r.inputs.faults == {Fault.DRIVE_CONFIG} for r in later), seen
+    assert later[-1].feedback.fault_reasons[Fault.DRIVE_CONFIG].startswith("node 1: writing 0x6083:00")
