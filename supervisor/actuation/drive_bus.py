@@ -173,8 +173,9 @@ class DriveBus:
         self._boot: BootMaster | None = None
         self._reboots: dict[int, tuple[str, int]] = {}  # node -> (what it did, its generation then)
         self._operational_in: dict[int, int] = {}  # node -> generation it reported operational in
-        # node -> (last heartbeat, its generation, measured on receive stamps)
-        self._heard: dict[int, tuple[float, int, bool]] = {}
+        self._generation_seen: dict[int, int] = {}  # node -> the configuration this edge last used
+        # node -> (last heartbeat, its generation, measured on receive stamps, the tick that read it)
+        self._heard: dict[int, tuple[float, int, bool, float]] = {}
         self._own_nmt: deque[tuple[bytes, float]] = deque(maxlen=64)
         self._own_nmt_lock = threading.Lock()
         self._last_estop_t = float("-inf")
@@ -262,6 +263,15 @@ class DriveBus:
             return None  # no boot process (a tool driving preconfigured drives)
         status = self._boot.status(node_id)
         seen = self._reboots.get(node_id)
+        known = self._generation_seen.get(node_id)
+        if seen is None and known is not None and status.generation > known:
+            # configured again since this edge last used it, its reboot handled by the boot
+            # process before a tick read it (a fast configuration): latched like any reboot
+            what = "rebooted and was configured again"
+            self._reboots[node_id] = (what, known)
+            self._fresh_controller(node_id)
+            logger.warning("drive_config: %s drive (node %d) %s: latched", side, node_id, what)
+            return f"{side} drive (node {node_id}) {what}"
         if status.phase == BootPhase.CONFIGURED and (seen is None or status.generation > seen[1]):
             if seen is not None:
                 del self._reboots[node_id]
@@ -269,6 +279,7 @@ class DriveBus:
                     "drive_config: %s drive (node %d) configured again after it %s; an operator "
                     "reset resumes", side, node_id, seen[0],
                 )  # fmt: skip
+            self._generation_seen[node_id] = status.generation
             return None
         if status.phase == BootPhase.REFUSED and seen is None:
             return str(status.refused)
@@ -279,13 +290,17 @@ class DriveBus:
         return f"{head}: {status.describe()}"
 
     def _watch_reboot(
-        self, drive: DriveController, state: co.NmtState, at: float, stamp: float
+        self, drive: DriveController, state: co.NmtState, at: float, stamp: float, now: float
     ) -> DriveController:
         """A configured drive's heartbeat that shows it rebooted: latch, boot it again. Returns the
         drive's controller (a fresh one after a reboot: nothing it concluded before holds).
-        ``at``: when it arrived on the loop clock; ``stamp``: its receive stamp (wall clock). The
-        gap between two heartbeats is measured on their receive stamps where they are sound: a
-        loop that stalled reads queued heartbeats late, but they were not late."""
+        ``at``: when it arrived on the loop clock; ``stamp``: its receive stamp (wall clock);
+        ``now``: the tick reading it. The gap between two heartbeats is measured on their receive
+        stamps where they are sound: a loop that stalled reads queued heartbeats late, but they
+        were not late. And only between heartbeats read in ticks that far apart: two read in one
+        drain of the queue with a gap between them lost the frames between in the socket buffer
+        while nobody read it (the first tick after start-up, which waits for the boot, read a
+        17 s gap so on vcan), not from the drive."""
         if self._boot is None:
             return drive
         node_id = drive.node_id
@@ -295,7 +310,7 @@ class DriveBus:
         on_stamps = stamp > 0.0 and not self._stamps_suspect
         at = stamp if on_stamps else at
         last = self._heard.get(node_id)
-        self._heard[node_id] = (at, status.generation, on_stamps)
+        self._heard[node_id] = (at, status.generation, on_stamps, now)
         if status.phase != BootPhase.CONFIGURED or node_id in self._reboots:
             return drive
         what = None
@@ -305,8 +320,9 @@ class DriveBus:
             what = "reported pre-operational after operational (a reset or a reboot)"
         elif (
             last is not None
-            and last[1:] == (status.generation, on_stamps)  # the same boot, the same clock
+            and last[1:3] == (status.generation, on_stamps)  # the same boot, the same clock
             and at - last[0] > self._cfg.drive_heartbeat_timeout_s
+            and now - last[3] > self._cfg.drive_heartbeat_timeout_s  # read that far apart: it was quiet
         ):
             what = f"stopped its heartbeat for {at - last[0]:.1f} s and came back"
         if state == co.NmtState.OPERATIONAL:
@@ -318,8 +334,12 @@ class DriveBus:
         logger.warning("drive_config: %s drive (node %d) %s: latched, configuring it again",
                        side, node_id, what)  # fmt: skip
         self._boot.restart(node_id, what)
+        return self._fresh_controller(node_id)
+
+    def _fresh_controller(self, node_id: int) -> DriveController:
+        """A new controller for a drive that rebooted: nothing the old one concluded holds."""
         fresh = DriveController(node_id, self._cfg)
-        if drive is self.left:
+        if self.left.node_id == node_id:
             self.left = fresh
         else:
             self.right = fresh
@@ -439,7 +459,7 @@ class DriveBus:
             state = co.decode_heartbeat(data)
             if state is not None:
                 heard = self._received_at(msg, now)
-                drive = self._watch_reboot(drive, state, now if heard is None else heard, msg.timestamp)
+                drive = self._watch_reboot(drive, state, now if heard is None else heard, msg.timestamp, now)
                 drive.on_heartbeat(state, now)
         elif function == co.PDO_COB_BASE[co.Pdo.TPDO1]:
             tpdo1 = co.decode_tpdo1(data)

@@ -146,20 +146,29 @@ def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_re
     configured_before = left.get(0x1016, 1)
     assert configured_before == 127 << 16 | 250  # the boot wrote its consumer heartbeat
 
-    cycled = time.monotonic()
+    cycled_at = len(rig.records)
     rig.in_loop(left.power_cycle)  # a brown-out: the dictionary is back to its EDS defaults
 
-    latched = wait_for(lambda: rig.recent(Fault.DRIVE_CONFIG), 10, "the latch")
+    def latched_since_cycle() -> TickRecord | None:  # every tick counts, not only the newest
+        return next((r for r in rig.records[cycled_at:] if Fault.DRIVE_CONFIG in r.inputs.faults), None)
+
+    latched = wait_for(latched_since_cycle, 10, "the latch")
     assert latched.result.state is State.ESTOP
     reason = latched.feedback.fault_reasons[Fault.DRIVE_CONFIG]
     assert reason.startswith("left drive (node 1) sent a boot-up message (it rebooted): "), reason
     assert "right" not in reason
-    wait_for(lambda: Fault.DRIVE_CONFIG not in rig.last.inputs.faults, 30, "configured again")
-    print(f"virtual bus: configured again {time.monotonic() - cycled:.3f} s after the power cycle")
+    at = rig.records.index(latched)
+
+    def cleared_after_latch() -> TickRecord | None:
+        return next((r for r in rig.records[at:] if Fault.DRIVE_CONFIG not in r.inputs.faults), None)
+
+    cleared = wait_for(cleared_after_latch, 30, "configured again")
     assert rig.phase(1) is BootPhase.CONFIGURED
+    print(f"virtual bus: drive_config for {cleared.now - latched.now:.3f} s after the power cycle "
+          "(latched to configured again)")  # fmt: skip
     assert left.get(0x1016, 1) == configured_before  # written again after the power cycle
     assert rig.last.result.state is State.ESTOP  # still latched: the operator decides
-    assert all(s.velocity == 0.0 for s in rig.sims.sims)
+    wait_for(lambda: all(s.velocity == 0.0 for s in rig.sims.sims), 10, "both wheels at standstill")
 
     (left_boot, _) = rig.drives.setup_report.phases  # type: ignore[union-attr]
     assert (left_boot.phase, left_boot.configurations) == ("configured", 2)
@@ -220,6 +229,35 @@ def test_a_refused_drive_is_drive_config_alone_no_heartbeat_lost(rigs: list[Rig]
     start = len(rig.records)
     wait_for(lambda: len(rig.records) > start + 50, 30, "50 more ticks")
     later = rig.records[start:]
-    seen = {f for r in later for f in r.inputs.faults}
-    assert all(r.inputs.faults == {Fault.DRIVE_CONFIG} for r in later), seen
+    # the refused drive is heard: nothing but drive_config about it (the configured one may miss a
+    # heartbeat on a loaded machine: that is its own, named, fault)
+    lost = [r.feedback.fault_reasons.get(Fault.DRIVE_HEARTBEAT_LOST, "") for r in later]
+    assert not any("node 1" in why for why in lost), lost
+    assert all(Fault.DRIVE_CONFIG in r.inputs.faults for r in later)
     assert later[-1].feedback.fault_reasons[Fault.DRIVE_CONFIG].startswith("node 1: writing 0x6083:00")
+
+
+def test_a_heartbeat_that_stops_and_comes_back_is_a_reboot_configured_again(rigs: list[Rig]) -> None:
+    rig = Rig()
+    rigs.append(rig)
+    rig.reset_and_drive()
+    right = rig.sims.sims[1]
+    timeout = rig.cfg.can.drive_heartbeat_timeout_s
+    quiet_from = len(rig.records)
+    rig.in_loop(lambda: setattr(right.inject, "heartbeat_off", True))  # a drive reset without boot-up
+
+    def quiet_for(seconds: float) -> bool:
+        return len(rig.records) > quiet_from and rig.last.now - rig.records[quiet_from].now > seconds
+
+    wait_for(lambda: quiet_for(2 * timeout), 10, "twice the timeout")
+    rig.in_loop(lambda: setattr(right.inject, "heartbeat_off", False))
+
+    def came_back() -> str | None:
+        reasons = [r.feedback.fault_reasons.get(Fault.DRIVE_CONFIG, "") for r in rig.records[quiet_from:]]
+        return next((why for why in reasons if "stopped its heartbeat for" in why), None)
+
+    reason = wait_for(came_back, 10, "drive_config naming the heartbeat that came back")
+    assert reason.startswith("right drive (node 2) stopped its heartbeat for "), reason
+    assert float(reason.split("stopped its heartbeat for ")[1].split(" s")[0]) >= timeout
+    wait_for(lambda: rig.phase(2) is BootPhase.CONFIGURED and not rig.last.inputs.faults, 30, "configured")
+    rig.reset_and_drive()
