@@ -147,7 +147,8 @@ def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_re
     assert configured_before == 127 << 16 | 250  # the boot wrote its consumer heartbeat
 
     cycled_at = len(rig.records)
-    rig.in_loop(left.power_cycle)  # a brown-out: the dictionary is back to its EDS defaults
+    cycled: list[float] = []
+    rig.in_loop(lambda: (cycled.append(time.monotonic()), left.power_cycle()))  # a brown-out: EDS defaults
 
     def latched_since_cycle() -> TickRecord | None:  # every tick counts, not only the newest
         return next((r for r in rig.records[cycled_at:] if Fault.DRIVE_CONFIG in r.inputs.faults), None)
@@ -164,8 +165,8 @@ def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_re
 
     cleared = wait_for(cleared_after_latch, 30, "configured again")
     assert rig.phase(1) is BootPhase.CONFIGURED
-    print(f"virtual bus: drive_config for {cleared.now - latched.now:.3f} s after the power cycle "
-          "(latched to configured again)")  # fmt: skip
+    print(f"virtual bus: power cycle to configured again {cleared.now - cycled[0]:.3f} s, drive_config "
+          f"latched {cleared.now - latched.now:.3f} s")  # fmt: skip
     assert left.get(0x1016, 1) == configured_before  # written again after the power cycle
     assert rig.last.result.state is State.ESTOP  # still latched: the operator decides
     wait_for(lambda: all(s.velocity == 0.0 for s in rig.sims.sims), 10, "both wheels at standstill")
