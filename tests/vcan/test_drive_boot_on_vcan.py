@@ -61,6 +61,8 @@ def _wait_refused(rig: Rig, daemon: Proc) -> str:
 
     beat = rig.wait_heartbeat(lambda h: Fault.DRIVE_CONFIG in h.faults, "a heartbeat with drive_config")
     assert beat.value.state == "estop" and beat.value.latched
+    # the refused drive is heard: drive_config alone, no drive_heartbeat_lost beside it
+    assert Fault.DRIVE_HEARTBEAT_LOST not in beat.value.faults, beat.value
     wait_until(lambda: "refused" in daemon.log(), STATE_TIMEOUT_S, "the refusal in the log")
     return next(line for line in daemon.log().splitlines() if "refused" in line)
 

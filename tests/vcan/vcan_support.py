@@ -168,8 +168,9 @@ class Proc:
     """A process of the test (daemon, drive simulator) with stdout and stderr in one log file."""
 
     def __init__(
-        self, name: str, argv: Sequence[str], log_dir: Path, env: dict[str, str] | None = None
-    ) -> None:
+        self, name: str, argv: Sequence[str], log_dir: Path, env: dict[str, str] | None = None,
+        *, stdin: bool = False,
+    ) -> None:  # fmt: skip
         self.name = name
         self.argv = list(argv)
         self.log_path = log_dir / f"{name}.log"
@@ -177,7 +178,7 @@ class Proc:
         with open(self.log_path, "wb") as log:
             self.popen = subprocess.Popen(
                 self.argv,
-                stdin=subprocess.DEVNULL,
+                stdin=subprocess.PIPE if stdin else subprocess.DEVNULL,
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 cwd=REPO,
@@ -194,6 +195,12 @@ class Proc:
 
     def signal(self, signum: int) -> None:
         self.popen.send_signal(signum)
+
+    def command(self, line: str) -> None:
+        """One line on the process's stdin (a drive simulator's run-time commands: ``power cycle``)."""
+        assert self.popen.stdin is not None, f"{self.name} was started without stdin"
+        self.popen.stdin.write(line.encode() + b"\n")
+        self.popen.stdin.flush()
 
     def wait(self, timeout: float) -> int:
         """Exit status; fails the test (with the log) when the process does not end in time."""
@@ -259,7 +266,8 @@ RIG_CONFIG: dict[str, object] = {
     "acknowledge": {"long_watchdogs": "the vcan VM runs Python 10-30x slower; a test rig, no robot"},
 }
 DRIVE_PERIOD_S = 0.02  # firmware cycle of the simulators (a TPDO pair per cycle), 10 ms by default
-PROCESS_START_TIMEOUT_S = 120.0  # a process importing can/canopen/cantools/pydantic in the VM
+PROCESS_START_TIMEOUT_S = 300.0  # a process importing can/canopen/cantools/pydantic in the VM; the
+# daemon took 100 s to its first heartbeat with the host at load 10 (its reload child imports beside it)
 STATE_TIMEOUT_S = 30.0  # a decision the daemon should take within a few ticks
 
 
@@ -301,8 +309,8 @@ class Rig:
         self.timings: dict[str, float] = {}  # start-up costs, printed by the fixture (pytest -s)
 
     # --- processes ------------------------------------------------------------------------
-    def start(self, name: str, argv: Sequence[str]) -> Proc:
-        proc = Proc(name, argv, self.work)
+    def start(self, name: str, argv: Sequence[str], *, stdin: bool = False) -> Proc:
+        proc = Proc(name, argv, self.work, stdin=stdin)
         self.procs.append(proc)
         return proc
 
@@ -312,11 +320,15 @@ class Rig:
             "--node", str(node), "--period", str(DRIVE_PERIOD_S), *extra,
         )  # fmt: skip
 
-    def start_drives(self, extra: dict[int, Sequence[str]] | None = None) -> dict[int, Proc]:
-        """Both drive simulators, started together; returns once both send heartbeats."""
+    def start_drives(
+        self, extra: dict[int, Sequence[str]] | None = None, nodes: Sequence[int] | None = None
+    ) -> dict[int, Proc]:
+        """The drive simulators (both, or ``nodes``), started together, each taking run-time
+        commands on stdin (:meth:`Proc.command`); returns once they send heartbeats."""
         since = time.time()
         drives = {
-            n: self.start(f"drive{n}", self.drive_argv(n, *(extra or {}).get(n, ()))) for n in self.nodes
+            n: self.start(f"drive{n}", self.drive_argv(n, *(extra or {}).get(n, ())), stdin=True)
+            for n in (self.nodes if nodes is None else nodes)
         }
         for node, proc in drives.items():
 
