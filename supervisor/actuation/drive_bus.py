@@ -176,7 +176,7 @@ class DriveBus:
         self._generation_seen: dict[int, int] = {}  # node -> the configuration this edge last used
         # node -> (last heartbeat, its generation, measured on receive stamps, the tick that read it)
         self._heard: dict[int, tuple[float, int, bool, float]] = {}
-        self._own_nmt: deque[tuple[bytes, float]] = deque(maxlen=64)
+        self._own_nmt: deque[tuple[bytes, float, float]] = deque(maxlen=64)  # (data, until, sent at)
         self._own_nmt_lock = threading.Lock()
         self._last_estop_t = float("-inf")
         self._last_state: State | None = None
@@ -246,13 +246,20 @@ class DriveBus:
     def _announce_nmt(self, frame: co.Frame) -> None:
         """The boot process (its own thread) is about to send this NMT command: ours."""
         with self._own_nmt_lock:
-            self._own_nmt.append((frame.data, self._monotonic_clock() + OWN_NMT_WINDOW_S))
+            self._own_nmt.append((frame.data, self._monotonic_clock() + OWN_NMT_WINDOW_S, self._wall_clock()))
 
-    def _is_own_nmt(self, data: bytes) -> bool:
+    def _is_own_nmt(self, data: bytes, stamp: float) -> bool:
+        """One of the boot process's NMT commands: the same bytes, received (``stamp``, wall clock
+        as frames are stamped) within :data:`OWN_NMT_WINDOW_S` of its announcement. Judged on the
+        receive stamp, not on when a tick reads it: at start-up the loop first reads after the
+        first boot has settled (17 s with a silent drive and the defaults), and took the boot's
+        own commands for another master's. Without a sound stamp: on the loop clock."""
         with self._own_nmt_lock:
             now = self._monotonic_clock()
-            for k, (sent, until) in enumerate(self._own_nmt):
-                if sent == data and now <= until:
+            on_stamp = stamp > 0.0 and not self._stamps_suspect
+            for k, (sent, until, wall) in enumerate(self._own_nmt):
+                fits = wall - 1.0 <= stamp <= wall + OWN_NMT_WINDOW_S if on_stamp else now <= until
+                if sent == data and fits:
                     del self._own_nmt[k]
                     return True
             return False
@@ -444,7 +451,7 @@ class DriveBus:
             self._note_bus_error(None, f"another node sends on our id 0x{cob_id:03X}")
             return
         if cob_id == co.NMT_COB_ID:
-            if not self._is_own_nmt(data):
+            if not self._is_own_nmt(data, msg.timestamp):
                 self.counters["foreign_own_id"] += 1
                 self._note_bus_error(None, f"another node sends NMT commands (0x000 {data.hex(' ')})")
             return

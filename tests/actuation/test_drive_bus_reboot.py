@@ -51,3 +51,30 @@ def test_a_configuration_the_edge_did_not_see_coming_latches_drive_config() -> N
         assert Fault.DRIVE_CONFIG not in third.faults  # configured: the latch waits for the operator
     finally:
         drives.close()
+
+
+def test_the_boots_nmt_commands_read_long_after_are_still_ours_a_foreign_one_is_not() -> None:
+    # at start-up the loop first reads after the first boot settled (17 s with a silent drive):
+    # the boot's own NMT commands are judged on their receive stamps, not on when a tick reads them
+    import can
+
+    from supervisor.actuation import canopen_frames as co
+
+    channel = f"own-nmt-{os.getpid()}"
+    drives = DriveBus.open(CanConfig(interface="virtual", channel=channel))
+    clock = [100.0]
+    drives._monotonic_clock = lambda: clock[0]
+    other = can.Bus(interface="virtual", channel=channel)
+    try:
+        frame = co.encode_nmt(co.NmtCommand.ENTER_PRE_OPERATIONAL, 1)
+        drives._announce_nmt(frame)
+        other.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data, is_extended_id=False))
+        clock[0] += 30.0  # the loop reads it 30 s later
+        assert Fault.BUS_ERROR not in drives.read(clock[0]).faults
+        other.send(can.Message(arbitration_id=frame.arbitration_id, data=frame.data, is_extended_id=False))
+        late = drives.read(clock[0] + 0.02)  # the same bytes, not announced: another master's
+        assert Fault.BUS_ERROR in late.faults
+        assert late.fault_reasons[Fault.BUS_ERROR] == "another node sends NMT commands (0x000 80 01)"
+    finally:
+        other.shutdown()
+        drives.close()
