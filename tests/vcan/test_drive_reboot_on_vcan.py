@@ -166,6 +166,7 @@ def test_a_drive_switched_on_3_s_after_the_daemon_is_configured_when_it_boots(ri
     _one_reset_then_moving(rig, left, "with the late drive")
 
     _heartbeat_periods(rig, first.t)
+    assert "another node sends" not in daemon.log(), daemon.tail()  # the boot's NMT commands are ours
 
     # a second master on our NMT heartbeat id (what the drives' dead-man watches) is a bus_error
     forged = time.time()
