@@ -144,7 +144,11 @@ def test_adi_drive_without_external_stop_chain_is_refused_for_motion(rig: Rig) -
     eds, extra = _adi(ADI_FIRMWARE_EDS, external_stop_chain=False)
     rig.start_drives({n: ["--profile", "adi-agv", "--eds", str(eds)] for n in rig.nodes})
     daemon = rig.start_daemon(rig.write_scenario([*RESET, {"t": 3.0, **POINT_N}], LONG), extra)
-    line = _wait_refused(rig, daemon)
+    _wait_refused(rig, daemon)
+    # both drives are refused at once (before any traffic), in either order
+    wait_until(lambda: "right drive (node 2): refused" in daemon.log() and "left drive (node 1): refused"
+               in daemon.log(), STATE_TIMEOUT_S, "both refusals in the log")  # fmt: skip
+    line = next(x for x in daemon.log().splitlines() if "left drive (node 1): refused" in x)
     assert "node 1: no dead-man: nothing on this drive stops it when the supervisor dies" in line
     assert "declare it with external_stop_chain: true" in line
     _no_power_ever(rig, daemon)
