@@ -47,7 +47,7 @@ from supervisor.actuation.drive_setup import (
 )
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import DriveSetup
-from supervisor.errors import BootInterruptedError, DriveConfigError, DriveSilentError
+from supervisor.errors import BootInterruptedError, BusOpenError, DriveConfigError, DriveSilentError
 
 if TYPE_CHECKING:
     import can
@@ -107,8 +107,10 @@ class DriveBoot:
         setup: DriveSetup,
         max_speed: tuple[float, float],
         send_nmt: Callable[[co.Frame], None],
+        revive: Callable[[], None] = lambda: None,
     ) -> None:
         self._network = network
+        self._revive = revive
         self._cfg = cfg
         self._setup = setup
         self._max_speed = max_speed
@@ -187,10 +189,21 @@ class DriveBoot:
         return check
 
     def _run(self) -> None:
+        import can  # noqa: PLC0415
+
         reason = ""
         while not self._stop.is_set():
             try:
                 self._attempt(reason)
+            except (can.CanError, BusOpenError) as exc:  # the bus failed, not the drive: again later
+                interval = self._cfg.boot_retry_interval_s
+                self._set(phase=BootPhase.WAITING, reason=f"the bus failed ({exc}); probing again every "
+                          f"{interval:g} s", settled=True, configured=None, done=0, total=0)  # fmt: skip
+                self._wake.wait(interval)
+                self._wake.clear()
+                with self._lock:
+                    reason, self._restart = self._restart or reason, None
+                continue
             except Exception as exc:  # a bug or an answer nothing above foresaw: refuse, never die
                 logger.exception("drive_config: %s drive (node %d): boot failed", self.side, self.node_id)
                 error = DriveConfigError(self.node_id, f"boot failed: {exc!r}")
@@ -236,6 +249,7 @@ class DriveBoot:
         return False
 
     def _attempt(self, reason: str) -> None:
+        self._revive()  # a link that went down and came back left the network deaf
         try:  # what the EDS and the config say refuses a drive before any traffic, answering or not
             errors = static_errors(self._cfg, self._setup, self.node_id, load_od(self._setup, self.node_id))
             if errors:
@@ -294,11 +308,13 @@ class BootMaster:
         for its own, not a foreign master's). A bus that cannot be opened propagates."""
         import canopen  # noqa: PLC0415
 
+        self._open_bus = open_bus
         self._network = canopen.Network(open_bus())
         self._network.NOTIFIER_CYCLE = 0.1  # so that disconnect() does not wait a second for the thread
         self._network.connect()
         self._on_nmt = on_nmt
         self._nmt_lock = threading.Lock()
+        self._revive_lock = threading.Lock()
         self.drives = tuple(
             DriveBoot(
                 self._network,
@@ -308,6 +324,7 @@ class BootMaster:
                 setup=setup,
                 max_speed=max_speed,
                 send_nmt=self._send_nmt,
+                revive=self._revive,
             )
             for side, node_id, setup in (
                 ("left", cfg.left_node_id, cfg.left_drive),
@@ -323,6 +340,29 @@ class BootMaster:
         with self._nmt_lock:
             self._on_nmt(frame)
             self._network.send_message(frame.arbitration_id, frame.data)
+
+    def _forget_receive_error(self) -> bool:
+        """True when canopen's notifier thread has ended on a receive error (e.g. "Network is
+        down" while the link was down); the error is dropped, since canopen re-raises it on every
+        send and in ``disconnect()`` from then on."""
+        notifier = self._network.notifier
+        if notifier is None or notifier.exception is None:
+            return False
+        notifier.exception = None
+        return True
+
+    def _revive(self) -> None:
+        """Before a boot attempt: a network whose notifier ended gets a new bus and notifier
+        (its subscriptions stay), so a drive can be configured again once the link is back. A
+        bus that cannot be opened propagates: the drive waits and the next attempt tries again."""
+        with self._revive_lock:
+            if self._network.bus is not None and not self._forget_receive_error():
+                return
+            logger.warning("drive_config: the boot's bus stopped receiving; opening it again")
+            if self._network.bus is not None:
+                self._network.disconnect()
+            self._network.bus = self._open_bus()
+            self._network.connect()
 
     def statuses(self) -> tuple[BootStatus, ...]:
         return tuple(d.status() for d in self.drives)
@@ -369,6 +409,7 @@ class BootMaster:
             drive.stop()
         for drive in self.drives:
             drive.join()
+        self._forget_receive_error()  # else disconnect() raises it
         self._network.disconnect()
 
 

@@ -181,6 +181,40 @@ def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_re
     assert left.state is DriveState.OPERATION_ENABLED
 
 
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")  # the ended thread
+def test_a_power_cycle_after_the_boot_bus_stopped_receiving_is_configured_again(rigs: list[Rig]) -> None:
+    """A link that went down ends canopen's receive thread ("Network is down") and canopen
+    re-raises that error on every later send: the boot opens its bus again before it probes."""
+    rig = Rig()
+    rigs.append(rig)
+    rig.reset_and_drive()
+    network = rig.drives._boot._network  # type: ignore[union-attr]
+    dead_bus, receive = network.bus, network.bus._recv_internal
+    failed = threading.Event()
+
+    def down_once(timeout: float | None) -> Any:
+        if not failed.is_set():
+            failed.set()
+            raise can.CanOperationError("Error receiving: Network is down", 100)
+        return receive(timeout)
+
+    dead_bus._recv_internal = down_once
+    wait_for(lambda: network.notifier.exception is not None, 10, "the boot's receive thread ended")
+
+    cycled_at = len(rig.records)
+    rig.in_loop(rig.sims.sims[0].power_cycle)
+
+    def latched() -> bool:
+        return any(Fault.DRIVE_CONFIG in r.inputs.faults for r in rig.records[cycled_at:])
+
+    wait_for(latched, 10, "the latch")
+    wait_for(lambda: rig.phase(1) is BootPhase.CONFIGURED and network.bus is not dead_bus, 30,
+             "configured again on a new bus")  # fmt: skip
+    rig.reset_and_drive()
+    rig.close()
+    rigs.remove(rig)  # closed without an error raised from the ended thread
+
+
 def test_a_drive_switched_on_3_s_after_the_daemon_is_configured_when_it_boots(rigs: list[Rig]) -> None:
     rig = Rig({1: {"power_on_after": 3.0}})
     rigs.append(rig)
