@@ -15,7 +15,9 @@ Every ``--sample-s`` it records RSS, thread count and open file descriptors of t
 prints a table at the end; exit code 1 if any grew beyond noise after the first sample: RSS by
 more than ``--rss-tolerance-mib`` at the last sample; threads or fds by more than 0 in *every*
 sample of the second half (a leak stays; a worker thread or a connection that happens to be
-alive at one sample on a loaded machine does not, and is not a leak).
+alive at one sample on a loaded machine does not, and is not a leak). The servers' reply workers
+are not counted: their pools start them on demand, up to the pool's bound, and keep them (two
+requests that overlap once on a loaded machine start a second worker for good).
 
     .venv/bin/python scripts/soak.py --minutes 10            # the figures in the closing note
     .venv/bin/python scripts/soak.py --minutes 0.4 --sample-s 4   # the test suite's short run
@@ -93,6 +95,11 @@ def _settled_fd_count(timeout_s: float = 2.0) -> int:
     return count
 
 
+def _pool_workers() -> int:
+    """Reply workers of the bounded servers' pools (``<server>-reply_N``, ``<server>-owner_N``)."""
+    return sum(1 for t in threading.enumerate() if "-reply_" in t.name or "-owner_" in t.name)
+
+
 def take_sample(start: float, loop: ControlLoop, services: DaemonServices) -> Sample:
     """One sample; call it while no operator request is in flight (see ``Operator.quiet``)."""
     fds = _settled_fd_count()
@@ -101,7 +108,7 @@ def take_sample(start: float, loop: ControlLoop, services: DaemonServices) -> Sa
     return Sample(
         t_s=time.monotonic() - start,
         rss_kib=int(status["VmRSS"].split()[0]),
-        threads=int(status["Threads"]),
+        threads=int(status["Threads"]) - _pool_workers(),
         fds=fds,
         ticks=loop.ticks,
         journal_lines=health.written if health else 0,
