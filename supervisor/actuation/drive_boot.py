@@ -48,6 +48,7 @@ from supervisor.actuation.drive_setup import (
 from supervisor.config.can import CanConfig
 from supervisor.config.drives import DriveSetup
 from supervisor.errors import BootInterruptedError, BusOpenError, DriveConfigError, DriveSilentError
+from supervisor.log_limit import LogLimiter, suffix
 
 if TYPE_CHECKING:
     import can
@@ -293,6 +294,26 @@ class DriveBoot:
             )  # fmt: skip
 
 
+def _receive_error_listener() -> can.Listener:
+    """A listener that tells canopen's notifier a receive error is handled: the thread ends
+    without a traceback on stderr (once a second while a link is down), the error is logged
+    through a limiter, and the notifier keeps it for :meth:`BootMaster._revive`."""
+    import can  # noqa: PLC0415
+
+    limiter = LogLimiter(burst=3, gap_s=60.0)
+
+    class ReceiveErrors(can.Listener):
+        def on_message_received(self, msg: can.Message) -> None:
+            pass
+
+        def on_error(self, exc: Exception) -> None:
+            left_out = limiter.admit("receive", time.monotonic())
+            if left_out is not None:
+                logger.warning("drive_config: the boot's bus stopped receiving: %s%s", exc, suffix(left_out))
+
+    return ReceiveErrors()
+
+
 class BootMaster:
     """Both drives' boot processes on one bus of their own (see the module docstring)."""
 
@@ -311,6 +332,7 @@ class BootMaster:
         self._open_bus = open_bus
         self._network = canopen.Network(open_bus())
         self._network.NOTIFIER_CYCLE = 0.1  # so that disconnect() does not wait a second for the thread
+        self._network.listeners.append(_receive_error_listener())  # type: ignore[arg-type]  # any Listener
         self._network.connect()
         self._on_nmt = on_nmt
         self._nmt_lock = threading.Lock()
@@ -358,7 +380,7 @@ class BootMaster:
         with self._revive_lock:
             if self._network.bus is not None and not self._forget_receive_error():
                 return
-            logger.warning("drive_config: the boot's bus stopped receiving; opening it again")
+            logger.debug("drive_config: opening the boot's bus again")
             if self._network.bus is not None:
                 self._network.disconnect()
             self._network.bus = self._open_bus()

@@ -181,8 +181,9 @@ def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_re
     assert left.state is DriveState.OPERATION_ENABLED
 
 
-@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")  # the ended thread
-def test_a_power_cycle_after_the_boot_bus_stopped_receiving_is_configured_again(rigs: list[Rig]) -> None:
+def test_a_power_cycle_after_the_boot_bus_stopped_receiving_is_configured_again(
+    rigs: list[Rig], caplog: pytest.LogCaptureFixture
+) -> None:
     """A link that went down ends canopen's receive thread ("Network is down") and canopen
     re-raises that error on every later send: the boot opens its bus again before it probes."""
     rig = Rig()
@@ -199,7 +200,8 @@ def test_a_power_cycle_after_the_boot_bus_stopped_receiving_is_configured_again(
         return receive(timeout)
 
     dead_bus._recv_internal = down_once
-    wait_for(lambda: network.notifier.exception is not None, 10, "the boot's receive thread ended")
+    wait_for(lambda: "the boot's bus stopped receiving: Error receiving: Network is down" in caplog.text, 10,
+             "the boot's receive thread ended, logged")  # fmt: skip
 
     cycled_at = len(rig.records)
     rig.in_loop(rig.sims.sims[0].power_cycle)
