@@ -90,7 +90,12 @@ def _one_reset_then_moving(rig: Rig, node: int, what: str) -> None:
 
 
 def _heartbeat_periods(rig: Rig, since: float) -> None:
-    """The NMT heartbeat (0x77F) and the SupervisorHeartbeat at their configured periods (mean)."""
+    """The NMT heartbeat (0x77F) and the SupervisorHeartbeat at their configured periods.
+
+    Judged on the median interval: under TCG a loaded host stalls the VM's loop now and then (a
+    183 ms gap seen), which moves the mean (53.4 ms for 50 ms once) but not the period the loop
+    keeps. The mean within 5 % is held on the host, on the ``virtual`` bus in real time
+    (tests/runtime/test_drive_reboot.py), where the period is not a whole number of ticks."""
     cfg = rig.can_cfg
     for name, frame_id, period in (
         ("NMT heartbeat", 0x700 + cfg.supervisor_node_id, cfg.nmt_heartbeat_period_s),
@@ -103,7 +108,8 @@ def _heartbeat_periods(rig: Rig, since: float) -> None:
         print(f"{name} 0x{frame_id:03X}: {len(gaps)} intervals, mean {mean * 1000:.2f} ms, "
               f"p95 {p95 * 1000:.1f} ms, max {gaps[-1] * 1000:.1f} ms, configured {period * 1000:g} ms")
         assert len(gaps) > 50
-        assert mean == pytest.approx(period, rel=0.05), f"{name}: mean {mean * 1000:.2f} ms"
+        median = gaps[len(gaps) // 2]
+        assert median == pytest.approx(period, rel=0.05), f"{name}: median {median * 1000:.2f} ms"
 
 
 def test_a_drive_power_cycled_mid_run_is_configured_again_and_moves_after_one_reset(rig: Rig) -> None:
