@@ -7,6 +7,7 @@ wins, else the ``daemon:`` section of ``--config`` (default: the reference confi
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -89,3 +90,17 @@ def ask(args: argparse.Namespace, cmd: str, extra_timeout_s: float = 0.0) -> dic
     except ControlSocketError as exc:
         print(f"{cmd}: {exc}", file=sys.stderr)
         return 1
+
+
+def ask_accepted(args: argparse.Namespace, cmd: str) -> dict[str, Any] | int:
+    """``ask``, with the reply printed under ``--json`` and a refusal said on stderr (exit 1)."""
+    reply = ask(args, cmd)
+    if isinstance(reply, int):
+        return reply
+    if args.json:
+        print(json.dumps(reply, sort_keys=True))
+    if not reply.get("ok"):
+        if not args.json:
+            print(f"{cmd}: {reply.get('error', 'refused')}", file=sys.stderr)
+        return 1
+    return reply

@@ -7,10 +7,8 @@ seconds to one MCAP file, as it does on an e-stop; ``incidents list`` shows it.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
-from supervisor.cli._control import add_socket_command, ask
+from supervisor.cli._control import add_socket_command, ask_accepted
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -22,15 +20,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    reply = ask(args, "record")
+    reply = ask_accepted(args, "record")
     if isinstance(reply, int):
         return reply
-    if args.json:
-        print(json.dumps(reply, sort_keys=True))
-    if not reply.get("ok"):
-        if not args.json:
-            print(f"record: {reply.get('error', 'refused')}", file=sys.stderr)
-        return 1
     if not args.json:
         print(f"recording {reply.get('recording')} into {reply.get('dir')} "
               "(gesture-supervisor incidents list shows it)")  # fmt: skip

@@ -8,10 +8,8 @@ best the state goes from ``estop`` to ``idle``.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 
-from supervisor.cli._control import add_socket_command, ask
+from supervisor.cli._control import add_socket_command, ask_accepted
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -23,15 +21,9 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    reply = ask(args, "reset")
+    reply = ask_accepted(args, "reset")
     if isinstance(reply, int):
         return reply
-    if args.json:
-        print(json.dumps(reply, sort_keys=True))
-    if not reply.get("ok"):
-        if not args.json:
-            print(f"reset: {reply.get('error', 'refused')}", file=sys.stderr)
-        return 1
     if not args.json:
         causes = ", ".join(reply.get("causes") or []) or "-"
         result, before, after = reply.get("result"), reply.get("before"), reply.get("state")
