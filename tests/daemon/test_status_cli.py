@@ -47,13 +47,16 @@ def test_status_started_before_the_daemon_waits_and_shows_pose_wheels_and_simula
     assert status.returncode == 0, err
     assert "still starting" in err or "no daemon answering" in err  # said once, on stderr
     assert "drives:   SIMULATED (in this process, --simulated-drives)" in out
-    assert "pose:     x=" in out and "(odometry)" in out
-    assert "wheels:   left " in out and "counts/s =" in out
+    # at its first tick the drives may not have reported yet (a CI run: uptime 0.0 s): the
+    # lines are there and say so; the moving status below holds their values
+    assert "pose:     x=" in out or "pose:     - (no odometry yet)" in out
+    assert "wheels:   left " in out or "wheels:   -\n" in out
     log = daemon.log_text()  # start-up says what it is doing and how long it took
     assert "start-up: source ready after" in log and "(start-up took" in log
     # and once it drives, the pose and the wheels say so
     daemon.wait_status(lambda s: (s.get("pose") or {}).get("x_m", 0.0) > 0.05, "the base moving", 30)
     moving = cli("status", "--socket", str(daemon.socket))
     assert "state:    executing" in moving.stdout
+    assert "pose:     x=+" in moving.stdout and "(odometry)" in moving.stdout
     wheels = next(line for line in moving.stdout.splitlines() if line.startswith("wheels:"))
-    assert "+0.00 m/s" not in wheels, wheels
+    assert "counts/s =" in wheels and "+0.00 m/s" not in wheels, wheels
