@@ -203,6 +203,15 @@ perception:
     max_match_distance: 0.2        # image widths a hand may move between frames and keep its id
     dropout_s: 0.3                 # unseen this long: the track ends, its filters restart
     operator_rule: largest         # the largest hand is the operator; kept while executing
+  degrade:                         # perception behind the camera sheds work, in this order: far look,
+                                   #   close-up, zoom-out, second look, then pose every 2nd, 3rd ...
+                                   #   frame down to the floor (supervisor/perception/degrade.py)
+    enabled: true                  # false: never shed; a CPU too slow for the camera ends in stale_evidence
+    window_s: 1.0                  # judged behind or not per window of this long
+    behind_drop_fraction: 0.1      # more of the camera's frames dropped in a window: behind
+    behind_latency_s: null         # capture->evidence p90 above this: behind; null: pipeline_latency_s
+    restore_after_s: 3.0           # this long not behind: one level back (doubled after a bounce)
+    pose_floor_hz: 8.0             # the pose rate is never lowered below this
 
 # --- can section: see supervisor/config/can.py ---
 can:

@@ -259,3 +259,5 @@ class StepResult:
     events: tuple[Event, ...] = ()
     speed_scale: float = 1.0
     causes: tuple[str, ...] = ()  # active stop causes, most severe first
+    # the stopping rules active now, most severe first: what a reset is refused for
+    blocking: tuple[str, ...] = ()

@@ -409,7 +409,8 @@ def run_full_loop(
     before = rss_mib()
     pipeline = PerceptionPipeline.from_config(cfg.perception, cfg.proximity, RunMode.VIDEO, cfg.gestures)
     evidence = CameraEvidenceSource(
-        open_source(), pipeline, cfg.perception.camera_timeout_s, on_result=on_result
+        open_source(), pipeline, cfg.perception.camera_timeout_s, on_result=on_result,
+        degrade=cfg.perception.degrade, envelope_latency_s=cfg.proximity.separation.pipeline_latency_s,
     )
     sims = simulated_drives(cfg.can)
     timer = _CanTimer(collector)

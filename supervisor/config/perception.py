@@ -125,6 +125,36 @@ class PoseConfig(_LandmarkerThresholds):
     )
 
 
+class DegradeConfig(StrictModel):
+    """Perception behind the camera sheds optional work in a stated order (perception/degrade.py)."""
+
+    enabled: bool = Field(
+        default=True,
+        description="false: never shed work; a CPU too slow for the camera then ends in stale_evidence.",
+    )
+    window_s: float = Field(
+        default=1.0, ge=0.2, le=10.0, description="Perception is judged behind or not per window of this long."
+    )
+    behind_drop_fraction: float = Field(
+        default=0.1, ge=0.0, le=0.9,
+        description="More of the camera's frames than this fraction dropped in a window: behind.",
+    )
+    behind_latency_s: float | None = Field(
+        default=None, gt=0.0, le=2.0,
+        description="Capture->evidence p90 in a window above this: behind. At most, and by default "
+        "(null), proximity.separation.pipeline_latency_s: the latency the envelope assumes.",
+    )
+    restore_after_s: float = Field(
+        default=3.0, ge=0.5, le=60.0,
+        description="This long without a behind window gives one level back (doubled, up to 8x, "
+        "after a level given back fell behind again at once).",
+    )
+    pose_floor_hz: float = Field(
+        default=8.0, ge=2.0, le=60.0,
+        description="The pose rate is never lowered below this (person distances at least this often).",
+    )
+
+
 class LandmarkFilterConfig(StrictModel):
     """Constant-velocity Kalman filter per landmark (image and world coordinates)."""
 
@@ -231,3 +261,4 @@ class PerceptionConfig(StrictModel):
     landmark_filter: LandmarkFilterConfig = Field(default_factory=LandmarkFilterConfig)
     evidence_filter: EvidenceFilterConfig = Field(default_factory=EvidenceFilterConfig)
     tracking: TrackingConfig = Field(default_factory=TrackingConfig)
+    degrade: DegradeConfig = Field(default_factory=DegradeConfig)

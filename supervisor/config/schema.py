@@ -87,4 +87,31 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[Conflict]:
             (("can", "limits", "quick_stop_deceleration_mps2"),),
         ))
     errors += heartbeat_conflicts(cfg.can, cfg.control.period_s)  # the periods the loop can keep
+    errors += _degrade_conflicts(cfg)
+    return errors
+
+
+def _degrade_conflicts(cfg: SupervisorConfig) -> list[Conflict]:
+    """The degrade governor must hold perception to what the envelope and the core assume."""
+    degrade = cfg.perception.degrade
+    where = ("perception", "degrade")
+    errors: list[Conflict] = []
+    latency = cfg.proximity.separation.pipeline_latency_s
+    if degrade.behind_latency_s is not None and degrade.behind_latency_s > latency + 1e-9:
+        errors.append((
+            (*where, "behind_latency_s"),
+            f"{degrade.behind_latency_s:g} s is more than the latency the protective distance assumes "
+            f"(proximity.separation.pipeline_latency_s {latency:g} s): perception that late would "
+            f"not count as behind; set it to at most {latency:g}",
+            (("proximity", "separation", "pipeline_latency_s"),),
+        ))
+    stale = cfg.control.evidence_stale_timeout_s
+    if 2.0 / degrade.pose_floor_hz > stale + 1e-9:  # two pose periods: a pose result may be late once
+        errors.append((
+            (*where, "pose_floor_hz"),
+            f"{degrade.pose_floor_hz:g} Hz: at the floor two pose periods ({2.0 / degrade.pose_floor_hz:.2f} s) "
+            f"outlast control.evidence_stale_timeout_s {stale:g} s, so the floor itself would go stale; "
+            f"set it to at least {2.0 / stale:g}",
+            (("control", "evidence_stale_timeout_s"),),
+        ))
     return errors

@@ -160,7 +160,8 @@ class SupervisorCore:
         causes = self.latched_causes + tuple(
             r.name for r in active if not r.severity.latches and r.name not in self._latches.latched
         )
-        return StepResult(self.state, command, tuple(self._events), obs.speed_scale, causes)
+        blocking = _stopping(active)
+        return StepResult(self.state, command, tuple(self._events), obs.speed_scale, causes, blocking)
 
     # --- 1. inputs ------------------------------------------------------------------------
 
@@ -194,7 +195,7 @@ class SupervisorCore:
 
     def _estop_tick(self, active: tuple[Rule, ...], reset: str | None) -> None:
         if reset is not None:
-            blockers = [r.name for r in active if r.severity.latches]
+            blockers = _stopping(active)
             if blockers:
                 self._emit("reset", source=reset, accepted=False, reason="active: " + ", ".join(blockers))
                 return
@@ -342,3 +343,8 @@ class _Motion:
 
 def _finite_pose(pose: Pose2D | None) -> bool:
     return pose is not None and math.isfinite(pose.x + pose.y + pose.theta)
+
+
+def _stopping(active: tuple[Rule, ...]) -> tuple[str, ...]:
+    """The active rules that latch a stop, most severe first (table order between equals)."""
+    return tuple(r.name for r in sorted((r for r in active if r.severity.latches), key=lambda r: -r.severity))

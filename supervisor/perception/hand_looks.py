@@ -7,7 +7,7 @@
                                  ─▶ still none: the landmark model on the whole frame (CloseUp)
                                  ─▶ still none: the hand landmarker on tiles of the frame (FarLook)
 
-The second look needs the pose of the *same* frame (its wrists); the zoom-out, close-up and far
+The second look needs the wrists of a pose at most two frames old; the zoom-out, close-up and far
 looks run only when no earlier look found a hand, and after a look that found nothing each waits its
 back-off (capture time) in a stream. Every hand carries the name of the look that found it.
 """
@@ -85,32 +85,41 @@ class HandLooks:
     def has_close_up(self) -> bool:
         return self._close_up is not None
 
+    @property
+    def optional(self) -> tuple[str, ...]:
+        """The optional looks loaded (the names :meth:`again` takes in ``off``)."""
+        loaded = {"second_look": self._second, "zoom_out": self._zoom_out, "close_up": self._close_up,
+                  "far": self._far}  # fmt: skip
+        return tuple(name for name, look in loaded.items() if look is not None)
+
     def first(self, frame: Frame) -> tuple[HandLandmarks, ...]:
         """The hand landmarker's hands (the first look)."""
         return self._first.detect(frame)
 
     def again(
         self, frame: Frame, hands: tuple[HandLandmarks, ...], poses: list[PoseLandmarks],
-        timings: dict[str, float],
+        timings: dict[str, float], off: frozenset[str] = frozenset(),
     ) -> tuple[tuple[HandLandmarks, ...], tuple[str, ...]]:
         """All hands (the second look's appended, else the zoom-out's or close-up's) and their looks.
 
-        ``poses`` are the persons of this same frame (none when its pose is not known).
+        ``poses`` are the persons of this frame or one at most two frames older (none when no
+        such pose is known); ``off`` names looks shed for now (perception behind, see
+        :mod:`~supervisor.perception.degrade`).
         """
         looks = ("first",) * len(hands)
-        if self._second is not None:
+        if self._second is not None and "second_look" not in off:
             with timed(timings, "second_look"):
                 found = self._second.find(frame, hands, poses)
             hands, looks = (*hands, *found), (*looks, *("second",) * len(found))
-        if self._zoom_out is not None and self._zoom_out.due(frame, hands):
+        if self._zoom_out is not None and "zoom_out" not in off and self._zoom_out.due(frame, hands):
             with timed(timings, "zoom_out"):
                 found = self._zoom_out.find(frame)
             hands, looks = found, ("zoom_out",) * len(found)
-        if self._close_up is not None and self._close_up.due(frame, hands):
+        if self._close_up is not None and "close_up" not in off and self._close_up.due(frame, hands):
             with timed(timings, "close_up"):
                 found = self._close_up.find(frame)
             hands, looks = found, ("close_up",) * len(found)
-        if self._far is not None and self._far.due(frame, hands):
+        if self._far is not None and "far" not in off and self._far.due(frame, hands):
             with timed(timings, "far"):
                 found = self._far.find(frame)
             hands, looks = found, ("far",) * len(found)

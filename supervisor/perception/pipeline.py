@@ -15,6 +15,11 @@ finished: ``persons_t`` is that frame's capture time, which the core judges for 
 ``evidence_t``. Until the first pose result, ``persons_t`` is ``-inf`` (infinitely old, never
 "nobody there").
 
+A :class:`~supervisor.perception.degrade.DegradePlan` (:meth:`PerceptionPipeline.set_plan`, set by
+the camera source when perception falls behind the camera) sheds optional looks and gives the
+pose model only every k-th frame; the frames in between collect a pose result that finished
+meanwhile without waiting for one.
+
 The two hand stages are modules of their own: the look cascade
 (:mod:`~supervisor.perception.hand_looks`: the first look, then the second look around pose wrists
 without a hand, the zoomed-out frame, the close-up) and the per-track stage
@@ -44,6 +49,7 @@ from supervisor.config.proximity import ProximityConfig
 from supervisor.core.zones import Zone, ZoneDistances, separation_distances, zone_of
 from supervisor.errors import ModelError
 from supervisor.gestures.classifier import classify_hand
+from supervisor.perception.degrade import DegradePlan
 from supervisor.perception.faces import face_zones
 from supervisor.perception.frames import Frame
 from supervisor.perception.hand_looks import HandLooks
@@ -62,6 +68,9 @@ from supervisor.vocabulary import EvidenceSample, Gesture, PersonEvidence
 Box = tuple[float, float, float, float]
 # Offline callers (observe, replay, bench) wait for each frame's own pose; this only ends a hang.
 WAIT_FOR_OWN_POSE_S = 30.0
+#: The second look takes the wrists of a pose at most this many camera frames older than the frame
+#: (67 ms at 30 frames/s: a wrist moves a few pixels; the crop is 1.6 forearms wide).
+SECOND_LOOK_MAX_POSE_AGE_FRAMES = 2
 
 
 @dataclass(frozen=True, slots=True)
@@ -153,6 +162,10 @@ class PerceptionPipeline:
             self._pose_worker = NewestFrameWorker("pose", self._read_pose)
         # persons of the newest pose result, reused until the next one arrives
         self._persons: tuple[PersonReading, ...] = ()
+        self._persons_index: int | None = None  # the frame they come from
+        self._plan = DegradePlan()
+        self._pose_submitted: int | None = None  # index of the last frame given to the pose model
+        self._pose_ticket: int | None = None
         self._tracked: tuple[TrackedPerson, ...] = ()
         self._person_evidence: tuple[PersonEvidence, ...] = ()
         # None: no pose model, the persons (none) are as new as the hands
@@ -192,6 +205,19 @@ class PerceptionPipeline:
     def has_close_up(self) -> bool:
         return self._looks.has_close_up
 
+    @property
+    def optional_looks(self) -> tuple[str, ...]:
+        """The optional looks loaded, which a :class:`DegradePlan` may shed."""
+        return self._looks.optional
+
+    @property
+    def plan(self) -> DegradePlan:
+        return self._plan
+
+    def set_plan(self, plan: DegradePlan) -> None:
+        """Shed (or restore) optional work from the next frame on (the caller's thread)."""
+        self._plan = plan
+
     def pose_worker_stats(self) -> WorkerStats | None:
         """Counters of the pose thread (``None`` when pose runs inline or is disabled)."""
         return None if self._pose_worker is None else self._pose_worker.stats()
@@ -227,6 +253,15 @@ class PerceptionPipeline:
     def _start_pose(self, frame: Frame) -> int | None:
         """Hand ``frame`` to the pose thread; its ticket (``None`` when pose runs inline)."""
         return None if self._pose_worker is None else self._pose_worker.submit(frame)
+
+    def _pose_due(self, frame: Frame) -> bool:
+        """Whether this frame goes to the pose model (every ``plan.pose_every``-th camera frame)."""
+        last = self._pose_submitted
+        every = self._plan.pose_every
+        if every <= 1 or last is None or frame.index < last or frame.index - last >= every:
+            self._pose_submitted = frame.index
+            return True
+        return False
 
     def _finish_pose(
         self, frame: Frame, ticket: int | None, wait_s: float, timings: dict[str, float]
@@ -312,22 +347,30 @@ class PerceptionPipeline:
     def _process(self, frame: Frame, hold: bool, pose_wait_s: float) -> PerceptionResult:
         timings: dict[str, float] = {}
         t = frame.t_capture
-        ticket = self._start_pose(frame)  # the pose thread works on it while the hands run here
+        due = self._pose_due(frame)
+        ticket = self._start_pose(frame) if due else None  # the pose thread works while the hands run
+        self._pose_ticket = self._pose_ticket if ticket is None else ticket
         with timed(timings, "hand"):
             hands = self._looks.first(frame)
-        pose = self._finish_pose(frame, ticket, pose_wait_s, timings)
-        # The second look needs this frame's wrists: a pose from an earlier frame (a lagging pose
-        # thread) is not used for it.
-        own = () if pose is None or pose[2] != frame.index else pose[0].persons
-        hands, looks = self._looks.again(frame, hands, [p.pose for p in own], timings)
-
+        pose = None
+        if due:
+            pose = self._finish_pose(frame, ticket, pose_wait_s, timings)
+        elif self._pose_worker is not None and self._pose_ticket is not None:  # a result may be new
+            pose = self._finish_pose(frame, self._pose_ticket, 0.0, timings)
         if pose is not None:  # a new pose result: track it at its own frame's time
             with timed(timings, "smoothing"):
-                readout, t_pose, _ = pose
+                readout, t_pose, self._persons_index = pose
                 self._persons, self._persons_t = readout.persons, t_pose
                 observed_persons = tuple(p.observation for p in self._persons if p.observation)
                 self._tracked = self._people.update(observed_persons, t_pose)
                 self._person_evidence = self._evidence_of_persons(self._tracked, self._persons)
+        # The second look needs the wrists where they are now: a pose at most two frames old
+        recent = self._persons_index is not None and (
+            0 <= frame.index - self._persons_index <= SECOND_LOOK_MAX_POSE_AGE_FRAMES
+        )
+        wrists = [p.pose for p in self._persons] if recent else []
+        hands, looks = self._looks.again(frame, hands, wrists, timings, self._plan.looks_off)
+
         with timed(timings, "classification"):
             faces = face_zones([p.pose for p in self._persons])
         seen = self._hands.update(hands, looks, faces, t, hold=hold, timings=timings)

@@ -28,7 +28,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
+from supervisor.config.perception import DegradeConfig
 from supervisor.config.schema import SupervisorConfig
+from supervisor.perception.degrade import DegradeGovernor, DegradeReport
 from supervisor.perception.frames import Frame, FrameSource, open_source
 from supervisor.perception.grabber import FrameGrabber, GrabberHealth
 from supervisor.perception.landmarkers import RunMode
@@ -51,6 +53,7 @@ class CameraStats:
     last_latency_s: float | None  # capture -> sample published, newest frame
     # wall time in the pipeline for the newest frame (the stages overlap: pose runs on its thread)
     last_perception_s: float | None = None
+    degrade: DegradeReport | None = None  # what is shed because perception is behind the camera
 
 
 class CameraEvidenceSource:
@@ -64,13 +67,18 @@ class CameraEvidenceSource:
         *,
         clock: Callable[[], float] = time.monotonic,
         on_result: Callable[[PerceptionResult, float], None] | None = None,
+        degrade: DegradeConfig | None = None,
+        envelope_latency_s: float = 0.35,
     ) -> None:
         """``on_result(result, published_at)`` is called on the perception thread after each
-        published sample (``bench`` and the soak measure with it); it must be quick."""
+        published sample (``bench`` and the soak measure with it); it must be quick. ``degrade``
+        (default: the defaults) governs what is shed when perception falls behind the camera,
+        judged against ``envelope_latency_s`` unless it names a latency of its own."""
         self._clock = clock
         self._on_result = on_result
         self._grabber = FrameGrabber(source, camera_timeout_s, clock=clock)
         self._pipeline = pipeline
+        self._governor = DegradeGovernor(degrade or DegradeConfig(), pipeline.optional_looks, envelope_latency_s)
         self._lock = threading.Lock()
         self._sample = EvidenceSample(evidence_t=None)
         self._error: str | None = None
@@ -104,7 +112,8 @@ class CameraEvidenceSource:
         except BaseException:
             pipeline.close()
             raise
-        evidence = cls(source, pipeline, pcfg.camera_timeout_s)
+        evidence = cls(source, pipeline, pcfg.camera_timeout_s, degrade=pcfg.degrade,
+                       envelope_latency_s=cfg.proximity.separation.pipeline_latency_s)
         # A live camera starts now (its first frames take a while); a file starts at the first
         # poll, so the loop sees the video from its beginning even if it polls late.
         return evidence.start() if source.live else evidence
@@ -142,6 +151,7 @@ class CameraEvidenceSource:
                     continue
                 assert result.sample is not None
                 published = self._clock()
+                self._govern(published, published - frame.t_capture)
                 with self._lock:
                     self._sample = result.sample
                     self._error = None
@@ -157,6 +167,21 @@ class CameraEvidenceSource:
             with self._lock:
                 self._error = f"perception thread died: {exc}"
             raise
+
+    def _govern(self, published: float, latency_s: float) -> None:
+        """Shed or restore work as the governor measures (perception thread)."""
+        if not self._governor.observe(published, latency_s, self._grabber.health().frames):
+            return
+        report = self._governor.report()
+        self._pipeline.set_plan(self._governor.plan())
+        drop = "-" if report.drop_fraction is None else f"{100 * report.drop_fraction:.0f} %"
+        p90 = "-" if report.latency_p90_ms is None else f"{report.latency_p90_ms:.0f} ms"
+        _log.warning(
+            "perception %s: level %d of %d, shed: %s (last window: %s of the camera's frames "
+            "dropped, capture->evidence p90 %s)",
+            "behind" if report.behind else "caught up", report.level, report.max_level,
+            ", ".join(report.shed) or "nothing", drop, p90,
+        )  # fmt: skip
 
     def _tap(self, frame: Frame, result: PerceptionResult) -> None:
         for tap in list(self.frame_taps):
@@ -193,6 +218,7 @@ class CameraEvidenceSource:
                 last_timings_s=dict(self._timings),
                 last_latency_s=self._latency,
                 last_perception_s=self._perception_s,
+                degrade=self._governor.report(),
             )
 
     def close(self) -> None:
