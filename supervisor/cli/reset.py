@@ -27,5 +27,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.json:
         causes = ", ".join(reply.get("causes") or []) or "-"
         result, before, after = reply.get("result"), reply.get("before"), reply.get("state")
-        print(f"reset {result}: {before} -> {after} (causes: {causes})")
+        why = reply.get("why") or []
+        if result == "refused" and why:  # what blocks it first, then what else is latched
+            print(f"reset refused: blocked by {'; '.join(why)} ({before} -> {after}; latched: {causes})")
+        else:
+            print(f"reset {result}: {before} -> {after} (causes: {causes})")
     return 0 if reply.get("result") == "accepted" else 1

@@ -9,6 +9,7 @@ import time
 from typing import Any
 
 from supervisor.cli._control import add_socket_command, socket_path
+from supervisor.daemon.blocking import perception_text
 from supervisor.daemon.control_socket import request
 from supervisor.errors import ControlSocketError
 
@@ -102,17 +103,30 @@ def _fmt_dead_man(setup: dict[str, Any]) -> str:
     return "; ".join(parts) or "-"
 
 
+def _fmt_perception(perception: dict[str, Any] | None) -> str:
+    if not perception:
+        return "-"
+    behind = perception_text(perception)
+    latency = perception.get("latency_ms")
+    counts = (f"{perception.get('processed', 0)} of {perception.get('frames', 0)} frames read, "
+              f"{perception.get('dropped', 0)} dropped, last {'-' if latency is None else latency} ms, "
+              f"load {perception.get('load_1m')}")  # fmt: skip
+    return f"{behind}; {counts}" if behind else f"keeps up ({counts})"
+
+
 def render(reply: dict[str, Any]) -> list[str]:
-    """Human-readable status lines (one fact per line)."""
+    """Human-readable status lines (one fact per line); what blocks a reset comes second."""
     causes = reply.get("causes") or []
     rates = reply.get("rates") or {}
     journal = reply.get("journal") or {}
     lines = [
         f"state:    {reply.get('state')}" + (f" ({reply['cause']})" if reply.get("cause") else ""),
+        f"blocked:  {'; '.join(reply.get('why') or []) or '-'}",
         f"causes:   {', '.join(causes) if causes else '-'}",
         f"faults:   {', '.join(reply.get('faults') or []) or '-'}",
         f"command:  {reply.get('command', {}).get('action', '-')}",
         f"persons:  {_fmt_persons(reply.get('persons') or [])}",
+        f"camera:   {_fmt_perception(reply.get('perception'))}",
         f"speed:    x{reply.get('speed_scale', 1.0)}",
         f"pose:     {_fmt_pose(reply.get('pose'))}",
         f"wheels:   {_fmt_wheels(reply.get('wheels'))}",

@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from supervisor.config.schema import SupervisorConfig
+from supervisor.daemon.blocking import blocking_lines, perception_section
 from supervisor.daemon.config_checks import load_checked_config
 from supervisor.daemon.control_socket import ControlSocketServer, PeerCredentials
 from supervisor.daemon.journal import EventJournal
@@ -91,8 +92,15 @@ def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorCon
 class DaemonServices:
     """Socket, metrics, journal, reload and sd_notify for one daemon run (see module docstring)."""
 
-    def __init__(self, config: SupervisorConfig, config_path: Path | None, *, source: str = "",
-                 simulated_drives: bool = False, validator: ValidatorChild | None = None) -> None:
+    def __init__(
+        self,
+        config: SupervisorConfig,
+        config_path: Path | None,
+        *,
+        source: str = "",
+        simulated_drives: bool = False,
+        validator: ValidatorChild | None = None,
+    ) -> None:
         """
         Args:
             config: the config in force at start.
@@ -129,7 +137,8 @@ class DaemonServices:
         # cumulative counts of what others can cause, per source (metrics ``remote_events``, status)
         self.remote_counters: dict[str, Callable[[], Mapping[str, int]]] = {
             "control_socket": lambda: {
-                **dataclasses.asdict(self.socket.counters), "served": self.socket.served,
+                **dataclasses.asdict(self.socket.counters),
+                "served": self.socket.served,
             },
         }
         self._started_wall = time.time()
@@ -168,13 +177,21 @@ class DaemonServices:
         if previous is not None:
             log.info(
                 "last recorded state: %s (%s) at %s; booting latched (startup) regardless",
-                previous.get("state"), previous.get("cause"), previous.get("ts"),
+                previous.get("state"),
+                previous.get("cause"),
+                previous.get("ts"),
             )
         else:
             log.info("no previous state in the journal; booting latched (startup)")
         self._record(
-            "start", None, pid=os.getpid(), config=str(self._config_path or "built-in defaults"),
-            source=self._source, state=State.ESTOP.value, cause="startup", previous=previous,
+            "start",
+            None,
+            pid=os.getpid(),
+            config=str(self._config_path or "built-in defaults"),
+            source=self._source,
+            state=State.ESTOP.value,
+            cause="startup",
+            previous=previous,
             simulated_drives=self.simulated_drives,
         )
         self.metrics.simulated_drives.set(1 if self.simulated_drives else 0)
@@ -334,8 +351,9 @@ class DaemonServices:
         stop = self.config.daemon.journal.stop_on_journal_failure
         if not healthy and stop and not self._journal_stop_requested and self._loop is not None:
             self._journal_stop_requested = True
-            log.error("journal %s cannot be written and stop_on_journal_failure is set: stopping",
-                      self.journal.path)
+            log.error(
+                "journal %s cannot be written and stop_on_journal_failure is set: stopping", self.journal.path
+            )
             self._loop.request_stop("journal_failure", exit_code=1)  # a failure: systemd sees it
 
     def _on_reload(self, report: ReloadReport, now: float) -> None:
@@ -343,12 +361,19 @@ class DaemonServices:
         self._record("reload", now, **report.as_dict())
         self._reload_refused = report.outcome is ReloadOutcome.REFUSED
         if report.outcome is ReloadOutcome.REFUSED:
-            log.error("reload refused (%s); the old config stays in force: %s",
-                      report.source, "; ".join(report.errors))
+            log.error(
+                "reload refused (%s); the old config stays in force: %s",
+                report.source,
+                "; ".join(report.errors),
+            )
             self.notifier.status(self._status_line())
         else:
-            log.info("reload %s (%s): %s", report.outcome.value, report.source,
-                     ", ".join(report.changed) or "no change")
+            log.info(
+                "reload %s (%s): %s",
+                report.outcome.value,
+                report.source,
+                ", ".join(report.changed) or "no change",
+            )
 
     def _apply(self, new: SupervisorConfig) -> None:
         # called from on_tick at a safe point; the loop swaps config and core at its next tick
@@ -395,9 +420,15 @@ class DaemonServices:
             ready=self.notifier.is_ready,
             status_line=self._status_line(),
             metrics=self._metrics_endpoint(),
-            journal=None if journal is None else {
-                "healthy": journal.healthy, "path": journal.path, "written": journal.written,
-                "errors": journal.errors, "lost": journal.lost, "last_error": journal.last_error,
+            journal=None
+            if journal is None
+            else {
+                "healthy": journal.healthy,
+                "path": journal.path,
+                "written": journal.written,
+                "errors": journal.errors,
+                "lost": journal.lost,
+                "last_error": journal.last_error,
             },
             last_reload=self.reload.last.as_dict() if self.reload.last else None,
             drive_setup=None if report is None else report.as_dict(),
@@ -408,7 +439,12 @@ class DaemonServices:
         )
         for name, section in self.status_sections.items():
             snapshot[name] = section()
+        snapshot["perception"] = self._perception()
+        snapshot["why"] = blocking_lines(snapshot)  # the blocking causes, each with what holds it
         return snapshot
+
+    def _perception(self) -> dict[str, object] | None:
+        return None if self._loop is None else perception_section(self._loop.source)
 
     # --- socket thread ---------------------------------------------------------------------
     def _handle(self, request: dict[str, object], peer: PeerCredentials) -> dict[str, object]:
@@ -416,7 +452,11 @@ class DaemonServices:
         if cmd == "status":
             return self.status()
         if cmd == "reset":
-            return self.resets.request(peer, self._loop)
+            reply = self.resets.request(peer, self._loop)
+            if reply.get("result") == "refused":  # what blocks it, with its numbers, first
+                verdict = {"blocking": reply.get("blocking"), "perception": self._perception()}
+                reply["why"] = blocking_lines({**self.board.get(), **verdict})
+            return reply
         if cmd == "reload":
             generation = self.reload.request(f"socket:{peer.user}")
             report = self.reload.wait_verdict(generation, _RELOAD_REPLY_TIMEOUT_S)

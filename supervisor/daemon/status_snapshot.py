@@ -51,6 +51,9 @@ class StatusBoard:
             "cause": last_cause if result.state is State.ESTOP and last_cause else (
                 result.causes[0] if result.causes else None),
             "causes": list(result.causes),
+            "blocking": list(result.blocking),  # what a reset is refused for now
+            "evidence_age_s": _age(record.now, inputs.evidence_t),
+            "persons_age_s": _age(record.now, inputs.persons_t),
             "faults": sorted(f.value for f in inputs.faults),
             "fault_reasons": {f.value: r for f, r in record.feedback.fault_reasons.items()},
             "command": {
@@ -84,6 +87,13 @@ class StatusBoard:
         }  # fmt: skip
         with self._lock:
             self._snapshot = snapshot
+
+
+def _age(now: float, t: float | None) -> float | None:
+    """Seconds since ``t`` (``None``: never seen; infinite ages are ``None`` too: JSON has no inf)."""
+    if t is None or not math.isfinite(t):
+        return None
+    return round(now - t, 3)
 
 
 def _wheels(record: TickRecord, loop: ControlLoop | None) -> dict[str, object] | None:

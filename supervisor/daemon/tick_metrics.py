@@ -93,6 +93,10 @@ class TickMetrics:
         stats = stats_fn()
         m = self.metrics
         m.set_total(m.frames_dropped, getattr(stats, "dropped", 0), "frames_dropped")
+        degrade = getattr(stats, "degrade", None)
+        if degrade is not None:
+            m.degrade_level.set(degrade.level)
+            m.perception_behind.set(1 if degrade.behind else 0)
         latency = getattr(stats, "last_latency_s", None)
         if latency is not None:
             m.latency.labels(stage="capture_to_perception").observe(latency)

@@ -33,7 +33,9 @@ Pure: time and counts in, the plan out. The camera source feeds it on the percep
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -76,6 +78,23 @@ class DegradeReport:
             "latency_p90_ms": _round(self.latency_p90_ms), "latency_p99_ms": _round(self.latency_p99_ms),
             "fps_in": _round(self.fps_in), "changes": self.changes,
         }  # fmt: skip
+
+
+def describe(degrade: Mapping[str, Any]) -> str | None:
+    """``DegradeReport.as_dict()`` in words ("behind the camera: frame p99 240 ms, ..."), or
+    ``None`` when perception keeps up with nothing shed."""
+    if not degrade.get("behind") and not degrade.get("level"):
+        return None
+    numbers = []
+    if degrade.get("latency_p99_ms") is not None:
+        numbers.append(f"frame p99 {degrade['latency_p99_ms']:.0f} ms")
+    if degrade.get("drop_fraction") is not None:
+        numbers.append(f"{100 * degrade['drop_fraction']:.0f} % of frames dropped")
+    shed = ", ".join(degrade.get("shed") or []) or "nothing"
+    numbers.append(f"shed {shed} (level {degrade.get('level')} of {degrade.get('max_level')})")
+    state = "behind the camera" if degrade.get("behind") else "caught up, still degraded"
+    floor = " at its floor" if degrade.get("at_floor") else ""
+    return f"{state}{floor}: " + ", ".join(numbers)
 
 
 def _round(value: float | None) -> float | None:
@@ -172,7 +191,10 @@ class DegradeGovernor:
                 self.level -= 1
                 self._calm_since = now
                 self._restored_at_window = self._windows
-            elif self._restored_at_window is not None and self._windows - self._restored_at_window > _BOUNCE_WINDOWS:
+            elif (
+                self._restored_at_window is not None
+                and self._windows - self._restored_at_window > _BOUNCE_WINDOWS
+            ):
                 self._restore_wait = cfg.restore_after_s  # it held: the next one waits the base time
         self.level = min(self.level, self.max_level)  # the camera got slower: fewer pose levels
         if self.level != before:
@@ -204,4 +226,4 @@ class DegradeGovernor:
         )
 
 
-__all__ = ["SHED_ORDER", "DegradeGovernor", "DegradePlan", "DegradeReport"]
+__all__ = ["SHED_ORDER", "DegradeGovernor", "DegradePlan", "DegradeReport", "describe"]

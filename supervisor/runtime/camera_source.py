@@ -78,7 +78,9 @@ class CameraEvidenceSource:
         self._on_result = on_result
         self._grabber = FrameGrabber(source, camera_timeout_s, clock=clock)
         self._pipeline = pipeline
-        self._governor = DegradeGovernor(degrade or DegradeConfig(), pipeline.optional_looks, envelope_latency_s)
+        self._governor = DegradeGovernor(
+            degrade or DegradeConfig(), pipeline.optional_looks, envelope_latency_s
+        )
         self._lock = threading.Lock()
         self._sample = EvidenceSample(evidence_t=None)
         self._error: str | None = None
@@ -112,8 +114,13 @@ class CameraEvidenceSource:
         except BaseException:
             pipeline.close()
             raise
-        evidence = cls(source, pipeline, pcfg.camera_timeout_s, degrade=pcfg.degrade,
-                       envelope_latency_s=cfg.proximity.separation.pipeline_latency_s)
+        evidence = cls(
+            source,
+            pipeline,
+            pcfg.camera_timeout_s,
+            degrade=pcfg.degrade,
+            envelope_latency_s=cfg.proximity.separation.pipeline_latency_s,
+        )
         # A live camera starts now (its first frames take a while); a file starts at the first
         # poll, so the loop sees the video from its beginning even if it polls late.
         return evidence.start() if source.live else evidence

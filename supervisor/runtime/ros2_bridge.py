@@ -293,8 +293,11 @@ class Ros2Bridge:
             if left_out is None:
                 self._counts["log_suppressed"] += 1
         if left_out is not None:
-            log.warning("ros2: remote e-stop received on %s%s", dds_topic(self.cfg.namespace, "estop"),
-                        suffix(left_out))
+            log.warning(
+                "ros2: remote e-stop received on %s%s",
+                dds_topic(self.cfg.namespace, "estop"),
+                suffix(left_out),
+            )
 
     # --- publisher thread ------------------------------------------------------------------
     def _work(self) -> None:
@@ -353,6 +356,7 @@ class Ros2Bridge:
             bus_counters=dict(loop.drives.counters) if loop is not None else {},
             journal=journal,
             dds=self.stats(),
+            perception=_degrade_of(loop.source if loop is not None else None),
         )
 
     def _publish(self, topic: str, write: Callable[[_P], None], payload: _P) -> bool:
@@ -372,3 +376,10 @@ class Ros2Bridge:
     def _count(self, key: str) -> None:
         with self._counts_lock:
             self._counts[key] += 1
+
+
+def _degrade_of(source: object) -> dict[str, object] | None:
+    """The camera source's degrade report (a source without one, a scenario: ``None``)."""
+    stats = getattr(source, "stats", None)
+    degrade = getattr(stats(), "degrade", None) if callable(stats) else None
+    return None if degrade is None else degrade.as_dict()

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from supervisor.core.zones import ZoneDistances, effective_separation, zone_of
+from supervisor.perception.degrade import describe
 from supervisor.ros2.topics import Diagnostic, DiagnosticLevel
 from supervisor.vocabulary import Event, Fault, PersonEvidence, StepResult, TickInputs
 
@@ -127,6 +128,7 @@ class DaemonFacts:
     bus_counters: dict[str, int]
     journal: dict[str, object] | None  # None: the journal is off or not part of this process
     dds: dict[str, int]
+    perception: dict[str, object] | None = None  # the camera source's DegradeReport.as_dict()
 
 
 def _row(level: DiagnosticLevel, part: str, message: str, hardware_id: str, **values: object) -> Diagnostic:
@@ -139,7 +141,7 @@ def _row(level: DiagnosticLevel, part: str, message: str, hardware_id: str, **va
 def diagnostics(
     feedback: DriveFeedback, inputs: TickInputs, now: float, facts: DaemonFacts, channel: str
 ) -> list[Diagnostic]:
-    """One status per part: drives, bus, camera, models, journal, loop, DDS."""
+    """One status per part: drives, bus, camera, perception, models, journal, loop, DDS."""
     ok, warn, error = DiagnosticLevel.OK, DiagnosticLevel.WARN, DiagnosticLevel.ERROR
     faults = inputs.faults
     reasons = {f.value: r for f, r in feedback.fault_reasons.items()}
@@ -147,8 +149,10 @@ def diagnostics(
     drive_fault = Fault.DRIVE_FAULT in faults or Fault.DRIVE_HEARTBEAT_LOST in faults
     for d in feedback.drives:
         level = error if drive_fault or d.heartbeat_age_s is None else ok
-        message = reasons.get(Fault.DRIVE_FAULT.value) or reasons.get(Fault.DRIVE_HEARTBEAT_LOST.value) or (
-            "no heartbeat yet" if d.heartbeat_age_s is None else "ok"
+        message = (
+            reasons.get(Fault.DRIVE_FAULT.value)
+            or reasons.get(Fault.DRIVE_HEARTBEAT_LOST.value)
+            or ("no heartbeat yet" if d.heartbeat_age_s is None else "ok")
         )
         rows.append(_row(
             level, f"drive node {d.node_id}", message, f"{channel}/node{d.node_id}",
@@ -170,9 +174,22 @@ def diagnostics(
         camera = (ok, "ok")
     age_s = None if age is None else round(age, 3)
     rows.append(_row(camera[0], "camera", camera[1], "", evidence_age_s=age_s))
+    degrade = facts.perception or {}
+    behind = describe(degrade)
+    shed = degrade.get("shed")
+    values = {**degrade, "shed": ",".join(map(str, shed)) if isinstance(shed, list) else ""}
+    rows.append(
+        _row(warn if behind else ok, "perception", behind or "keeps up with the camera", "", **values)
+    )
     models_bad = Fault.PERCEPTION_ERROR in faults
-    rows.append(_row(error if models_bad else ok, "models",
-                     reasons.get(Fault.PERCEPTION_ERROR.value, "ok") if models_bad else "ok", ""))
+    rows.append(
+        _row(
+            error if models_bad else ok,
+            "models",
+            reasons.get(Fault.PERCEPTION_ERROR.value, "ok") if models_bad else "ok",
+            "",
+        )
+    )
     journal = facts.journal
     if journal is None:
         rows.append(_row(ok, "journal", "not written by this process", ""))
@@ -184,7 +201,12 @@ def diagnostics(
     rows.append(_row(ok, "control loop", "ok", "", loop_hz=round(facts.loop_hz, 1), overruns=facts.overruns))
     dds_bad = facts.dds.get("errors", 0) > 0 or facts.dds.get("dropped", 0) > 0
     incompatible = facts.dds.get("estop_incompatible_qos", 0) > 0
-    message = ("an estop publisher with incompatible QoS cannot reach us" if incompatible
-               else "errors or drops counted" if dds_bad else "ok")
+    message = (
+        "an estop publisher with incompatible QoS cannot reach us"
+        if incompatible
+        else "errors or drops counted"
+        if dds_bad
+        else "ok"
+    )
     rows.append(_row(warn if dds_bad or incompatible else ok, "ros2", message, "", **facts.dds))
     return rows
