@@ -52,7 +52,11 @@ CONFIGURATIONS: dict[str, str] = {
     "pipeline_all_pose": "pipeline, pose every frame",
     "pipeline": "pipeline as configured",
     "loop": "full loop to CAN (virtual bus)",
+    "paced": "camera-paced loop as configured",
+    "paced_all_pose": "camera-paced loop, pose every frame",
 }
+#: The rows of ``bench --paced``: the daemon's loop on a source paced like a camera.
+PACED = ("paced", "paced_all_pose")
 _WARMUP_FRAMES = 3  # left out of the statistics: the trackers' first detections
 Progress = Callable[[str, float], None]  # (configuration running now, fraction of the run done)
 
@@ -88,6 +92,10 @@ class RowResult:
     dropped: int | None = None  # frames the grabber replaced before perception took them (loop)
     pose_frames: int | None = None  # frames that got their own pose result
     series: tuple[dict[str, float], ...] = ()  # loop: one entry per interval (see run_full_loop)
+    cpu_per_core: tuple[float, ...] = ()  # the machine's busy % of each core while the row ran
+    frames_in: int | None = None  # loop: frames the camera (paced source) delivered
+    pose_reads: int | None = None  # loop: frames the pose model read (its own or not waited for)
+    degrade: dict[str, object] | None = None  # loop: the degrade governor's report at the end
 
     def as_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -167,27 +175,60 @@ class FrameFeed:
         self._source.close()
 
 
+def core_times() -> list[tuple[int, int]]:
+    """(busy, total) jiffies of each core since boot (Linux ``/proc/stat``; empty elsewhere)."""
+    try:
+        with open("/proc/stat", encoding="ascii") as stat:
+            rows = [line.split() for line in stat if line.startswith("cpu") and line[3].isdigit()]
+    except (OSError, IndexError):
+        return []
+    times = []
+    for row in rows:
+        values = [int(v) for v in row[1:]]
+        idle = values[3] + (values[4] if len(values) > 4 else 0)  # idle + iowait
+        times.append((sum(values) - idle, sum(values)))
+    return times
+
+
 @dataclass(slots=True)
 class _Usage:
-    """Wall and CPU seconds a configuration used, summed over its slices."""
+    """Wall and CPU seconds a configuration used, summed over its slices, and the machine's
+    busy jiffies per core over the same slices."""
 
     seconds: float = 0.0
     cpu_s: float = 0.0
     frames: int = 0
+    core_busy: list[int] = field(default_factory=list)
+    core_total: list[int] = field(default_factory=list)
 
     @property
     def cpu_percent(self) -> float:
         return 100.0 * self.cpu_s / self.seconds if self.seconds > 0 else 0.0
 
+    @property
+    def cpu_per_core(self) -> tuple[float, ...]:
+        pairs = zip(self.core_busy, self.core_total, strict=True)
+        return tuple(100.0 * busy / total if total else 0.0 for busy, total in pairs)
+
+    def add_cores(self, before: list[tuple[int, int]], after: list[tuple[int, int]]) -> None:
+        if len(before) != len(after):
+            return
+        if not self.core_busy:
+            self.core_busy, self.core_total = [0] * len(after), [0] * len(after)
+        for i, ((b0, t0), (b1, t1)) in enumerate(zip(before, after, strict=True)):
+            self.core_busy[i] += b1 - b0
+            self.core_total[i] += t1 - t0
+
 
 @contextmanager
 def _metered(usage: _Usage) -> Iterator[None]:
-    cpu0, t0 = time.process_time(), time.monotonic()
+    cpu0, t0, cores0 = time.process_time(), time.monotonic(), core_times()
     try:
         yield
     finally:
         usage.seconds += time.monotonic() - t0
         usage.cpu_s += time.process_time() - cpu0
+        usage.add_cores(cores0, core_times())
 
 
 def _row(name: str, c: _Collector, usage: _Usage, rss: float, **extra: object) -> RowResult:
@@ -203,6 +244,7 @@ def _row(name: str, c: _Collector, usage: _Usage, rss: float, **extra: object) -
         capture_to_can=Percentiles.of(c.can),
         cpu_percent=usage.cpu_percent,
         rss_mib=rss,
+        cpu_per_core=tuple(round(c, 1) for c in usage.cpu_per_core),
         **extra,  # type: ignore[arg-type]
     )
 
@@ -377,6 +419,40 @@ class _CanTimer:
         self._c.can.append(sent - t)
 
 
+def paced_config(cfg: SupervisorConfig, name: str) -> SupervisorConfig:
+    """``paced`` is the config as given; ``paced_all_pose`` waits for every frame's own pose and
+    sheds nothing (the pipeline before degrade levels, for comparison)."""
+    if name != "paced_all_pose":
+        return cfg
+    cfg = _with_pose(cfg, concurrent=True, max_wait_s=1.0)
+    degrade = cfg.perception.degrade.model_copy(update={"enabled": False})
+    return cfg.model_copy(update={"perception": cfg.perception.model_copy(update={"degrade": degrade})})
+
+
+def _p99(p: Percentiles | None) -> float | None:
+    return None if p is None else round(p.p99_ms, 1)
+
+
+def paced_summary(row: RowResult) -> dict[str, object]:
+    """The ``paced`` JSON object of one camera-paced row."""
+    frames_in = row.frames_in or 0
+    return {
+        "fps_in": round(frames_in / row.seconds, 2) if row.seconds > 0 else 0.0,
+        "frames_in": frames_in,
+        "hands_frames": row.frames,
+        "hands_fraction": round(row.frames / frames_in, 3) if frames_in else None,
+        "pose_frames": row.pose_reads,
+        "pose_fraction": round((row.pose_reads or 0) / frames_in, 3) if frames_in else None,
+        "dropped": row.dropped,
+        "capture_to_evidence_p99_ms": _p99(row.capture_to_evidence),
+        "capture_to_person_p99_ms": _p99(row.capture_to_person),
+        "capture_to_can_p99_ms": _p99(row.capture_to_can),
+        "cpu_per_core_percent": list(row.cpu_per_core),
+        "process_cpu_percent": round(row.cpu_percent, 1),
+        "degrade": row.degrade,
+    }  # fmt: skip
+
+
 def run_full_loop(
     cfg: SupervisorConfig,
     open_source: Callable[[], FrameSource],
@@ -385,8 +461,12 @@ def run_full_loop(
     progress: Progress,
     interval_s: float | None = None,
     base_rss: float | None = None,
+    name: str = "loop",
 ) -> RowResult:
     """``loop``: grabber → perception thread → control loop → virtual CAN bus with simulated drives.
+
+    ``name`` labels the row (``paced``, ``paced_all_pose``: the caller paced the source and, for
+    the latter, changed the config with :func:`paced_config`).
 
     With ``interval_s`` (the soak), ``series`` has one entry per interval: elapsed seconds, frames
     processed and dropped so far, capture→evidence p99 and CPU ms per frame over the interval,
@@ -444,7 +524,7 @@ def run_full_loop(
             next_mark, marked = interval_s, 0
             cpu_mark, processed_mark = time.process_time(), 0
             while (elapsed := time.monotonic() - start) < seconds and runner.is_alive():
-                progress("loop", elapsed / seconds)
+                progress(name, elapsed / seconds)
                 time.sleep(0.1)
                 if next_mark is not None and interval_s is not None and elapsed >= next_mark:
                     next_mark += interval_s
@@ -476,12 +556,10 @@ def run_full_loop(
         sims.close()
     stats = evidence.stats()
     usage.frames = stats.processed
+    worker = pipeline.pose_worker_stats()
     return _row(
-        "loop",
-        collector,
-        usage,
-        base_rss + rss - before,
-        dropped=stats.dropped,
-        pose_frames=collector.pose_frames,
-        series=tuple(series),
-    )
+        name, collector, usage, base_rss + rss - before, dropped=stats.dropped,
+        pose_frames=collector.pose_frames, series=tuple(series), frames_in=stats.frames,
+        pose_reads=None if worker is None else worker.done,
+        degrade=None if stats.degrade is None else stats.degrade.as_dict(),
+    )  # fmt: skip

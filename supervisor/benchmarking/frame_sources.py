@@ -1,7 +1,8 @@
 """Frame sources for ``bench`` and the soak: a video played in a loop, and the built-in clip.
 
 :class:`LoopingSource` reopens a finite source when it ends, with indices and media times running
-on, so a 30-second video becomes a 10-minute camera. :class:`BuiltinClip` renders the embedded
+on, so a 30-second video becomes a 10-minute camera; :class:`PacedSource` re-times any source to
+a camera's rate (``bench --paced``). :class:`BuiltinClip` renders the embedded
 default: 1280×720 at 30 frames/s, a textured background with a moving silhouette drawn in code
 (no file ships with the package). The models find no hand or person in it, so on the clip every
 frame pays for the detectors (hands: the palm detector; pose: the person detector) and nothing
@@ -46,6 +47,31 @@ class LoopingSource(FrameSource):
         t = frame.t_capture if self.live else self._offset + frame.t_capture
         self._last_t = t
         out = Frame(frame.image_bgr, t, self._index)
+        self._index += 1
+        return out
+
+    def close(self) -> None:
+        self._source.close()
+
+
+class PacedSource(FrameSource):
+    """``source`` re-timed to ``fps``: frame *k* is due at media time *k* / ``fps``, which the
+    grabber plays in real time like a camera (a frame perception has not taken when the next
+    one is due is dropped; a frame decoded late slips the rest, as a camera's late frame)."""
+
+    def __init__(self, source: FrameSource, fps: float) -> None:
+        self._source = source
+        self.name = f"paced:{fps:g}:{source.name}"
+        self.live = False
+        self.nominal_fps = fps
+        self._period = 1.0 / fps
+        self._index = 0
+
+    def read(self) -> Frame | None:
+        frame = self._source.read()
+        if frame is None:
+            return None
+        out = Frame(frame.image_bgr, self._index * self._period, self._index)
         self._index += 1
         return out
 

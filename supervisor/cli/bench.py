@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     from supervisor.perception.frames import FrameSource
 
 _BAR_WIDTH = 30
+_SIDE_BY_SIDE = ("hand", "pose", "sequential", "pipeline_all_pose", "pipeline")
 
 
 def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -53,6 +54,12 @@ def register(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser.add_argument(
         "--only", metavar="NAMES", default=None,
         help="comma-separated configurations: hand,pose,sequential,pipeline_all_pose,pipeline,loop",
+    )
+    parser.add_argument(
+        "--paced", metavar="FPS", type=float, default=None,
+        help="deliver the source at FPS frames/s like a camera (frames not taken in time are dropped) "
+        "and run the daemon's loop on it: as configured (paced) and with pose on every frame "
+        "(paced_all_pose); the report adds a 'paced' JSON object",
     )
     parser.add_argument(
         "--interval", metavar="S", type=float, default=None,
@@ -97,7 +104,7 @@ class ProgressBar:
 
     def __call__(self, name: str, done: float) -> None:
         percent = int(100 * min(max(done, 0.0), 1.0))
-        phase = "full loop" if name == "loop" else "side by side"
+        phase = "side by side" if name in _SIDE_BY_SIDE else "full loop"
         if self._shown is not None and self._shown[0] != phase:
             self.close()
         step = percent if self._tty else percent // 10 * 10
@@ -123,17 +130,22 @@ def _pair(p: Percentiles | None) -> str:
 
 
 def table(rows: list[RowResult]) -> str:
-    """The side-by-side table (markdown, so docs/performance.md can show it as printed)."""
+    """The side-by-side table (markdown, so docs/performance.md can show it as printed).
+
+    CPU: of each core, the machine's (what the row left to anything else), then the process's
+    own in cores (100 = one core busy).
+    """
     header = (
         "| configuration | frames/s | capture→evidence p50/p99 ms | capture→person p50/p99 ms "
-        "| not inference p50/p99 ms | capture→CAN p50/p99 ms | CPU % | RSS MiB |"
+        "| not inference p50/p99 ms | capture→CAN p50/p99 ms | CPU per core % | process CPU % | RSS MiB |"
     )
-    lines = [header, "|" + "---|" * 8]
+    lines = [header, "|" + "---|" * 9]
     for r in rows:
+        cores = " / ".join(f"{c:.0f}" for c in r.cpu_per_core) or "—"
         lines.append(
             f"| {r.label} | {r.frames_per_s:.1f} | {_pair(r.capture_to_evidence)} | "
             f"{_pair(r.capture_to_person)} | {_pair(r.non_inference)} | {_pair(r.capture_to_can)} | "
-            f"{r.cpu_percent:.0f} | {r.rss_mib:.0f} |"
+            f"{cores} | {r.cpu_percent:.0f} | {r.rss_mib:.0f} |"
         )
     return "\n".join(lines)
 
@@ -152,6 +164,21 @@ def ratios(rows: list[RowResult]) -> dict[str, float]:
         out[f"{name}_throughput_vs_hand"] = row.frames_per_s / hand.frames_per_s
         out[f"{name}_p99_vs_hand"] = row.capture_to_evidence.p99_ms / hand.capture_to_evidence.p99_ms
     return out
+
+
+def _paced(args: argparse.Namespace, seconds: float) -> tuple[str, Callable[[], FrameSource]]:
+    """The source of :func:`_opener`, re-timed to ``--paced`` frames/s when given."""
+    from supervisor.benchmarking.frame_sources import PacedSource  # noqa: PLC0415
+
+    described, open_fn = _opener(args, seconds)
+    fps = args.paced
+    if fps is None:
+        return described, open_fn
+
+    def paced() -> FrameSource:
+        return PacedSource(open_fn(), fps)
+
+    return f"{described}, paced at {fps:g} frames/s", paced
 
 
 def _opener(args: argparse.Namespace, seconds: float) -> tuple[str, Callable[[], FrameSource]]:
@@ -184,28 +211,44 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_cli_config(args, "bench")
     if cfg is None:
         return 2
-    from supervisor.benchmarking.bench import CONFIGURATIONS, rss_mib, run_full_loop, run_side_by_side  # noqa: PLC0415
+    from supervisor.benchmarking.bench import (  # noqa: PLC0415
+        CONFIGURATIONS,
+        PACED,
+        paced_config,
+        paced_summary,
+        rss_mib,
+        run_full_loop,
+        run_side_by_side,
+    )  # fmt: skip
     from supervisor.errors import ModelError, SourceError  # noqa: PLC0415
 
-    names = tuple(CONFIGURATIONS) if args.only is None else tuple(n.strip() for n in args.only.split(","))
-    unknown = [n for n in names if n not in CONFIGURATIONS]
-    if unknown or args.seconds <= 0:
-        problem = f"unknown configuration(s) {', '.join(unknown)}" if unknown else "--seconds must be > 0"
-        print(f"bench: {problem} (configurations: {', '.join(CONFIGURATIONS)})", file=sys.stderr)
+    allowed = PACED if args.paced is not None else tuple(n for n in CONFIGURATIONS if n not in PACED)
+    names = allowed if args.only is None else tuple(n.strip() for n in args.only.split(","))
+    unknown = [n for n in names if n not in allowed]
+    problem = None
+    if unknown:
+        problem = f"unknown configuration(s) {', '.join(unknown)} (configurations: {', '.join(allowed)})"
+    elif args.seconds <= 0:
+        problem = "--seconds must be > 0"
+    elif args.paced is not None and not 1.0 <= args.paced <= 240.0:
+        problem = "--paced must be between 1 and 240 frames/s"
+    if problem:
+        print(f"bench: {problem}", file=sys.stderr)
         return 2
     # the loop runs latched without an operator: its fault lines would only bury the progress bar
     logging.basicConfig(level=logging.ERROR, format="%(levelname)s %(name)s: %(message)s")
     bar = ProgressBar(CONFIGURATIONS)
     base_rss = rss_mib()
     try:
-        described, open_fn = _opener(args, args.seconds)
+        described, open_fn = _paced(args, args.seconds)
         head = machine()
-        side = tuple(n for n in names if n != "loop")
+        side = tuple(n for n in names if n in _SIDE_BY_SIDE)
         rows = run_side_by_side(cfg, open_fn, args.seconds, side, progress=bar) if side else []
-        if "loop" in names:
+        for name in (n for n in names if n not in _SIDE_BY_SIDE):
             rows.append(run_full_loop(
-                cfg, open_fn, args.seconds, progress=bar, interval_s=args.interval, base_rss=base_rss
-            ))
+                paced_config(cfg, name), open_fn, args.seconds, progress=bar, interval_s=args.interval,
+                base_rss=base_rss, name=name,
+            ))  # fmt: skip
     except (ModelError, SourceError) as exc:
         bar.close()
         print(f"bench: {exc}", file=sys.stderr)
@@ -220,10 +263,13 @@ def run(args: argparse.Namespace) -> int:
         "pose_variant": cfg.perception.models.pose_variant.value,
     }
     measured = ratios(rows)
-    report = {
+    report: dict[str, Any] = {
         "machine": head, "source": described, "seconds_per_configuration": args.seconds,
         "config": budget, "rows": [r.as_dict() for r in rows], "ratios": measured,
     }
+    for row in rows:
+        if row.name in PACED:
+            report[row.name] = paced_summary(row)
     if args.json:
         print(json.dumps(report, indent=2))
         return 0
@@ -236,6 +282,9 @@ def run(args: argparse.Namespace) -> int:
         print("against the hand model alone, same run (throughput: frames/s ratio; p99: capture→evidence):")
     for key, value in measured.items():
         print(f"  {key}: {value:.2f}")
+    for name in PACED:
+        if name in report:
+            print(f"{name}: {json.dumps(report[name])}")
     print(verdict(cfg, report["rows"], args.config))
     return 0
 

@@ -20,7 +20,8 @@ from typing import Any
 from supervisor.config.schema import SupervisorConfig
 from supervisor.errors import SourceError
 
-_PREFERRED_ROWS = ("loop", "pipeline")  # the daemon's own path first, then the pipeline alone
+# the daemon's own path at a camera's pace first, then as fast as frames decode, then the pipeline
+_PREFERRED_ROWS = ("paced", "loop", "pipeline")
 
 
 def _p99_s(row: dict[str, Any], column: str) -> float | None:
@@ -34,7 +35,7 @@ def read_bench(path: Path) -> tuple[str, dict[str, Any]]:
     """The row the budget is checked against (its name and figures).
 
     Raises:
-        SourceError: unreadable, not JSON, or without a ``loop`` or ``pipeline`` row.
+        SourceError: unreadable, not JSON, or without a ``paced``, ``loop`` or ``pipeline`` row.
     """
     try:
         report = json.loads(path.read_text(encoding="utf-8"))
@@ -46,7 +47,7 @@ def read_bench(path: Path) -> tuple[str, dict[str, Any]]:
         if name in rows:
             return name, rows[name]
     raise SourceError(
-        f"{path}: no 'loop' or 'pipeline' row (written by `gesture-supervisor bench --json`?)"
+        f"{path}: no 'paced', 'loop' or 'pipeline' row (written by `gesture-supervisor bench --json`?)"
     )
 
 

@@ -10,7 +10,7 @@ import pytest
 from perception.helpers import REPO, assert_clean_failure, run_cli
 
 ROW_FIELDS = {"frames_per_s", "capture_to_evidence", "capture_to_person", "non_inference",
-              "capture_to_can", "cpu_percent", "rss_mib"}
+              "capture_to_can", "cpu_percent", "cpu_per_core", "rss_mib"}
 
 
 @pytest.mark.models
@@ -38,6 +38,27 @@ def test_bench_json_on_the_builtin_clip_then_check_config_against_it(
     loose.write_text("proximity:\n  separation:\n    pipeline_latency_s: 2.0\n")
     ok = run_cli(["check-config", str(loose), "--bench", str(bench)])
     assert ok.returncode == 0 and "latency budget covers" in ok.stdout, ok.stderr
+
+
+@pytest.mark.models
+def test_bench_paced_delivers_at_camera_pace_and_reports_the_paced_object(model_env: dict[str, str]) -> None:
+    proc = run_cli(["bench", "--paced", "15", "--seconds", "4", "--json"], env=model_env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout)
+    assert [r["name"] for r in report["rows"]] == ["paced", "paced_all_pose"]
+    assert "paced at 15 frames/s" in report["source"]
+    for name in ("paced", "paced_all_pose"):
+        paced = report[name]
+        # the camera's pace, not the decoder's: about 15 frames/s (a late decode slips, never more)
+        assert 10.0 <= paced["fps_in"] <= 15.5, paced
+        assert paced["hands_frames"] + paced["dropped"] <= paced["frames_in"]
+        assert 0 < paced["pose_frames"] <= paced["frames_in"]
+        assert paced["capture_to_can_p99_ms"] >= paced["capture_to_evidence_p99_ms"] > 0
+        assert len(paced["cpu_per_core_percent"]) == report["machine"]["cores"]
+    assert report["paced"]["degrade"]["max_level"] >= 1  # the built-in clip has no hand: looks to shed
+    assert report["paced_all_pose"]["degrade"]["changes"] == 0  # the comparison sheds nothing
+    refused = run_cli(["bench", "--paced", "15", "--only", "hand"], env=model_env)
+    assert refused.returncode == 2 and "configurations: paced, paced_all_pose" in refused.stderr
 
 
 def _report(tmp_path: Path, evidence_p99_ms: float, person_p99_ms: float, can_p99_ms: float) -> Path:
@@ -90,7 +111,7 @@ def test_check_config_refuses_a_file_that_is_not_a_bench_report(tmp_path: Path) 
     empty = tmp_path / "empty.json"
     empty.write_text('{"rows": []}')
     assert_clean_failure(run_cli(["check-config", str(REPO / "config/default.yaml"), "--bench", str(empty)]),
-                         2, "no 'loop' or 'pipeline' row")
+                         2, "no 'paced', 'loop' or 'pipeline' row")
 
 
 def test_bench_ends_with_a_verdict_on_the_configured_budget() -> None:
