@@ -59,10 +59,14 @@ def _wait_configured(daemon: Proc) -> dict[str, int]:
 def _wait_refused(rig: Rig, daemon: Proc) -> str:
     from supervisor.vocabulary import Fault
 
-    beat = rig.wait_heartbeat(lambda h: Fault.DRIVE_CONFIG in h.faults, "a heartbeat with drive_config")
+    # the refused drive is heard: drive_config alone, no drive_heartbeat_lost beside it (a CI run
+    # had both in the first such heartbeat, the TCG VM loaded by the host: a drive's heartbeat late
+    # once; a drive not heard at all would never get here)
+    beat = rig.wait_heartbeat(
+        lambda h: Fault.DRIVE_CONFIG in h.faults and Fault.DRIVE_HEARTBEAT_LOST not in h.faults,
+        "a heartbeat with drive_config and without drive_heartbeat_lost",
+    )
     assert beat.value.state == "estop" and beat.value.latched
-    # the refused drive is heard: drive_config alone, no drive_heartbeat_lost beside it
-    assert Fault.DRIVE_HEARTBEAT_LOST not in beat.value.faults, beat.value
     wait_until(lambda: "refused" in daemon.log(), STATE_TIMEOUT_S, "the refusal in the log")
     return next(line for line in daemon.log().splitlines() if "refused" in line)
 
