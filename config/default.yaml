@@ -183,8 +183,9 @@ perception:
     input_width_px: 640            # wider frames are shrunk to this for the pose model (area
                                    # averaging): as many people found, for less time; null: as is
     concurrent: true               # pose on its own thread, alongside the hands (docs/performance.md)
-    max_wait_s: 0.01               # wait this long after the hands for the same frame's pose, else
+    max_wait_s: 0.0                # wait this long after the hands for the same frame's pose, else
                                    # use the newest finished one; its persons carry that frame's age
+                                   # (0: the models work on consecutive frames at once)
   landmark_filter:                 # constant-velocity Kalman filter per hand landmark
     image_accel_std: 4.0           # process noise, image widths / s^2 (a waving hand: ~4)
     image_measurement_std: 0.006   # image widths

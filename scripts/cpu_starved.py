@@ -18,7 +18,8 @@ than ``--max-stale-polls`` polls, or when a status lacked the degrade report, or
 blocked by stale evidence on a CPU-short machine did not name the CPU.
 
     .venv/bin/python scripts/cpu_starved.py --seconds 60 --json     # the figures in the closing note
-    .venv/bin/python scripts/cpu_starved.py --seconds 25            # the test suite's short run
+    .venv/bin/python scripts/cpu_starved.py --seconds 60 --no-shed  # the same without shedding
+    .venv/bin/python scripts/cpu_starved.py --seconds 20 --settle-s 8   # the test suite's short run
 
 The models come from GESTURE_SUPERVISOR_HAND_MODEL / _POSE_MODEL, the clip from
 GESTURE_SUPERVISOR_DATA (``people/assemblyai__video__walking.mp4``) or ``--video``.
@@ -72,7 +73,7 @@ def looped_video(source: Path, seconds: float, out: Path) -> Path:
     return out
 
 
-def write_config(work: Path) -> Path:
+def write_config(work: Path, *, shed: bool) -> Path:
     config = work / "config.yaml"
     config.write_text(
         f"""can: {{interface: virtual, channel: cpu-starved-{os.getpid()}}}
@@ -81,6 +82,7 @@ daemon:
   metrics: {{port: 0}}
   journal: {{dir: {work / "journal"}}}
 recorder: {{dir: {work / "incidents"}}}
+perception: {{degrade: {{enabled: {"true" if shed else "false"}}}}}
 """,
         encoding="utf-8",
     )
@@ -114,7 +116,7 @@ def observe(socket: Path, seconds: float, settle_s: float) -> dict[str, Any]:
             next_reset += RESET_EVERY_S
             reply = ask(socket, "reset")
             if reply is not None:
-                verdict = {k: reply.get(k) for k in ("result", "blocking", "why")}
+                verdict = {k: reply.get(k) for k in ("result", "reason", "blocking", "why")}
                 perception = (ask(socket, "status") or {}).get("perception")
                 resets.append({"t_s": round(now - start, 1), **verdict, "perception": perception})
         time.sleep(POLL_S)
@@ -123,7 +125,7 @@ def observe(socket: Path, seconds: float, settle_s: float) -> dict[str, Any]:
 
 def judge(polls: list[dict[str, Any]], resets: list[dict[str, Any]], settle_s: float) -> dict[str, Any]:
     levels: Counter[int] = Counter()
-    stale, stale_below_floor, missing = 0, 0, 0
+    stale_polls, stale_below_floor, missing = 0, 0, 0
     for poll in polls:
         degrade = poll["degrade"]
         if degrade is None:
@@ -131,7 +133,7 @@ def judge(polls: list[dict[str, Any]], resets: list[dict[str, Any]], settle_s: f
             continue
         levels[degrade["level"]] += 1
         if poll["t_s"] >= settle_s and "stale_evidence" in poll["blocking"]:
-            stale += 1
+            stale_polls += 1
             stale_below_floor += 0 if degrade.get("at_floor") else 1
     cpu_named, cpu_unnamed, example = 0, 0, None
     for reset in resets:
@@ -151,11 +153,12 @@ def judge(polls: list[dict[str, Any]], resets: list[dict[str, Any]], settle_s: f
         "seconds_at_level": {str(k): round(v * POLL_S, 1) for k, v in sorted(levels.items())},
         "max_level": max(levels, default=0),
         "max_level_possible": max((p["degrade"]["max_level"] for p in polls if p["degrade"]), default=0),
-        "stale_polls_after_settle": stale, "stale_polls_below_floor": stale_below_floor,
+        "stale_polls_after_settle": stale_polls, "stale_polls_below_floor": stale_below_floor,
         "resets": len(resets), "resets_accepted": sum(r.get("result") == "accepted" for r in resets),
         "refused_stale_cpu_named": cpu_named, "refused_stale_cpu_not_named": cpu_unnamed,
         "example_refusal": example,
-        "refusals": [(r["t_s"], r.get("why")) for r in resets if r.get("result") == "refused"][:6],
+        "refusals": [(r["t_s"], r.get("why") or r.get("reason")) for r in resets
+                     if r.get("result") == "refused"][:6],
         "last_status_why": polls[-1]["why"] if polls else None,
         "load_1m_last": polls[-1]["load_1m"] if polls else None,
     }  # fmt: skip
@@ -168,6 +171,8 @@ def main() -> int:
     parser.add_argument("--video", type=Path, default=None, help="clip to loop (default: walking clip)")
     parser.add_argument("--settle-s", type=float, default=10.0, help="start-up and first shedding")
     parser.add_argument("--max-stale-polls", type=int, default=2, help="stale below the floor tolerated")
+    parser.add_argument("--no-shed", action="store_true",
+                        help="perception.degrade.enabled false: judged and reported, nothing shed")
     parser.add_argument("--json", action="store_true", help="print the figures as one JSON object")
     args = parser.parse_args()
     data = Path(os.environ.get("GESTURE_SUPERVISOR_DATA", REPO.parent / "shared" / "data"))
@@ -175,7 +180,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix="cpu-starved-") as tmp:
         work = Path(tmp)
         video = looped_video(clip, args.seconds + 30.0, work / "clip.mp4")  # + start-up
-        config = write_config(work)
+        config = write_config(work, shed=not args.no_shed)
         hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.hogs)]
         log = open(work / "daemon.log", "wb")  # noqa: SIM115 - closed in finally
         daemon = subprocess.Popen(
@@ -206,7 +211,7 @@ def main() -> int:
                 hog.kill()
                 hog.wait()
             log.close()
-        figures.update(seconds=args.seconds, hogs=args.hogs, cores=os.cpu_count())
+        figures.update(seconds=args.seconds, hogs=args.hogs, cores=os.cpu_count(), shed=not args.no_shed)
         failures = []
         if figures["polls_without_degrade_report"]:
             failures.append("a status without the degrade report")

@@ -122,12 +122,12 @@ class PoseConfig(_LandmarkerThresholds):
         "(false: one after the other on one thread).",
     )
     max_wait_s: float = Field(
-        default=0.01,
-        ge=0.0,
-        le=1.0,
+        default=0.0, ge=0.0, le=1.0,
         description="Concurrent only: how long a frame's evidence waits, after its hands, for the "
         "pose of the same frame. Beyond it the evidence goes out with the newest finished pose (an "
-        "earlier frame, whose capture time the person distances carry as their age).",
+        "earlier frame, whose capture time the person distances carry as their age). 0: never wait, "
+        "the two models work on consecutive frames at once (bench --paced 30 on 2 cores: hands on "
+        "98.8 % of the camera's frames, against 92.7 % waiting 10 ms; docs/performance.md).",
     )
 
 
@@ -136,7 +136,8 @@ class DegradeConfig(StrictModel):
 
     enabled: bool = Field(
         default=True,
-        description="false: never shed work; a CPU too slow for the camera then ends in stale_evidence.",
+        description="false: never shed work (still judged and reported); a CPU too slow for the "
+        "camera then ends in stale_evidence.",
     )
     window_s: float = Field(
         default=1.0,

@@ -17,7 +17,8 @@ level  shed               why in this place
        frame              thirds, ... down to ``pose_floor_hz`` and never below
 =====  ================  ==========================================================================
 
-Looks the config has switched off are not levels. "Behind" is measured, per window of
+Looks the config has switched off are not levels; with ``enabled: false`` nothing is shed, but
+perception is still judged and reported (behind, and at its floor: there is nothing to shed). "Behind" is measured, per window of
 ``window_s`` (publish time): more than ``behind_drop_fraction`` of the camera's frames dropped, or
 capture→evidence p90 above ``behind_latency_s`` (by default, and at most, the envelope's
 ``pipeline_latency_s``). One level is given back after ``restore_after_s`` without a behind window; one
@@ -69,6 +70,7 @@ class DegradeReport:
     latency_p99_ms: float | None  # capture→evidence, over the last windows (about 10 s)
     fps_in: float | None  # the camera's measured rate
     changes: int  # levels shed or given back so far
+    shedding: bool = True  # perception.degrade.enabled: false measures and reports only
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -76,7 +78,7 @@ class DegradeReport:
             "behind": self.behind, "at_floor": self.at_floor,
             "drop_fraction": None if self.drop_fraction is None else round(self.drop_fraction, 3),
             "latency_p90_ms": _round(self.latency_p90_ms), "latency_p99_ms": _round(self.latency_p99_ms),
-            "fps_in": _round(self.fps_in), "changes": self.changes,
+            "fps_in": _round(self.fps_in), "changes": self.changes, "shedding": self.shedding,
         }  # fmt: skip
 
 
@@ -91,9 +93,12 @@ def describe(degrade: Mapping[str, Any]) -> str | None:
     if degrade.get("drop_fraction") is not None:
         numbers.append(f"{100 * degrade['drop_fraction']:.0f} % of frames dropped")
     shed = ", ".join(degrade.get("shed") or []) or "nothing"
-    numbers.append(f"shed {shed} (level {degrade.get('level')} of {degrade.get('max_level')})")
+    if degrade.get("shedding", True):
+        numbers.append(f"shed {shed} (level {degrade.get('level')} of {degrade.get('max_level')})")
+    else:
+        numbers.append("shedding off (perception.degrade.enabled: false)")
     state = "behind the camera" if degrade.get("behind") else "caught up, still degraded"
-    floor = " at its floor" if degrade.get("at_floor") else ""
+    floor = " at its floor" if degrade.get("at_floor") and degrade.get("shedding", True) else ""
     return f"{state}{floor}: " + ", ".join(numbers)
 
 
@@ -149,8 +154,6 @@ class DegradeGovernor:
     def observe(self, now: float, latency_s: float, frames_in: int) -> bool:
         """One frame published at ``now``, ``latency_s`` after its capture; ``frames_in``: the
         camera's frames so far. Returns ``True`` when the level changed (the plan is new)."""
-        if not self._cfg.enabled:
-            return False
         if self._window_start is None:
             self._window_start, self._frames_at_start = now, frames_in
         self._processed += 1
@@ -176,6 +179,9 @@ class DegradeGovernor:
             self._p90 is not None and self._p90 > self._behind_latency_s
         )
         before = self.level
+        if not cfg.enabled:  # measured and reported, never shed
+            self._report = self._build_report()
+            return False
         if self._behind:
             self._calm_since = None
             bounced = self._restored_at_window is not None and (
@@ -217,12 +223,13 @@ class DegradeGovernor:
             max_level=self.max_level,
             shed=tuple(shed),
             behind=self._behind,
-            at_floor=self.level >= self.max_level and self._behind,
+            at_floor=(self.level >= self.max_level or not self._cfg.enabled) and self._behind,
             drop_fraction=self._drop,
             latency_p90_ms=None if self._p90 is None else self._p90 * 1000,
             latency_p99_ms=float(np.percentile(recent, 99)) * 1000 if recent else None,
             fps_in=self._fps_in,
             changes=self._changes,
+            shedding=self._cfg.enabled,
         )
 
 

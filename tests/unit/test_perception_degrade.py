@@ -89,6 +89,7 @@ def test_looks_the_config_switched_off_are_no_levels_and_disabled_never_sheds() 
     off = DegradeGovernor(DegradeConfig(enabled=False), ALL_LOOKS)
     Camera(off).seconds(5, processed=5)
     assert off.level == 0 and off.report().shed == ()
+    assert off.report().behind and off.report().at_floor  # judged and said, nothing to shed
 
 
 def test_a_slower_camera_leaves_fewer_pose_levels() -> None:
