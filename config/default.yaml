@@ -109,8 +109,9 @@ proximity:
   # every pointing twist's outer wheel (|linear| + |angular| * track/2) within robot_max_speed_mps.
   separation:                      # ISO/TS 15066: Sp = Sh + Sr + Ss + C + Zd + Zr
     human_speed_mps: 1.6           # approaching person (ISO 13855 walking speed)
-    pipeline_latency_s: 0.35       # capture -> evidence latency p99 (measured: hands + pose, 1280x720,
-                                   # 2 shared cores); measure it on the robot computer
+    pipeline_latency_s: 0.2        # capture -> evidence latency p99, hands or persons (bench --paced 30,
+                                   # 1280x720, 2 cores: 0.114 s quiet, 0.138 s beside two CPU hogs,
+                                   # plus margin); measure it on the robot: check-config --bench
     control_period_s: 0.02         # one control tick (1 / control.rate_hz)
     bus_latency_s: 0.005           # decision -> drives acting on the stop frame
     robot_max_speed_mps: 0.5       # fastest approach of the robot (largest navigate speed)

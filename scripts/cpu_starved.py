@@ -153,6 +153,7 @@ def judge(polls: list[dict[str, Any]], resets: list[dict[str, Any]], settle_s: f
         "seconds_at_level": {str(k): round(v * POLL_S, 1) for k, v in sorted(levels.items())},
         "max_level": max(levels, default=0),
         "max_level_possible": max((p["degrade"]["max_level"] for p in polls if p["degrade"]), default=0),
+        "polls_after_settle": sum(p["t_s"] >= settle_s for p in polls),
         "stale_polls_after_settle": stale_polls, "stale_polls_below_floor": stale_below_floor,
         "resets": len(resets), "resets_accepted": sum(r.get("result") == "accepted" for r in resets),
         "refused_stale_cpu_named": cpu_named, "refused_stale_cpu_not_named": cpu_unnamed,

@@ -36,9 +36,11 @@ class SeparationConfig(StrictModel):
         description="Speed of an approaching person (ISO 13855 walking speed: 1.6 m/s).",
     )
     pipeline_latency_s: float = Field(
-        default=0.35, ge=0.0, le=2.0,
-        description="Measured capture-to-evidence latency of the perception pipeline (p99; "
-        "hands + pose on 1280x720 measured 0.35 s on 2 shared cores): measure on the target.",
+        default=0.2, ge=0.0, le=2.0,
+        description="Measured capture-to-evidence latency of the perception pipeline, the older of "
+        "hands and person distances (p99). Default from `bench --paced 30` on the 1280x720 walking "
+        "clip, 2 cores: 0.114 s quiet, 0.138 s beside two CPU hogs, plus margin (docs/performance.md). "
+        "Measure on the target: check-config --bench.",
     )
     control_period_s: float = Field(
         default=0.02, gt=0.0, le=1.0,

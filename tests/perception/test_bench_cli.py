@@ -73,16 +73,16 @@ def _report(tmp_path: Path, evidence_p99_ms: float, person_p99_ms: float, can_p9
 
 
 def test_check_config_refuses_a_budget_tighter_than_measured(tmp_path: Path) -> None:
-    # default budget: pipeline_latency_s 0.35 s, control period 0.02 s; the latency term is what
+    # default budget: pipeline_latency_s 0.2 s, control period 0.02 s; the latency term is what
     # the robot measured, not a guess: a smaller one makes every protective distance too short
     bench = _report(tmp_path, evidence_p99_ms=120.0, person_p99_ms=480.0, can_p99_ms=520.0)
     proc = run_cli(["check-config", str(REPO / "config/default.yaml"), "--bench", str(bench)])
     assert proc.returncode == 2, proc.stderr
     errors = [line for line in proc.stderr.splitlines() if "proximity.separation.pipeline_latency_s" in line]
     assert len(errors) == 2, proc.stderr
-    assert "0.35 s is tighter than the measured capture→person p99 0.480 s" in errors[0]
-    # Sp(0) = 1.6 x (0.48 + 0.025) + 1.12 = 1.93 m instead of 1.72 m
-    assert "the protective distance would be 1.93 m, not 1.72 m" in errors[0]
+    assert "0.2 s is tighter than the measured capture→person p99 0.480 s" in errors[0]
+    # Sp(0) = 1.6 x (0.48 + 0.025) + 1.12 = 1.93 m instead of 1.48 m
+    assert "the protective distance would be 1.93 m, not 1.48 m" in errors[0]
     assert "set it to at least 0.480" in errors[0]
     assert "capture→CAN p99 0.520 s" in errors[1]
 
@@ -97,7 +97,7 @@ def test_check_config_show_works_the_envelope_with_the_measured_latency(tmp_path
 
 
 def test_check_config_is_quiet_when_the_budget_covers_the_measurement(tmp_path: Path) -> None:
-    bench = _report(tmp_path, evidence_p99_ms=100.0, person_p99_ms=300.0, can_p99_ms=330.0)
+    bench = _report(tmp_path, evidence_p99_ms=50.0, person_p99_ms=114.0, can_p99_ms=72.0)  # the paced run
     proc = run_cli(["check-config", str(REPO / "config/default.yaml"), "--bench", str(bench)])
     assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
     assert "latency budget covers" in proc.stdout

@@ -54,12 +54,12 @@ def test_show_lists_every_gesture_direction_and_zone_with_where_it_comes_from(
         assert _line(lines, f"{direction.value} ")
     assert _line(lines, "N ") == f"  N  +0.25 m/s +0.00 rad/s [{path}:5]"
     assert _line(lines, "NE ") == f"  NE disabled [{path}:6]"
-    # SSM: no motion inside Sp(0) = 1.6 x 0.375 + 0.85 + 0.25 + 0.02 = 1.72 m; full speed beyond
-    # Sp(0.5 m/s) with the 0.5 m/s² stop ramp = 3.76 m; warning 1.0 m beyond that
-    assert "protective 1.72 m = Sp(0)" in _line(lines, "protective")
-    assert "full speed from 3.76 m" in _line(lines, "full speed")
+    # SSM: no motion inside Sp(0) = 1.6 x 0.225 + 0.85 + 0.25 + 0.02 = 1.48 m; full speed beyond
+    # Sp(0.5 m/s) with the 0.5 m/s² stop ramp = 3.44 m; warning 1.0 m beyond that
+    assert "protective 1.48 m = Sp(0)" in _line(lines, "protective")
+    assert "full speed from 3.44 m" in _line(lines, "full speed")
     assert _line(lines, "warning ").endswith(f"warning_margin_m 1 [{path}:14]")
-    assert "4.76 m" in _line(lines, "warning ")
+    assert "4.44 m" in _line(lines, "warning ")
     assert _line(lines, "separation.human_speed_mps").endswith("= 1.6 [default]")
 
 

@@ -37,7 +37,7 @@ REFUSED = [
                  id="reset-low-confidence"),
     pytest.param("proximity:\n  mode: explicit\n  protective_distance_m: 0.01\n  warning_distance_m: 0.02\n",
                  "c.yaml:3: proximity.protective_distance_m: 0.01 m is below the ISO/TS 15066 separation "
-                 "distance 2.83 m", id="explicit-zone-too-small"),
+                 "distance 2.52 m", id="explicit-zone-too-small"),
     pytest.param("proximity:\n  separation:\n    human_speed_mps: 0.01\n",
                  "c.yaml:3: proximity.separation.human_speed_mps: 0.01 understates the separation distance "
                  "(must be >= 1.6", id="human-speed"),

@@ -264,8 +264,8 @@ def test_a_drive_that_brakes_softer_than_the_protective_distance_assumes_is_refu
     ((loc, message),) = compute_envelope(cfg, (soft,)).problems()
     assert loc == ("proximity", "separation", "robot_deceleration_mps2")
     assert message.startswith("1 m/s² is more than the left drive (node 1) brakes in a quick stop: 0.48 m/s²")
-    # with the real braking the distance where full speed is allowed grows (3.76 m -> 3.83 m)
-    assert "is 3.83 m, not 3.76 m: set it to at most 0.48" in message
+    # with the real braking the distance where full speed is allowed grows (3.44 m -> 3.52 m)
+    assert "is 3.52 m, not 3.44 m: set it to at most 0.48" in message
     fixed = cfg.proximity.model_copy(
         update={"separation": cfg.proximity.separation.model_copy(update={"robot_deceleration_mps2": 0.48})}
     )
@@ -276,7 +276,7 @@ def test_the_measured_latency_replaces_a_smaller_configured_one() -> None:
     cfg = SupervisorConfig()
     configured = envelope_of(cfg).hazard("estop_gesture")
     measured = envelope_of(cfg, measured_latency_s=0.5).hazard("estop_gesture")
-    assert measured.time_s == pytest.approx(configured.time_s + 0.15)
+    assert measured.time_s == pytest.approx(configured.time_s + 0.30)  # 0.5 s measured, 0.2 s configured
     assert math.isclose(
         envelope_of(cfg, measured_latency_s=0.1).hazard("estop_gesture").time_s, configured.time_s
     )

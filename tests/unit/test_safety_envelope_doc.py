@@ -47,12 +47,12 @@ def test_the_hand_arithmetic_of_example_1() -> None:
     env = envelope_of(SupervisorConfig())
     v, a_qs, a_c = 0.5, 1.5, 0.5
     expected = {  # hazard: (time, distance) as the doc works them
-        "estop_gesture": (0.35 + 3 / 30 + 0.02, v * (0.35 + 3 / 30 + 0.02)),
+        "estop_gesture": (0.2 + 3 / 30 + 0.02, v * (0.2 + 3 / 30 + 0.02)),
         "quick_stop": (0.005 + 0.1 + v / a_qs, v * 0.105 + v * v / (2 * a_qs)),
         "controlled_stop": (0.3 + 0.025 + v / a_c, v * 0.325 + v * v / (2 * a_c)),
         "supervisor_death": (0.25 + v / a_qs, v * 0.25 + v * v / (2 * a_qs)),
         "stale_evidence": (0.5 + 0.025 + v / a_qs, v * 0.525 + v * v / (2 * a_qs)),
-        "separation": (0.375 + 1.0, 1.6 * 1.375 + 0.1875 + 0.25 + 1.12),
+        "separation": (0.225 + 1.0, 1.6 * 1.225 + 0.1125 + 0.25 + 1.12),
     }
     for name, (time, distance) in expected.items():
         hazard = env.hazard(name)
