@@ -252,14 +252,8 @@ def _row(name: str, c: _Collector, usage: _Usage, rss: float, **extra: object) -
 class _Runner:
     """One as-fast-as-possible configuration: its models, its own feed of the source, its figures."""
 
-    def __init__(
-        self,
-        name: str,
-        step: Callable[[Frame, _Collector], None],
-        close: Callable[[], None],
-        feed: FrameFeed,
-        rss_added: float,
-    ) -> None:
+    def __init__(self, name: str, step: Callable[[Frame, _Collector], None], close: Callable[[], None],
+                 feed: FrameFeed, rss_added: float) -> None:
         self.name = name
         self.step = step
         self.close_models = close
@@ -287,9 +281,8 @@ class _Runner:
         self.close_models()
 
 
-def _record_pipeline(
-    result: PerceptionResult, done: float, t_capture: float, c: _Collector, *, critical_path: bool = True
-) -> None:
+def _record_pipeline(result: PerceptionResult, done: float, t_capture: float, c: _Collector,
+                     *, critical_path: bool = True) -> None:
     timings = result.timings_s
     latency = done - t_capture
     if result.pose_frame_index == result.frame_index:
@@ -536,18 +529,12 @@ def run_full_loop(
                     cpu_now, frames_now = time.process_time(), stats.processed - processed_mark
                     cpu_per_frame = (cpu_now - cpu_mark) / frames_now * 1000 if frames_now else math.nan
                     cpu_mark, processed_mark = cpu_now, stats.processed
-                    series.append(
-                        {
-                            "t_s": round(elapsed, 1),
-                            "processed": stats.processed,
-                            "dropped": stats.dropped,
-                            "evidence_p99_ms": round(p99.p99_ms, 1) if p99 else math.nan,
-                            "cpu_ms_per_frame": round(cpu_per_frame, 1),
-                            "load_1m": round(os.getloadavg()[0], 1),
-                            "rss_mib": round(rss_mib(), 1),
-                            "threads": threading.active_count(),
-                        }
-                    )
+                    series.append({
+                        "t_s": round(elapsed, 1), "processed": stats.processed, "dropped": stats.dropped,
+                        "evidence_p99_ms": round(p99.p99_ms, 1) if p99 else math.nan,
+                        "cpu_ms_per_frame": round(cpu_per_frame, 1), "load_1m": round(os.getloadavg()[0], 1),
+                        "rss_mib": round(rss_mib(), 1), "threads": threading.active_count(),
+                    })
             loop.request_stop("bench finished")
             runner.join(10.0)
         rss = rss_mib()

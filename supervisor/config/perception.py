@@ -36,8 +36,7 @@ class ModelsConfig(StrictModel):
         "(gesture-supervisor models fetch). Env GESTURE_SUPERVISOR_HAND_MODEL overrides.",
     )
     hand_model_sha256: str | None = Field(
-        default=None,
-        pattern=_SHA256_PATTERN,
+        default=None, pattern=_SHA256_PATTERN,
         description="If set, a local hand model must have this SHA-256.",
     )
     pose_variant: PoseVariant = Field(
@@ -49,8 +48,7 @@ class ModelsConfig(StrictModel):
         "Env GESTURE_SUPERVISOR_POSE_MODEL overrides.",
     )
     pose_model_sha256: str | None = Field(
-        default=None,
-        pattern=_SHA256_PATTERN,
+        default=None, pattern=_SHA256_PATTERN,
         description="If set, a local pose model must have this SHA-256.",
     )
     cache_dir: str | None = Field(
@@ -109,9 +107,7 @@ class PoseConfig(_LandmarkerThresholds):
     enabled: bool = Field(default=True, description="Run the pose landmarker (person distance).")
     num_poses: int = Field(default=4, ge=1, le=10, description="Most people detected per frame.")
     input_width_px: int | None = Field(
-        default=640,
-        ge=64,
-        le=16384,
+        default=640, ge=64, le=16384,
         description="Frames wider than this are shrunk to it (area averaging) before the pose model; "
         "null: full resolution. Measured on 1280x720 video (docs/performance.md): 640 px finds at "
         "least as many people, for less time.",
@@ -140,35 +136,24 @@ class DegradeConfig(StrictModel):
         "camera then ends in stale_evidence.",
     )
     window_s: float = Field(
-        default=1.0,
-        ge=0.2,
-        le=10.0,
-        description="Perception is judged behind or not per window of this long.",
+        default=1.0, ge=0.2, le=10.0, description="Perception is judged behind or not per window this long."
     )
     behind_drop_fraction: float = Field(
-        default=0.1,
-        ge=0.0,
-        le=0.9,
+        default=0.1, ge=0.0, le=0.9,
         description="More of the camera's frames than this fraction dropped in a window: behind.",
     )
     behind_latency_s: float | None = Field(
-        default=None,
-        gt=0.0,
-        le=2.0,
+        default=None, gt=0.0, le=2.0,
         description="Capture->evidence p90 in a window above this: behind. At most, and by default "
         "(null), proximity.separation.pipeline_latency_s: the latency the envelope assumes.",
     )
     restore_after_s: float = Field(
-        default=3.0,
-        ge=0.5,
-        le=60.0,
+        default=3.0, ge=0.5, le=60.0,
         description="This long without a behind window gives one level back (doubled, up to 8x, "
         "after a level given back fell behind again at once).",
     )
     pose_floor_hz: float = Field(
-        default=8.0,
-        ge=2.0,
-        le=60.0,
+        default=8.0, ge=2.0, le=60.0,
         description="The pose rate is never lowered below this (person distances at least this often).",
     )
 
@@ -177,15 +162,11 @@ class LandmarkFilterConfig(StrictModel):
     """Constant-velocity Kalman filter per landmark (image and world coordinates)."""
 
     image_accel_std: float = Field(
-        default=4.0,
-        gt=0.0,
-        le=1000.0,
+        default=4.0, gt=0.0, le=1000.0,
         description="Process noise: acceleration std of image landmarks (image widths/s^2).",
     )
     image_measurement_std: float = Field(
-        default=0.006,
-        gt=0.0,
-        le=1.0,
+        default=0.006, gt=0.0, le=1.0,
         description="Measurement noise std of image landmarks (image widths).",
     )
     world_accel_std: float = Field(
@@ -195,23 +176,17 @@ class LandmarkFilterConfig(StrictModel):
         default=0.004, gt=0.0, le=1.0, description="Measurement noise std of world landmarks (m)."
     )
     gate_mahalanobis: float = Field(
-        default=5.0,
-        gt=0.0,
-        le=100.0,
+        default=5.0, gt=0.0, le=100.0,
         description="A landmark farther than this many standard deviations from the prediction is "
         "an outlier and skipped.",
     )
     max_outlier_fraction: float = Field(
-        default=0.25,
-        ge=0.0,
-        le=1.0,
+        default=0.25, ge=0.0, le=1.0,
         description="When more than this share of a hand's landmarks are outliers at once, the hand "
         "moved or changed shape: every filter restarts from the measurement (no added delay).",
     )
     max_consecutive_outliers: int = Field(
-        default=2,
-        ge=0,
-        le=30,
+        default=2, ge=0, le=30,
         description="After this many outliers in a row the filter re-starts from the measurement "
         "(the hand really moved).",
     )
@@ -221,9 +196,7 @@ class EvidenceFilterConfig(StrictModel):
     """Kalman filter over gesture class probabilities: one bad frame neither starts nor stops."""
 
     process_std: float = Field(
-        default=0.6,
-        gt=0.0,
-        le=100.0,
+        default=0.6, gt=0.0, le=100.0,
         description="Random-walk std of a class probability per sqrt(second).",
     )
     measurement_std: float = Field(
@@ -233,15 +206,11 @@ class EvidenceFilterConfig(StrictModel):
         default=0.6, ge=0.0, le=1.0, description="A gesture is reported once its probability reaches this."
     )
     exit_threshold: float = Field(
-        default=0.4,
-        ge=0.0,
-        le=1.0,
+        default=0.4, ge=0.0, le=1.0,
         description="The reported gesture is kept until its probability falls below this.",
     )
     min_consistent_frames: int = Field(
-        default=2,
-        ge=1,
-        le=30,
+        default=2, ge=1, le=30,
         description="A new gesture must be the classifier's answer in this many frames in a row.",
     )
 
@@ -259,15 +228,11 @@ class TrackingConfig(StrictModel):
     """Identity of hands and people across frames, and the operator choice."""
 
     max_match_distance: float = Field(
-        default=0.2,
-        gt=0.0,
-        le=2.0,
+        default=0.2, gt=0.0, le=2.0,
         description="Largest centroid jump (image widths) between frames that keeps a track id.",
     )
     dropout_s: float = Field(
-        default=0.3,
-        gt=0.0,
-        le=10.0,
+        default=0.3, gt=0.0, le=10.0,
         description="A track unseen this long is dropped; its filters restart when seen again.",
     )
     operator_rule: OperatorRule = Field(
@@ -285,15 +250,11 @@ class PerceptionConfig(StrictModel):
     )
     mirror: bool = Field(default=False, description="Flip frames horizontally (selfie-style camera).")
     camera_timeout_s: float = Field(
-        default=0.5,
-        gt=0.0,
-        le=30.0,
+        default=0.5, gt=0.0, le=30.0,
         description="A live source that delivers no frame for this long raises camera_stall.",
     )
     frame_rate_hz: float = Field(
-        default=30.0,
-        ge=1.0,
-        le=240.0,
+        default=30.0, ge=1.0, le=240.0,
         description="Frames per second the camera delivers: the safety envelope runs the evidence "
         "filter at this rate to compute how long the e-stop gesture takes (check-config --show).",
     )

@@ -56,15 +56,13 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[Conflict]:
     where = ("proximity", "separation")
     errors: list[Conflict] = []
     if sep.control_period_s + 1e-9 < cfg.control.period_s:
-        errors.append(
-            (
-                (*where, "control_period_s"),
-                f"{sep.control_period_s:g} s is shorter than the control period "
-                f"{cfg.control.period_s:g} s (1 / control.rate_hz {cfg.control.rate_hz:g}): "
-                f"set it to at least {cfg.control.period_s:g}",
-                (("control", "rate_hz"),),
-            )
-        )
+        errors.append((
+            (*where, "control_period_s"),
+            f"{sep.control_period_s:g} s is shorter than the control period "
+            f"{cfg.control.period_s:g} s (1 / control.rate_hz {cfg.control.rate_hz:g}): "
+            f"set it to at least {cfg.control.period_s:g}",
+            (("control", "rate_hz"),),
+        ))
     speeds: dict[tuple[str | int, ...], float] = {
         ("gestures", "pointing", "directions", d.value, "linear"): abs(b.linear)
         for d, b in cfg.gestures.pointing.directions.items()
@@ -73,25 +71,21 @@ def cross_section_errors(cfg: SupervisorConfig) -> list[Conflict]:
     speeds["control", "home", "max_linear_mps"] = cfg.control.home.max_linear_mps
     fastest = max(speeds.values())
     if sep.robot_max_speed_mps + 1e-9 < fastest:
-        errors.append(
-            (
-                (*where, "robot_max_speed_mps"),
-                f"{sep.robot_max_speed_mps:g} m/s is below the fastest configured linear speed "
-                f"{fastest:g} m/s (pointing twists, control.home.max_linear_mps)",
-                tuple(loc for loc, speed in speeds.items() if speed > sep.robot_max_speed_mps + 1e-9),
-            )
-        )
+        errors.append((
+            (*where, "robot_max_speed_mps"),
+            f"{sep.robot_max_speed_mps:g} m/s is below the fastest configured linear speed "
+            f"{fastest:g} m/s (pointing twists, control.home.max_linear_mps)",
+            tuple(loc for loc, speed in speeds.items() if speed > sep.robot_max_speed_mps + 1e-9),
+        ))
     quick_stop = cfg.can.limits.quick_stop_deceleration_mps2
     if sep.robot_deceleration_mps2 > quick_stop + 1e-9:
-        errors.append(
-            (
-                (*where, "robot_deceleration_mps2"),
-                f"{sep.robot_deceleration_mps2:g} m/s² is more than the drives brake in a quick stop "
-                f"(can.limits.quick_stop_deceleration_mps2 {quick_stop:g}): the stopping distance "
-                "would be too short",
-                (("can", "limits", "quick_stop_deceleration_mps2"),),
-            )
-        )
+        errors.append((
+            (*where, "robot_deceleration_mps2"),
+            f"{sep.robot_deceleration_mps2:g} m/s² is more than the drives brake in a quick stop "
+            f"(can.limits.quick_stop_deceleration_mps2 {quick_stop:g}): the stopping distance "
+            "would be too short",
+            (("can", "limits", "quick_stop_deceleration_mps2"),),
+        ))
     errors += heartbeat_conflicts(cfg.can, cfg.control.period_s)  # the periods the loop can keep
     errors += _degrade_conflicts(cfg)
     return errors
@@ -119,7 +113,7 @@ def _degrade_conflicts(cfg: SupervisorConfig) -> list[Conflict]:
             (
                 (*where, "pose_floor_hz"),
                 f"{degrade.pose_floor_hz:g} Hz: at the floor two pose periods "
-            f"({2.0 / degrade.pose_floor_hz:.2f} s) "
+                f"({2.0 / degrade.pose_floor_hz:.2f} s) "
                 f"outlast control.evidence_stale_timeout_s {stale:g} s, so the floor itself would go stale; "
                 f"set it to at least {2.0 / stale:g}",
                 (("control", "evidence_stale_timeout_s"),),

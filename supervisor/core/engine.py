@@ -187,16 +187,7 @@ class SupervisorCore:
         was_warning = "person_in_warning_zone" in self._latches.active
         warning, scale, limit = zone_flags(nearest, inside, self.zones, was_warning)
         return Observation(
-            now,
-            t,
-            fresh,
-            inputs.faults,
-            held,
-            nearest,
-            inside,
-            warning,
-            scale,
-            inputs.remote_estop is True,
+            now, t, fresh, inputs.faults, held, nearest, inside, warning, scale, inputs.remote_estop is True,
             limit,
         )
 

@@ -60,18 +60,13 @@ class DaemonMetrics:
             f"{PREFIX}_state", "Current controller state.", states=[s.value for s in State], registry=r
         )
         self.transitions = Counter(
-            f"{PREFIX}_transitions",
-            "State transitions by target state and cause.",
-            ["to", "cause"],
-            registry=r,
+            f"{PREFIX}_transitions", "State transitions by target state and cause.",
+            ["to", "cause"], registry=r,
         )
         self.estops = Counter(f"{PREFIX}_estops", "Entries into e-stop by cause.", ["cause"], registry=r)
         self.latency = Histogram(
-            f"{PREFIX}_stage_latency_seconds",
-            "Latency per pipeline stage.",
-            ["stage"],
-            buckets=LATENCY_BUCKETS,
-            registry=r,
+            f"{PREFIX}_stage_latency_seconds", "Latency per pipeline stage.", ["stage"],
+            buckets=LATENCY_BUCKETS, registry=r,
         )
         self.loop_rate = Gauge(f"{PREFIX}_loop_rate_hz", "Control ticks per second.", registry=r)
         self.tick_overruns = Counter(
@@ -91,10 +86,8 @@ class DaemonMetrics:
         )
         self.can_errors = Counter(f"{PREFIX}_can_errors", "CAN send/receive errors.", registry=r)
         self.heartbeat_age = Gauge(
-            f"{PREFIX}_drive_heartbeat_age_seconds",
-            "Age of the newest heartbeat per drive node.",
-            ["node"],
-            registry=r,
+            f"{PREFIX}_drive_heartbeat_age_seconds", "Age of the newest heartbeat per drive node.",
+            ["node"], registry=r,
         )
         self.speed_scale = Gauge(f"{PREFIX}_speed_scale", "Speed scale from the warning zone.", registry=r)
         self.persons = Gauge(f"{PREFIX}_persons_in_view", "Persons in view.", registry=r)
@@ -103,9 +96,7 @@ class DaemonMetrics:
         )
         self.faults = Gauge(f"{PREFIX}_fault_active", "1 while a fault is active.", ["fault"], registry=r)
         self.resets = Counter(
-            f"{PREFIX}_reset_requests",
-            "Reset requests by source and result.",
-            ["source", "result"],
+            f"{PREFIX}_reset_requests", "Reset requests by source and result.", ["source", "result"],
             registry=r,
         )
         self.reloads = Counter(f"{PREFIX}_reloads", "Config reloads by result.", ["result"], registry=r)
@@ -126,8 +117,7 @@ class DaemonMetrics:
             ["side"], registry=r,
         )  # fmt: skip
         self.simulated_drives = Gauge(
-            f"{PREFIX}_simulated_drives",
-            "1 when the drives are simulated in the daemon (not a robot).",
+            f"{PREFIX}_simulated_drives", "1 when the drives are simulated in the daemon (not a robot).",
             registry=r,
         )
         self.remote_events = Counter(
@@ -223,10 +213,8 @@ _REJECT_STATUS = {"timeout": 408, "too_large": 413, "busy": 503, "internal": 500
 
 
 def _http(status: int, content_type: str, body: bytes, length: int | None = None) -> bytes:
-    head = (
-        f"HTTP/1.0 {status} {_REASONS[status]}\r\nContent-Type: {content_type}\r\n"
-        f"Content-Length: {len(body) if length is None else length}\r\nConnection: close\r\n\r\n"
-    )
+    head = (f"HTTP/1.0 {status} {_REASONS[status]}\r\nContent-Type: {content_type}\r\n"
+            f"Content-Length: {len(body) if length is None else length}\r\nConnection: close\r\n\r\n")
     return head.encode("ascii") + body
 
 

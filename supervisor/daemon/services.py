@@ -92,15 +92,8 @@ def _file_config(path: Path | None, fallback: SupervisorConfig) -> SupervisorCon
 class DaemonServices:
     """Socket, metrics, journal, reload and sd_notify for one daemon run (see module docstring)."""
 
-    def __init__(
-        self,
-        config: SupervisorConfig,
-        config_path: Path | None,
-        *,
-        source: str = "",
-        simulated_drives: bool = False,
-        validator: ValidatorChild | None = None,
-    ) -> None:
+    def __init__(self, config: SupervisorConfig, config_path: Path | None, *, source: str = "",
+                 simulated_drives: bool = False, validator: ValidatorChild | None = None) -> None:
         """
         Args:
             config: the config in force at start.
@@ -137,8 +130,7 @@ class DaemonServices:
         # cumulative counts of what others can cause, per source (metrics ``remote_events``, status)
         self.remote_counters: dict[str, Callable[[], Mapping[str, int]]] = {
             "control_socket": lambda: {
-                **dataclasses.asdict(self.socket.counters),
-                "served": self.socket.served,
+                **dataclasses.asdict(self.socket.counters), "served": self.socket.served,
             },
         }
         self._started_wall = time.time()
@@ -177,21 +169,13 @@ class DaemonServices:
         if previous is not None:
             log.info(
                 "last recorded state: %s (%s) at %s; booting latched (startup) regardless",
-                previous.get("state"),
-                previous.get("cause"),
-                previous.get("ts"),
+                previous.get("state"), previous.get("cause"), previous.get("ts"),
             )
         else:
             log.info("no previous state in the journal; booting latched (startup)")
         self._record(
-            "start",
-            None,
-            pid=os.getpid(),
-            config=str(self._config_path or "built-in defaults"),
-            source=self._source,
-            state=State.ESTOP.value,
-            cause="startup",
-            previous=previous,
+            "start", None, pid=os.getpid(), config=str(self._config_path or "built-in defaults"),
+            source=self._source, state=State.ESTOP.value, cause="startup", previous=previous,
             simulated_drives=self.simulated_drives,
         )
         self.metrics.simulated_drives.set(1 if self.simulated_drives else 0)
@@ -351,9 +335,8 @@ class DaemonServices:
         stop = self.config.daemon.journal.stop_on_journal_failure
         if not healthy and stop and not self._journal_stop_requested and self._loop is not None:
             self._journal_stop_requested = True
-            log.error(
-                "journal %s cannot be written and stop_on_journal_failure is set: stopping", self.journal.path
-            )
+            log.error("journal %s cannot be written and stop_on_journal_failure is set: stopping",
+                      self.journal.path)
             self._loop.request_stop("journal_failure", exit_code=1)  # a failure: systemd sees it
 
     def _on_reload(self, report: ReloadReport, now: float) -> None:
@@ -361,19 +344,12 @@ class DaemonServices:
         self._record("reload", now, **report.as_dict())
         self._reload_refused = report.outcome is ReloadOutcome.REFUSED
         if report.outcome is ReloadOutcome.REFUSED:
-            log.error(
-                "reload refused (%s); the old config stays in force: %s",
-                report.source,
-                "; ".join(report.errors),
-            )
+            log.error("reload refused (%s); the old config stays in force: %s",
+                      report.source, "; ".join(report.errors))
             self.notifier.status(self._status_line())
         else:
-            log.info(
-                "reload %s (%s): %s",
-                report.outcome.value,
-                report.source,
-                ", ".join(report.changed) or "no change",
-            )
+            log.info("reload %s (%s): %s", report.outcome.value, report.source,
+                     ", ".join(report.changed) or "no change")
 
     def _apply(self, new: SupervisorConfig) -> None:
         # called from on_tick at a safe point; the loop swaps config and core at its next tick
@@ -420,15 +396,9 @@ class DaemonServices:
             ready=self.notifier.is_ready,
             status_line=self._status_line(),
             metrics=self._metrics_endpoint(),
-            journal=None
-            if journal is None
-            else {
-                "healthy": journal.healthy,
-                "path": journal.path,
-                "written": journal.written,
-                "errors": journal.errors,
-                "lost": journal.lost,
-                "last_error": journal.last_error,
+            journal=None if journal is None else {
+                "healthy": journal.healthy, "path": journal.path, "written": journal.written,
+                "errors": journal.errors, "lost": journal.lost, "last_error": journal.last_error,
             },
             last_reload=self.reload.last.as_dict() if self.reload.last else None,
             drive_setup=None if report is None else report.as_dict(),

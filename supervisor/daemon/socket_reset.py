@@ -94,23 +94,12 @@ class SocketResets:
         with self._lock:
             self._pending = None
         ticket.done.set()  # the operator hears the verdict first, whatever fails below
-        log.info(
-            "operator reset by %s (uid %d): %s%s",
-            ticket.peer.user,
-            ticket.peer.uid,
-            outcome,
-            f" ({reason})" if reason else "",
-        )
+        log.info("operator reset by %s (uid %d): %s%s", ticket.peer.user, ticket.peer.uid,
+                 outcome, f" ({reason})" if reason else "")
         self._metrics.resets.labels(source="socket", result=outcome).inc()
         self._record(
-            "reset_request",
-            record.now,
-            source="socket",
-            user=ticket.peer.user,
-            uid=ticket.peer.uid,
-            result=outcome,
-            reason=reason,
-            state=result.state.value,
+            "reset_request", record.now, source="socket", user=ticket.peer.user, uid=ticket.peer.uid,
+            result=outcome, reason=reason, state=result.state.value,
         )
 
     def abandon(self, record: TickRecord) -> None:

@@ -18,8 +18,9 @@ level  shed               why in this place
 =====  ================  ==========================================================================
 
 Looks the config has switched off are not levels; with ``enabled: false`` nothing is shed, but
-perception is still judged and reported (behind, and at its floor: there is nothing to shed). "Behind" is measured, per window of
-``window_s`` (publish time): more than ``behind_drop_fraction`` of the camera's frames dropped, or
+perception is still judged and reported (behind, and at its floor: there is nothing to shed).
+"Behind" is measured, per window of ``window_s`` (publish time): more than
+``behind_drop_fraction`` of the camera's frames dropped, or
 capture→evidence p90 above ``behind_latency_s`` (by default, and at most, the envelope's
 ``pipeline_latency_s``). One level is given back after ``restore_after_s`` without a behind window; one
 that falls behind again within two windows of being given back doubles that wait (up to 8×), so

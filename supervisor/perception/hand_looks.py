@@ -67,12 +67,8 @@ class HandLooks:
                     scan_per_look=CLOSE_UP_SCAN_PER_LOOK if stream else None,
                 )  # fmt: skip
             if hands.far:
-                self._far = FarLook(
-                    hand_model,
-                    hands,
-                    backoff_s=FAR_LOOK_BACKOFF_S if stream else 0.0,
-                    scan_per_look=FAR_LOOK_SCAN_PER_LOOK if stream else None,
-                )
+                self._far = FarLook(hand_model, hands, backoff_s=FAR_LOOK_BACKOFF_S if stream else 0.0,
+                                    scan_per_look=FAR_LOOK_SCAN_PER_LOOK if stream else None)
         except BaseException:  # what was loaded is released
             self.close()
             raise
@@ -101,10 +97,7 @@ class HandLooks:
         return self._first.detect(frame)
 
     def again(
-        self,
-        frame: Frame,
-        hands: tuple[HandLandmarks, ...],
-        poses: list[PoseLandmarks],
+        self, frame: Frame, hands: tuple[HandLandmarks, ...], poses: list[PoseLandmarks],
         timings: dict[str, float],
         off: frozenset[str] = frozenset(),
     ) -> tuple[tuple[HandLandmarks, ...], tuple[str, ...]]:

@@ -378,12 +378,7 @@ class PerceptionPipeline:
             evidence_t=t, hand=seen.operator, persons=self._person_evidence, persons_t=self._persons_t
         )
         return PerceptionResult(
-            frame.index,
-            t,
-            seen.hands,
-            self._persons,
-            sample=sample,
-            timings_s=timings,
+            frame.index, t, seen.hands, self._persons, sample=sample, timings_s=timings,
             persons_t=t if self._persons_t is None else self._persons_t,
             pose_frame_index=None if pose is None else pose[2],
         )

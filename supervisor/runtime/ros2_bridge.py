@@ -293,11 +293,8 @@ class Ros2Bridge:
             if left_out is None:
                 self._counts["log_suppressed"] += 1
         if left_out is not None:
-            log.warning(
-                "ros2: remote e-stop received on %s%s",
-                dds_topic(self.cfg.namespace, "estop"),
-                suffix(left_out),
-            )
+            log.warning("ros2: remote e-stop received on %s%s", dds_topic(self.cfg.namespace, "estop"),
+                        suffix(left_out))
 
     # --- publisher thread ------------------------------------------------------------------
     def _work(self) -> None:

@@ -149,10 +149,8 @@ def diagnostics(
     drive_fault = Fault.DRIVE_FAULT in faults or Fault.DRIVE_HEARTBEAT_LOST in faults
     for d in feedback.drives:
         level = error if drive_fault or d.heartbeat_age_s is None else ok
-        message = (
-            reasons.get(Fault.DRIVE_FAULT.value)
-            or reasons.get(Fault.DRIVE_HEARTBEAT_LOST.value)
-            or ("no heartbeat yet" if d.heartbeat_age_s is None else "ok")
+        message = reasons.get(Fault.DRIVE_FAULT.value) or reasons.get(Fault.DRIVE_HEARTBEAT_LOST.value) or (
+            "no heartbeat yet" if d.heartbeat_age_s is None else "ok"
         )
         rows.append(_row(
             level, f"drive node {d.node_id}", message, f"{channel}/node{d.node_id}",
@@ -182,14 +180,8 @@ def diagnostics(
         _row(warn if behind else ok, "perception", behind or "keeps up with the camera", "", **values)
     )
     models_bad = Fault.PERCEPTION_ERROR in faults
-    rows.append(
-        _row(
-            error if models_bad else ok,
-            "models",
-            reasons.get(Fault.PERCEPTION_ERROR.value, "ok") if models_bad else "ok",
-            "",
-        )
-    )
+    rows.append(_row(error if models_bad else ok, "models",
+                     reasons.get(Fault.PERCEPTION_ERROR.value, "ok") if models_bad else "ok", ""))
     journal = facts.journal
     if journal is None:
         rows.append(_row(ok, "journal", "not written by this process", ""))
@@ -201,12 +193,7 @@ def diagnostics(
     rows.append(_row(ok, "control loop", "ok", "", loop_hz=round(facts.loop_hz, 1), overruns=facts.overruns))
     dds_bad = facts.dds.get("errors", 0) > 0 or facts.dds.get("dropped", 0) > 0
     incompatible = facts.dds.get("estop_incompatible_qos", 0) > 0
-    message = (
-        "an estop publisher with incompatible QoS cannot reach us"
-        if incompatible
-        else "errors or drops counted"
-        if dds_bad
-        else "ok"
-    )
+    message = ("an estop publisher with incompatible QoS cannot reach us" if incompatible
+               else "errors or drops counted" if dds_bad else "ok")
     rows.append(_row(warn if dds_bad or incompatible else ok, "ros2", message, "", **facts.dds))
     return rows
