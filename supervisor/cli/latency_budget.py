@@ -6,9 +6,14 @@ the budget is ``pipeline_latency_s + control_period_s`` (``bus_latency_s`` comes
 ``bench --json`` measured, on the target computer, how old the evidence is when it is published
 (capture→evidence for the hands, capture→person for the distances: the pose may come from an
 earlier frame) and how long from capture to the first CAN frame that reflects it. A budget
-tighter than the measured p99 means the computed protective distance is too short: each such
-term is refused (exit 2), with the protective distance the measurement would give; the envelope
-(``--show``) is then computed with the measured p99.
+tighter than the measured p99 plus :data:`MEASUREMENT_MARGIN_S` means the computed protective
+distance is too short: each such term is refused (exit 2), with the protective distance the
+measurement would give; the envelope (``--show``) is then computed with the measured p99 plus
+the margin.
+
+The margin: a p99 of one run rests on its slowest 1 % of frames (6 of a 20 s run at 30 frames/s)
+and moves with the machine's load: on the 2-core development machine two CPU hogs moved the
+paced p99 from 0.114 s to 0.138 s (docs/performance.md). 50 ms is twice that move.
 """
 
 from __future__ import annotations
@@ -22,6 +27,8 @@ from supervisor.errors import SourceError
 
 # the daemon's own path at a camera's pace first, then as fast as frames decode, then the pipeline
 _PREFERRED_ROWS = ("paced", "loop", "pipeline")
+#: Added to a measured p99 before it is compared with, or used as, the latency budget (see above).
+MEASUREMENT_MARGIN_S = 0.05
 
 
 def _p99_s(row: dict[str, Any], column: str) -> float | None:
@@ -52,13 +59,15 @@ def read_bench(path: Path) -> tuple[str, dict[str, Any]]:
 
 
 def measured_latency_s(bench: Path) -> float | None:
-    """The measured p99 age of the evidence the core decides on (hands or persons, the older).
+    """The measured p99 age of the evidence the core decides on (hands or persons, the older),
+    plus :data:`MEASUREMENT_MARGIN_S`.
 
     Raises:
         SourceError: see :func:`read_bench`.
     """
     _, row = read_bench(bench)
-    return _row_latency_s(row)
+    measured = _row_latency_s(row)
+    return None if measured is None else measured + MEASUREMENT_MARGIN_S
 
 
 def _row_latency_s(row: dict[str, Any]) -> float | None:
@@ -95,18 +104,19 @@ def row_warnings(
     key: tuple[str | int, ...] = ("proximity", "separation", "pipeline_latency_s")
     problems: list[tuple[tuple[str | int, ...], str]] = []
     measured = _row_latency_s(row)
-    if measured is not None and measured > sep.pipeline_latency_s:
+    needed = None if measured is None else measured + MEASUREMENT_MARGIN_S
+    if measured is not None and needed is not None and needed > sep.pipeline_latency_s + 1e-9:
         what = "capture→person" if measured == _p99_s(row, "capture_to_person") else "capture→evidence"
         slower = cfg.proximity.model_copy(
-            update={"separation": sep.model_copy(update={"pipeline_latency_s": measured})}
+            update={"separation": sep.model_copy(update={"pipeline_latency_s": needed})}
         )
         now = separation_distances(cfg.proximity, cfg.can.limits)
         then = separation_distances(slower, cfg.can.limits)
         problems.append((key,
             f"{sep.pipeline_latency_s:g} s is tighter than the measured {what} p99 {measured:.3f} s "
-            f"({bench}, row {name}): the protective distance would be {then.protective_m:.2f} m, not "
-            f"{now.protective_m:.2f} m (full speed from {then.full_speed_m:.2f} m, not "
-            f"{now.full_speed_m:.2f} m); set it to at least {measured:.3f}"
+            f"plus the {MEASUREMENT_MARGIN_S:g} s margin ({bench}, row {name}): the protective distance "
+            f"would be {then.protective_m:.2f} m, not {now.protective_m:.2f} m (full speed from "
+            f"{then.full_speed_m:.2f} m, not {now.full_speed_m:.2f} m); set it to at least {needed:.3f}"
             + ("" if cfg.proximity.mode.value == "iso_ts_15066" else " (explicit zones: set them by hand)"),
         ))  # fmt: skip
     # up to the frame leaving: the evidence budget plus one control period (the bus term is after)

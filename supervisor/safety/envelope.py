@@ -220,7 +220,8 @@ def _latency(cfg: SupervisorConfig, measured: float | None) -> tuple[float, str]
     configured = cfg.proximity.separation.pipeline_latency_s
     if measured is None:
         return configured, "proximity.separation.pipeline_latency_s (not measured here)"
-    return max(configured, measured), f"measured p99 {measured:.3f} s, configured {configured:g} s"
+    source = f"measured p99 plus margin {measured:.3f} s, configured {configured:g} s"
+    return max(configured, measured), source
 
 
 def _recognition(cfg: SupervisorConfig, gesture: Gesture) -> float | None:

@@ -80,10 +80,10 @@ def test_check_config_refuses_a_budget_tighter_than_measured(tmp_path: Path) -> 
     assert proc.returncode == 2, proc.stderr
     errors = [line for line in proc.stderr.splitlines() if "proximity.separation.pipeline_latency_s" in line]
     assert len(errors) == 2, proc.stderr
-    assert "0.2 s is tighter than the measured capture→person p99 0.480 s" in errors[0]
-    # Sp(0) = 1.6 x (0.48 + 0.025) + 1.12 = 1.93 m instead of 1.48 m
-    assert "the protective distance would be 1.93 m, not 1.48 m" in errors[0]
-    assert "set it to at least 0.480" in errors[0]
+    assert "0.2 s is tighter than the measured capture→person p99 0.480 s plus the 0.05 s margin" in errors[0]
+    # Sp(0) = 1.6 x (0.48 + 0.05 + 0.025) + 1.12 = 2.01 m instead of 1.48 m
+    assert "the protective distance would be 2.01 m, not 1.48 m" in errors[0]
+    assert "set it to at least 0.530" in errors[0]
     assert "capture→CAN p99 0.520 s" in errors[1]
 
 
@@ -93,7 +93,7 @@ def test_check_config_show_works_the_envelope_with_the_measured_latency(tmp_path
     loose.write_text("proximity:\n  separation:\n    pipeline_latency_s: 0.35\n")
     proc = run_cli(["check-config", str(loose), "--bench", str(bench), "--show"])
     assert proc.returncode == 0, proc.stderr
-    assert "measured p99 0.300 s, configured 0.35 s" in proc.stdout
+    assert "measured p99 plus margin 0.350 s, configured 0.35 s" in proc.stdout
 
 
 def test_check_config_is_quiet_when_the_budget_covers_the_measurement(tmp_path: Path) -> None:
@@ -124,7 +124,7 @@ def test_bench_ends_with_a_verdict_on_the_configured_budget() -> None:
                 "capture_to_person": pair, "capture_to_can": {"p50_ms": 20.0, "p99_ms": 100.0}}
 
     cfg = SupervisorConfig()
-    assert verdict(cfg, [row(200.0)], None).startswith("verdict: this computer keeps the latency budget")
+    assert verdict(cfg, [row(140.0)], None).startswith("verdict: this computer keeps the latency budget")
     slow = verdict(cfg, [row(900.0)], None)
     assert slow.startswith("verdict: TOO SLOW") and "capture→person p99 0.900 s" in slow
     assert verdict(cfg, [{"name": "hand"}], None).startswith("verdict: none")

@@ -25,6 +25,7 @@ from supervisor.config.perception import PerceptionConfig, PoseConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.core.engine import SupervisorCore
 from supervisor.files.config_file import load_config
+from supervisor.perception.degrade import DegradePlan
 from supervisor.perception.frames import Frame, open_source
 from supervisor.perception.pipeline import WAIT_FOR_OWN_POSE_S, PerceptionPipeline, PerceptionResult
 from supervisor.runtime.camera_source import CameraEvidenceSource
@@ -114,6 +115,25 @@ def test_no_frame_twice_and_times_only_forward_when_pose_lags(
     new = [r.pose_frame_index for r in results if r.pose_frame_index is not None]
     assert new == sorted(set(new)) and set(new) <= set(posed)  # a pose result is used once
     assert {walking_frames[i].t_capture for i in new} <= set(persons_t)
+
+
+def test_a_degrade_plan_sheds_the_looks_and_gives_the_pose_every_kth_frame(
+    hand_model_path: Path, pose_model_path: Path, walking_frames: list[Frame]
+) -> None:
+    # the walker's hands are rarely found by the first look: every optional look has work here
+    def looks_run(pipe: PerceptionPipeline, frames: list[Frame]) -> set[str]:
+        ran: set[str] = set()
+        for frame in frames:
+            ran |= set(pipe.process(frame, pose_wait_s=WAIT_FOR_OWN_POSE_S).timings_s)
+        return ran & {"second_look", "zoom_out", "close_up", "far"}
+
+    with _pipeline(hand_model_path, pose_model_path, concurrent=True) as pipe:
+        assert set(pipe.optional_looks) == {"second_look", "zoom_out", "close_up", "far"}
+        assert looks_run(pipe, walking_frames[:15]) >= {"second_look"}
+        posed = _spy_on_pose(pipe)
+        pipe.set_plan(DegradePlan(looks_off=frozenset(pipe.optional_looks), pose_every=3))
+        assert looks_run(pipe, walking_frames[15:]) == set()
+    assert [i - posed[0] for i in posed] == list(range(0, 15, 3))  # frames 15, 18, 21, 24, 27
 
 
 def test_camera_source_publishes_each_frame_once_in_order(
