@@ -110,7 +110,7 @@ def _round(value: float | None) -> float | None:
 class DegradeGovernor:
     """Sheds and restores perception work from measured windows. Not thread-safe: one caller."""
 
-    def __init__(self, cfg: DegradeConfig, looks: tuple[str, ...], envelope_latency_s: float = 0.35) -> None:
+    def __init__(self, cfg: DegradeConfig, looks: tuple[str, ...], envelope_latency_s: float) -> None:
         """``looks``: the optional looks this pipeline has (the others are no levels);
         ``envelope_latency_s``: the latency limit when ``cfg.behind_latency_s`` is null (the
         configured ``proximity.separation.pipeline_latency_s``)."""

@@ -210,10 +210,6 @@ class PerceptionPipeline:
         """The optional looks loaded, which a :class:`DegradePlan` may shed."""
         return self._looks.optional
 
-    @property
-    def plan(self) -> DegradePlan:
-        return self._plan
-
     def set_plan(self, plan: DegradePlan) -> None:
         """Shed (or restore) optional work from the next frame on (the caller's thread)."""
         self._plan = plan

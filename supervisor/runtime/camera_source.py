@@ -29,6 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from supervisor.config.perception import DegradeConfig
+from supervisor.config.proximity import SeparationConfig
 from supervisor.config.schema import SupervisorConfig
 from supervisor.perception.degrade import DegradeGovernor, DegradeReport
 from supervisor.perception.frames import Frame, FrameSource, open_source
@@ -68,7 +69,7 @@ class CameraEvidenceSource:
         clock: Callable[[], float] = time.monotonic,
         on_result: Callable[[PerceptionResult, float], None] | None = None,
         degrade: DegradeConfig | None = None,
-        envelope_latency_s: float = 0.35,
+        envelope_latency_s: float = SeparationConfig().pipeline_latency_s,
     ) -> None:
         """``on_result(result, published_at)`` is called on the perception thread after each
         published sample (``bench`` and the soak measure with it); it must be quick. ``degrade``

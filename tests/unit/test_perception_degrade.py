@@ -34,7 +34,7 @@ class Camera:
 
 
 def test_behind_windows_shed_in_the_stated_order_down_to_the_pose_floor() -> None:
-    governor = DegradeGovernor(DegradeConfig(pose_floor_hz=8.0), ALL_LOOKS)
+    governor = DegradeGovernor(DegradeConfig(pose_floor_hz=8.0), ALL_LOOKS, 0.2)
     camera = Camera(governor)
     camera.seconds(2)
     assert governor.level == 0 and governor.report().shed == ()
@@ -62,7 +62,7 @@ def test_late_evidence_is_behind_even_when_no_frame_is_dropped() -> None:
 
 
 def test_calm_gives_one_level_back_per_restore_wait_and_a_bounce_doubles_the_wait() -> None:
-    governor = DegradeGovernor(DegradeConfig(restore_after_s=3.0), ALL_LOOKS)
+    governor = DegradeGovernor(DegradeConfig(restore_after_s=3.0), ALL_LOOKS, 0.2)
     camera = Camera(governor)
     camera.seconds(2, processed=20)
     assert governor.level == 2
@@ -82,18 +82,18 @@ def test_calm_gives_one_level_back_per_restore_wait_and_a_bounce_doubles_the_wai
 
 
 def test_looks_the_config_switched_off_are_no_levels_and_disabled_never_sheds() -> None:
-    governor = DegradeGovernor(DegradeConfig(), ("second_look",))
+    governor = DegradeGovernor(DegradeConfig(), ("second_look",), 0.2)
     camera = Camera(governor)
     camera.seconds(1, processed=10)
     assert governor.report().shed == ("second_look",)
-    off = DegradeGovernor(DegradeConfig(enabled=False), ALL_LOOKS)
+    off = DegradeGovernor(DegradeConfig(enabled=False), ALL_LOOKS, 0.2)
     Camera(off).seconds(5, processed=5)
     assert off.level == 0 and off.report().shed == ()
     assert off.report().behind and off.report().at_floor  # judged and said, nothing to shed
 
 
 def test_a_slower_camera_leaves_fewer_pose_levels() -> None:
-    governor = DegradeGovernor(DegradeConfig(pose_floor_hz=8.0), ())
+    governor = DegradeGovernor(DegradeConfig(pose_floor_hz=8.0), (), 0.2)
     camera = Camera(governor)
     camera.seconds(3, processed=10)
     assert governor.plan().pose_every == 3
