@@ -59,6 +59,13 @@ def data_extra_dir() -> Path:
     return _require(path if (path / "MANIFEST.csv").exists() else None, "MANIFEST.csv", env)
 
 
+@pytest.fixture(scope="session")
+def data_extra_2_dir() -> Path:
+    env = "GESTURE_SUPERVISOR_DATA_EXTRA_2"
+    path = _require(_configured_path(env, _SHARED / "data-extra-2"), "third labelled data set", env)
+    return _require(path if (path / "MANIFEST.csv").exists() else None, "MANIFEST.csv", env)
+
+
 def _open_virtual_buses() -> dict[object, int]:
     return {channel: len(queues) for channel, queues in list(virtual.channels.items())}
 

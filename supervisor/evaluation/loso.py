@@ -29,7 +29,9 @@ from dataclasses import dataclass, replace
 
 from supervisor.evaluation.runner import Case, classify
 from supervisor.evaluation.scoring import MOTION, NEGATIVE, STOP, Outcome
+from supervisor.evaluation.shape_training import train_checks
 from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams
+from supervisor.gestures.shape_check import ShapeCheck
 
 #: Borders chosen from data, with the candidates tried (everything else is geometry).
 FITTED_BORDERS: dict[str, tuple[float, ...]] = {
@@ -84,7 +86,7 @@ def fit_borders(cases: Sequence[Case], start: ClassifierParams = DEFAULT_PARAMS,
                     trial = replace(base, **{name: value})
                 except ValueError:  # e.g. a folded border above the extended one
                     return math.inf, 0.0
-                return cost(classify(measured, trial)), abs(value - default)
+                return cost(classify(measured, trial, checks=())), abs(value - default)
 
             params = replace(params, **{name: min(candidates, key=score)})
     return _loosen_stop(measured, params)
@@ -95,7 +97,7 @@ def _loosen_stop(cases: Sequence[Case], params: ClassifierParams) -> ClassifierP
     negatives = sum(c.sample.label == NEGATIVE and c.rotation_deg == 0 for c in cases) or 1
 
     def other_cost_and_false_stop_rate(value: float) -> tuple[float, float]:
-        outcomes = classify(cases, replace(params, **{STOP_BORDER: value}))
+        outcomes = classify(cases, replace(params, **{STOP_BORDER: value}), checks=())
         false_stops = [o for o in outcomes if o.sample.label == NEGATIVE and o.predicted == STOP]
         return cost(outcomes) - WEIGHTS["false_stop"] * len(false_stops), len(false_stops) / negatives
 
@@ -109,23 +111,35 @@ def _loosen_stop(cases: Sequence[Case], params: ClassifierParams) -> ClassifierP
 
 @dataclass(frozen=True, slots=True)
 class HeldOut:
-    """The pooled held-out outcomes and the borders chosen for each left-out source."""
+    """The pooled held-out outcomes, the borders and the checks chosen for each left-out source."""
 
     outcomes: list[Outcome]
     chosen: dict[str, ClassifierParams]
+    checks: dict[str, tuple[ShapeCheck, ...]]
 
 
-def leave_one_source_out(cases: Sequence[Case], start: ClassifierParams = DEFAULT_PARAMS) -> HeldOut:
-    """For each source: fit on the others, classify the left-out one; pool the outcomes."""
+def leave_one_source_out(cases: Sequence[Case], start: ClassifierParams = DEFAULT_PARAMS, *,
+                         with_checks: bool = True) -> HeldOut:
+    """For each source: fit the borders, then train the shape checks, on the others; classify the
+    left-out one; pool the outcomes. ``with_checks`` False: the rules alone (for comparison)."""
     sources = sorted({c.sample.source for c in cases})
     pooled: list[Outcome] = []
     chosen: dict[str, ClassifierParams] = {}
+    trained: dict[str, tuple[ShapeCheck, ...]] = {}
     for source in sources:
         training = [c for c in cases if c.sample.source != source]
         params = fit_borders(training, start)
         chosen[source] = params
-        pooled.extend(classify((c for c in cases if c.sample.source == source), params))
-    return HeldOut(pooled, chosen)
+        trained[source] = train_checks(training, params) if with_checks else ()
+        pooled.extend(classify((c for c in cases if c.sample.source == source), params, trained[source]))
+    return HeldOut(pooled, chosen, trained)
+
+
+def classify_held_out(cases: Sequence[Case], held: HeldOut) -> list[Outcome]:
+    """Score each case with the borders and checks chosen without its source (as in ``held``):
+    other views of the photos (``evaluate --distance``) held out as the photos were."""
+    return [o for c in cases
+            for o in classify([c], held.chosen[c.sample.source], held.checks[c.sample.source])]
 
 
 def borders_of(params: ClassifierParams) -> dict[str, float]:

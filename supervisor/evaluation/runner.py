@@ -26,8 +26,11 @@ from supervisor.evaluation.scoring import NO_HAND, Outcome, Sample
 from supervisor.evaluation.sighting import LOOK_ORDER, Sighting
 from supervisor.evaluation.sighting_cache import SightingCache
 from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams, classify_features, measure_hand
+from supervisor.gestures.contact import touches_another_hand
 from supervisor.gestures.face import touches_face
 from supervisor.gestures.features import HandFeatures
+from supervisor.gestures.shape_check import ShapeCheck
+from supervisor.gestures.shape_check_weights import SHIPPED_CHECKS
 from supervisor.perception.faces import face_zones
 from supervisor.perception.frames import Frame, read_image
 from supervisor.perception.pipeline import PerceptionPipeline
@@ -169,7 +172,7 @@ class Case:
     sample: Sample
     rotation_deg: int
     features: HandFeatures | None  # None: no hand, or a hand too small/degenerate to measure
-    on_face: bool
+    on_face: bool  # touching a face or another hand
     detected: bool
     look: str | None
 
@@ -184,12 +187,14 @@ def cases_of(sightings: Iterable[Sighting], params: ClassifierParams = DEFAULT_P
             continue
         hand, look = found
         features = measure_hand(hand, params)
-        cases.append(Case(s.sample, s.rotation_deg, features, touches_face(hand, s.faces), True, look))
+        touching = touches_face(hand, s.faces) or touches_another_hand(hand, s.hands)
+        cases.append(Case(s.sample, s.rotation_deg, features, touching, True, look))
     return cases
 
 
-def classify(cases: Iterable[Case], params: ClassifierParams = DEFAULT_PARAMS) -> list[Outcome]:
-    """Score every case with ``params`` (the same decision as ``classify_hand``)."""
+def classify(cases: Iterable[Case], params: ClassifierParams = DEFAULT_PARAMS,
+             checks: Sequence[ShapeCheck] = SHIPPED_CHECKS) -> list[Outcome]:
+    """Score every case with ``params`` and ``checks`` (the same decision as ``classify_hand``)."""
     outcomes = []
     for c in cases:
         if not c.detected:
@@ -199,7 +204,7 @@ def classify(cases: Iterable[Case], params: ClassifierParams = DEFAULT_PARAMS) -
             unknown = Gesture.UNKNOWN.value
             outcomes.append(Outcome(c.sample, unknown, rotation_deg=c.rotation_deg, look=c.look))
             continue
-        result = classify_features(c.features, params, on_face=c.on_face)
+        result = classify_features(c.features, params, on_face=c.on_face, checks=checks)
         outcomes.append(Outcome(c.sample, result.gesture.value, result.direction, result.confidence,
                                 c.rotation_deg, c.look))
     return outcomes

@@ -49,12 +49,18 @@ features are described in :mod:`supervisor.gestures.features`):
    ``min_score >= 0.5`` the decision never depends on a tie.
 8. A hand on a face (a fingertip, the thumb tip or its centre inside a
    :class:`~supervisor.gestures.face.FaceZone` from the pose) is never a motion gesture: "shush",
-   a finger on the chin, a fist against the cheek are ``unknown``. Stop is not vetoed.
+   a finger on the chin, a fist against the cheek are ``unknown``. Nor is a hand touching another
+   hand (:mod:`supervisor.gestures.contact`: hooked fingers, clasped hands). Stop is not vetoed.
 9. A hand whose palm is shorter than ``min_palm_px`` pixels in the image is ``unknown``: the
    landmark model's answer for a hand that small is not reliable.
+10. A fist or a peace the rules find is then put to a learned check of the whole shape
+   (:mod:`supervisor.gestures.shape_check`): below ``shape_check_min`` it is ``unknown``. The
+   check can only take those two answers away (an "O" hand read as a fist sends the robot home);
+   it never makes a gesture and never touches stop.
 
-Confidence is the winning template's score: near 1 only when *every* requirement is clearly met,
-falling towards ``min_score`` as any nears a border. For ``unknown`` it is ``1 - best score``
+Confidence is the winning template's score (for a checked fist or peace, the lower of it and the
+check's probability): near 1 only when *every* requirement is clearly met, falling towards
+``min_score`` as any nears a border. For ``unknown`` it is ``1 - best score``
 (how clearly the hand is none of the five). Left and right hands are treated alike: nothing
 depends on handedness, and every feature is unchanged by mirroring.
 """
@@ -68,10 +74,13 @@ from enum import Enum
 
 import numpy as np
 
+from supervisor.gestures.contact import touches_another_hand
 from supervisor.gestures.direction import angular_distance_deg
 from supervisor.gestures.face import FaceZone, touches_face
 from supervisor.gestures.features import HandFeatures, compute_features
 from supervisor.gestures.landmarks import HandLandmarks, Landmark
+from supervisor.gestures.shape_check import ShapeCheck
+from supervisor.gestures.shape_check_weights import SHIPPED_CHECKS
 from supervisor.vocabulary import Direction, Gesture
 
 
@@ -156,10 +165,15 @@ class ClassifierParams:
     pointing_index_straight_below_deg: float = 75.0
     min_palm_px: float = 20.0  # smaller hands are unknown
     min_score: float = 0.5  # below: unknown (must be >= 0.5, see the module docstring)
+    # A checked gesture (fist, peace) whose learned check is below this is unknown; 0: checks off.
+    # 0.5 is the logistic model's own border (its classes weighted equally), not a tuned value.
+    shape_check_min: float = 0.5
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.min_score <= 1.0:
             raise ValueError(f"ClassifierParams.min_score: expected 0.5..1, got {self.min_score}")
+        if not 0.0 <= self.shape_check_min < 1.0:
+            raise ValueError(f"ClassifierParams.shape_check_min: expected 0..<1, got {self.shape_check_min}")
         widths = ("curl_width_deg", "thumb_reach_width", "thumb_up_width_deg",
                   "index_in_plane_width", "thumb_across_width", "fist_thumb_gap_width",
                   "knuckle_up_width_deg")
@@ -204,6 +218,8 @@ class GestureResult:
         scores: every template's score, for diagnostics.
         memberships: fuzzy extended/folded state of every finger and the thumb direction.
         features: the measured geometry.
+        checked: the learned check's probability when the rules' answer had one (a fist or peace;
+            below ``shape_check_min`` the answer became ``unknown``), else None.
     """
 
     gesture: Gesture
@@ -213,6 +229,7 @@ class GestureResult:
     scores: tuple[tuple[Gesture, float], ...] = ()
     memberships: Memberships | None = None
     features: HandFeatures | None = None
+    checked: float | None = None
 
 
 def _logistic(x: float) -> float:
@@ -255,11 +272,14 @@ def memberships(features: HandFeatures, params: ClassifierParams = DEFAULT_PARAM
 
 
 def classify_features(
-    features: HandFeatures, params: ClassifierParams = DEFAULT_PARAMS, *, on_face: bool = False
+    features: HandFeatures, params: ClassifierParams = DEFAULT_PARAMS, *, on_face: bool = False,
+    checks: Sequence[ShapeCheck] = SHIPPED_CHECKS,
 ) -> GestureResult:
     """Classify measured features (see the module docstring for the rule).
 
-    ``on_face``: the hand touches a face in the frame; motion gestures are refused.
+    ``on_face``: the hand touches a face or another hand in the frame; motion gestures are
+    refused. ``checks``:
+    the learned checks of step 10 (the shipped ones; leave-one-source-out passes its own).
     """
     member = memberships(features, params)
     scores: list[tuple[Gesture, float]] = []
@@ -277,8 +297,15 @@ def classify_features(
             score *= member.index_in_plane * member.index_straight
         scores.append((gesture, score))
     best, best_score = max(scores, key=lambda item: item[1])
+    checked = None
+    if best_score >= params.min_score and params.shape_check_min > 0.0 and features.numbers:
+        check = next((c for c in checks if c.gesture is best), None)
+        checked = None if check is None else check.probability(features.numbers)
+    refused = checked is not None and checked < params.shape_check_min
+    if checked is not None:  # as sure as the less sure of the two, so it falls where they part
+        best_score = min(best_score, checked)
     gesture, confidence = best, best_score
-    if best_score < params.min_score or (on_face and best in MOTION_GESTURES):
+    if best_score < params.min_score or (on_face and best in MOTION_GESTURES) or refused:
         gesture, confidence = Gesture.UNKNOWN, 1.0 - best_score
     pointing = gesture is Gesture.POINTING
     angle = features.index_angle_deg if pointing else None
@@ -290,6 +317,7 @@ def classify_features(
         scores=tuple(scores),
         memberships=member,
         features=features,
+        checked=checked,
     )
 
 
@@ -309,6 +337,7 @@ def classify_hand(
     landmarks: HandLandmarks,
     params: ClassifierParams = DEFAULT_PARAMS,
     faces: Sequence[FaceZone] = (),
+    other_hands: Sequence[HandLandmarks] = (),
 ) -> GestureResult:
     """Classify one hand.
 
@@ -317,6 +346,7 @@ def classify_hand(
         params: thresholds; the defaults are the measured ones.
         faces: the faces in the same frame (from the pose); a hand touching one is never a
             motion gesture.
+        other_hands: the other hands in the same frame (it may be among them); likewise.
 
     Returns:
         The gesture, its confidence and, for pointing, the angle and the 8-sector direction. A
@@ -326,4 +356,5 @@ def classify_hand(
     features = measure_hand(landmarks, params)
     if features is None:
         return GestureResult(Gesture.UNKNOWN, 0.0)
-    return classify_features(features, params, on_face=touches_face(landmarks, faces))
+    touching = touches_face(landmarks, faces) or touches_another_hand(landmarks, other_hands)
+    return classify_features(features, params, on_face=touching)

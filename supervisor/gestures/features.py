@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from supervisor.gestures.landmarks import FloatArray, HandLandmarks, Landmark
+from supervisor.gestures.shape_check import shape_numbers
 
 #: (MCP, PIP, DIP, TIP) of the four fingers, in the order index, middle, ring, pinky.
 FINGER_JOINTS: tuple[tuple[Landmark, Landmark, Landmark, Landmark], ...] = (
@@ -89,6 +90,8 @@ class HandFeatures:
         knuckle_angle_deg: direction of the knuckle line (pinky MCP to index MCP) in the image,
             same convention: 90 when the folded fingers are stacked upright under the thumb, as
             in a thumbs up; a thumb held sideways turns it sideways too.
+        numbers: the whole shape, for the learned checks
+            (:func:`supervisor.gestures.shape_check.shape_numbers`).
     """
 
     shape: ShapeGeometry
@@ -97,6 +100,7 @@ class HandFeatures:
     index_angle_deg: float
     index_length_ratio: float
     knuckle_angle_deg: float
+    numbers: tuple[float, ...] = ()
 
 
 def _angle_between(a: FloatArray, b: FloatArray) -> float:
@@ -173,4 +177,5 @@ def compute_features(hand: HandLandmarks) -> HandFeatures:
         index_angle_deg=image_angle_deg(index_px),
         index_length_ratio=float(np.linalg.norm(index_px)) / max(palm_px, _MIN_LENGTH),
         knuckle_angle_deg=image_angle_deg(px[Landmark.INDEX_MCP] - px[Landmark.PINKY_MCP]),
+        numbers=shape_numbers(hand.image_px3, hand.world),
     )

@@ -124,8 +124,9 @@ class HandTracks:
         self, smoothed: dict[int, HandLandmarks], look_of: dict[int, str], faces: Sequence[FaceZone], t: float
     ) -> dict[int, HandObservation]:
         observations: dict[int, HandObservation] = {}
+        hands = tuple(smoothed.values())
         for track_id, landmarks in smoothed.items():
-            result = classify_hand(landmarks, faces=faces)
+            result = classify_hand(landmarks, faces=faces, other_hands=hands)
             track = self._tracks[track_id]
             filtered = track.evidence.update(result.gesture, result.confidence, t)
             if result.angle_deg is not None:

@@ -310,7 +310,7 @@ class PerceptionPipeline:
         faces = face_zones([p.pose for p in persons])
         with timed(timings, "classification"):
             observed = [
-                HandObservation(h, classify_hand(h, faces=faces), look=look)
+                HandObservation(h, classify_hand(h, faces=faces, other_hands=hands), look=look)
                 for h, look in zip(hands, looks, strict=True)
             ]
         # Operator rule without history: the largest hand first.

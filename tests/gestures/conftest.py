@@ -1,12 +1,13 @@
 """Shared, session-scoped MediaPipe work for the gesture tests.
 
 One real perception pipeline (hand and pose landmarkers, the second look; IMAGE mode, as
-``detect`` and ``evaluate`` run stills) looks once at every photo of both development sets
-(``../shared/data`` and ``../shared/data-extra``) and at every pointing photo rotated in 45°
-steps; the policy, rotation, invariance and hard-negative tests all read the same sightings.
+``detect`` and ``evaluate`` run stills) looks once at every photo of the development sets
+(``../shared/data`` and ``../shared/data-extra``; ``all_sightings`` adds ``../shared/data-extra-2``)
+and at every pointing photo rotated in 45° steps; the policy, rotation, invariance and
+hard-negative tests all read the same sightings.
 The code measured is ``supervisor.evaluation`` itself, the code behind ``gesture-supervisor
 evaluate``, so the tests check exactly what the command prints. About 1,100 frames: roughly a
-minute and a half on an idle 2-core machine.
+minute and a half on an idle 2-core machine (the third set another minute).
 """
 
 from __future__ import annotations
@@ -58,10 +59,23 @@ def extra_photos(data_extra_dir: Path) -> Photos:
 
 
 @pytest.fixture(scope="session")
+def extra_2_photos(data_extra_2_dir: Path) -> Photos:
+    """The gesture photos of ../shared/data-extra-2 (269)."""
+    return _photos(data_extra_2_dir)
+
+
+@pytest.fixture(scope="session")
 def sightings(pipeline: PerceptionPipeline, dev_photos: Photos, extra_photos: Photos) -> list[Sighting]:
     """Both sets through the real pipeline, pointing photos also rotated (no cache: for real)."""
     return look_at_photos([*dev_photos, *extra_photos], lambda: pipeline, rotate_pointing=True,
                           close=False)
+
+
+@pytest.fixture(scope="session")
+def all_sightings(pipeline: PerceptionPipeline, sightings: list[Sighting],
+                  extra_2_photos: Photos) -> list[Sighting]:
+    """Every development source (all three sets, 27 sources): the issue's leave-one-source-out."""
+    return [*sightings, *look_at_photos(extra_2_photos, lambda: pipeline, rotate_pointing=True, close=False)]
 
 
 @pytest.fixture(scope="session")

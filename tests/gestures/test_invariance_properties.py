@@ -131,6 +131,8 @@ def test_finger_states_unchanged_by_any_3d_rotation_scale_mirror(
     assert before.memberships is not None and after.memberships is not None
     np.testing.assert_allclose(after.memberships.extended, before.memberships.extended, atol=1e-6)
     np.testing.assert_allclose(after.memberships.folded, before.memberships.folded, atol=1e-6)
+    assert before.features is not None and after.features is not None  # the shape checks' numbers
+    np.testing.assert_allclose(after.features.numbers, before.features.numbers, atol=1e-6)
     if before.gesture in SHAPE_ONLY:
         assert after.gesture is before.gesture
         assert after.confidence == pytest.approx(before.confidence, abs=1e-6)
