@@ -11,7 +11,8 @@ labelled direction + rotation).
 out, for each source, and pools: the figure that counts for photos nobody tuned on.
 ``--distance [M ...]`` also shows every photo as the camera model's frame of an operator at those
 distances (default 1.5, 2, 3, 4 m) and prints the rates by distance
-(:mod:`supervisor.evaluation.distance`).
+(:mod:`supervisor.evaluation.distance`); with ``--loso`` each photo's frames are classified with
+what was chosen without its source, so the distance table is held out too.
 
 Exit codes: 0 after printing; 2 bad input (manifest, config, missing model or photo, a cache
 folder that is not safely ours); 1 MediaPipe failed while running. Manifests and the cache are
@@ -34,7 +35,8 @@ from supervisor.cli._perception import add_config_argument, load_cli_config
 if TYPE_CHECKING:
     from supervisor.config.schema import SupervisorConfig
     from supervisor.evaluation.distance import AtDistance
-    from supervisor.evaluation.scoring import Sample
+    from supervisor.evaluation.runner import Case
+    from supervisor.evaluation.scoring import Outcome, Sample
     from supervisor.evaluation.sighting import Sighting
     from supervisor.perception.pipeline import PerceptionPipeline
 
@@ -232,7 +234,7 @@ def run(args: argparse.Namespace) -> int:
              "zoom_out": look_summary(sightings, "zoom_out"),
              "close_up": look_summary(sightings, "close_up")}
     out: dict[str, object] = {"manifests": [str(m) for m in args.manifests], **report.as_dict(), **looks}
-    held_out = None
+    held_out = held = None
     if args.loso:
         held = loso.leave_one_source_out(cases)
         held_out = scoring.report([o for o in held.outcomes if o.rotation_deg == 0],
@@ -246,7 +248,9 @@ def run(args: argparse.Namespace) -> int:
     at_distances = None
     if args.distance is not None:
         try:
-            at_distances = _at_distances(args, cfg, photos, sightings, factory=factory, key=key)
+            at_distances = _at_distances(
+                args, cfg, photos, sightings, factory=factory, key=key,
+                classify_cases=None if held is None else lambda cs: loso.classify_held_out(cs, held))
         except (SourceError, CacheError) as exc:
             print(f"evaluate: {exc}", file=sys.stderr)
             return 2
@@ -256,6 +260,7 @@ def run(args: argparse.Namespace) -> int:
         from supervisor.evaluation.distance import distance_rows  # noqa: PLC0415
 
         out["distance"] = distance_rows(at_distances)
+        out["distance_held_out"] = held is not None
     if args.plot is not None:
         from supervisor.evaluation.plot import write_plot  # noqa: PLC0415
 
@@ -288,14 +293,15 @@ def run(args: argparse.Namespace) -> int:
         from supervisor.evaluation.distance import distance_table  # noqa: PLC0415
 
         print()
-        print(distance_table(at_distances))
+        print(distance_table(at_distances, held_out=held is not None))
     return 0
 
 
 def _at_distances(args: argparse.Namespace, cfg: SupervisorConfig, photos: list[tuple[Sample, Path]],
-                  sightings: list[Sighting], *, factory: Callable[[], PerceptionPipeline],
-                  key: str) -> list[AtDistance]:
-    """``--distance``: every upright photo as an operator at each distance (cached per distance).
+                  sightings: list[Sighting], *, factory: Callable[[], PerceptionPipeline], key: str,
+                  classify_cases: Callable[[list[Case]], list[Outcome]] | None) -> list[AtDistance]:
+    """``--distance``: every upright photo as an operator at each distance (cached per distance),
+    classified by ``classify_cases`` (None: the shipped classifier).
 
     Raises:
         ModelError, SourceError, CacheError: as for the full-size photos.
@@ -316,7 +322,8 @@ def _at_distances(args: argparse.Namespace, cfg: SupervisorConfig, photos: list[
     try:
         return distance.look_at_distances(
             photos, sightings, factory, camera, distances, cache_for=cache_for,
-            progress=runner.Progress(len(photos) * len(distances)))
+            progress=runner.Progress(len(photos) * len(distances)),
+            classify_cases=classify_cases or runner.classify)
     finally:
         for cache in caches:
             cache.close()

@@ -24,9 +24,11 @@ distance's scale. Every scale depends on the photo alone, so a subset scores eac
 whole set does. The frame then goes through the real pipeline
 (:meth:`PerceptionPipeline.observe`, IMAGE mode as ``evaluate`` runs stills: first look, the
 pose-guided second look, zoom-out and close-up looks as configured) and is classified with the
-shipped borders. Limits: the background round a photo is flat grey, not a room; a close-up's body
-is not there (the second look needs the pose's wrist and elbow), so such photos test the first
-look alone; no motion blur, noise or compression a real camera adds at that range.
+shipped borders and checks (with ``--loso``: each photo with the borders and checks chosen
+without its source, so the table is held out as the photos are). Limits: the background round
+a photo is flat grey, not a room; a close-up's body is not there (the second look needs the
+pose's wrist and elbow), so such photos test the first look alone; no motion blur, noise or
+compression a real camera adds at that range.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from supervisor.evaluation.runner import Progress, cases_of, classify, look_at
+from supervisor.evaluation.runner import Case, Progress, cases_of, classify, look_at
 from supervisor.evaluation.scoring import Outcome, Rates, Report, Sample, report
 from supervisor.evaluation.sighting import LOOK_ORDER, Sighting
 from supervisor.evaluation.sighting_cache import SightingCache
@@ -168,12 +170,14 @@ def look_at_distances(
     *,
     cache_for: Callable[[float], SightingCache] | None = None,
     progress: Progress | None = None,
+    classify_cases: Callable[[list[Case]], list[Outcome]] = classify,
 ) -> list[AtDistance]:
     """Every upright photo at every distance through the pipeline (created only on a cache miss).
 
     ``full_size`` holds what the pipeline saw in each photo as it is (rotated views are ignored).
     ``cache_for(distance)`` gives the cache of that distance's frames (its key must name the
-    distance, :data:`PALM_LENGTH_M` and the camera).
+    distance, :data:`PALM_LENGTH_M` and the camera). ``classify_cases``: the shipped classifier,
+    or (``evaluate --loso --distance``) each source's held-out choice.
 
     Raises:
         ModelError: MediaPipe failed; SourceError: a photo cannot be read.
@@ -202,7 +206,7 @@ def look_at_distances(
                 sightings.append(sighting)
                 if progress is not None:
                     progress.step(f"{distance:g} m {sample.file}")
-            outcomes = classify(cases_of(sightings))
+            outcomes = classify_cases(cases_of(sightings))
             results.append(AtDistance(distance, target, sightings, outcomes, bodies))
     finally:
         if pipeline is not None:
@@ -239,9 +243,10 @@ def _frac(part: int, whole: int) -> str:
     return f"{part}/{whole} ({part / whole:.1%})" if whole else "-"
 
 
-def distance_table(results: Sequence[AtDistance]) -> str:
+def distance_table(results: Sequence[AtDistance], *, held_out: bool = False) -> str:
     """One line per distance: palm size, the three rates, accuracy, recall, detection, looks."""
-    lines = [f"BY DISTANCE (camera model; palm {PALM_LENGTH_M} m; whole photo scaled, see "
+    how = "held out by source" if held_out else "shipped classifier"
+    lines = [f"BY DISTANCE ({how}; camera model; palm {PALM_LENGTH_M} m; whole photo scaled, see "
              "docs/recognition.md):",
              f"{'dist':>5} {'palm px':>7}  {'accuracy':>16}  {'missed stop':>14}  {'false motion':>14}  "
              f"{'false stop':>14}  {'hand found':>16}  looks (first/second/zoom/close/far)"]
