@@ -5,8 +5,9 @@ Usage::
 
     .venv/bin/python scripts/measure_held_stream.py [--seconds S] [DATA/MANIFEST.csv ...]
 
-(default: ``../shared/data`` and ``../shared/data-extra``, 1 s). ``evaluate`` scores stills
-(IMAGE mode: every photo read once on the palm detector's crop). The daemon runs in VIDEO
+(default: every development set, ``../shared/data``, ``data-extra`` and ``data-extra-2``; 1 s;
+``--upright``: no rotated views). ``evaluate`` scores stills (IMAGE mode: every photo read once
+on the palm detector's crop). The daemon runs in VIDEO
 mode, where MediaPipe reads a hand on the crop its last landmarks give, the landmarks are
 smoothed, the second, zoom-out and close-up looks back off and spread their work over frames,
 and the evidence filter turns frames into the evidence the state machine acts on. Here one
@@ -49,11 +50,14 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("manifests", nargs="*", type=Path)
     parser.add_argument("--seconds", type=float, default=1.0, help="how long each photo is held")
+    parser.add_argument("--upright", action="store_true", help="no rotated pointing views")
     args = parser.parse_args(argv)
-    manifests = args.manifests or [SHARED / d / "MANIFEST.csv" for d in ("data", "data-extra")]
+    sets = ("data", "data-extra", "data-extra-2")
+    manifests = args.manifests or [SHARED / d / "MANIFEST.csv" for d in sets]
     cfg = load_config()
     pointing = Gesture.POINTING.value
-    total = sum(len(ROTATIONS_DEG) if s.label == pointing else 1 for m in manifests for s in load_manifest(m))
+    turns = 1 if args.upright else len(ROTATIONS_DEG)
+    total = sum(turns if s.label == pointing else 1 for m in manifests for s in load_manifest(m))
     progress = Progress(total, sys.stderr)
     held_frames = max(1, round(args.seconds * FPS))
     upright: list[Outcome] = []
@@ -76,6 +80,8 @@ def main(argv: list[str]) -> int:
             return Outcome(sample, hand.gesture.value, hand.direction, hand.confidence, rotation)
 
         for sample, rotation, image in every_view(manifests):
+            if args.upright and rotation:
+                continue
             black = np.zeros_like(image)
             for _ in range(GAP_FRAMES):
                 step(sample, rotation, black, 1.0 / 6.0)

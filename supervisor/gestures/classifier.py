@@ -165,8 +165,9 @@ class ClassifierParams:
     pointing_index_straight_below_deg: float = 75.0
     min_palm_px: float = 20.0  # smaller hands are unknown
     min_score: float = 0.5  # below: unknown (must be >= 0.5, see the module docstring)
-    # A checked gesture (fist, peace) whose learned check is below this is unknown; 0: checks off.
-    # 0.5 is the logistic model's own border (its classes weighted equally), not a tuned value.
+    # A checked gesture (fist, peace) whose learned check is below this is unknown; 0: checks off
+    # (as the check also caps the confidence, a value below min_score acts as min_score). 0.5 is
+    # the logistic model's own border (its classes weighted equally), not a tuned value.
     shape_check_min: float = 0.5
 
     def __post_init__(self) -> None:
@@ -278,8 +279,8 @@ def classify_features(
     """Classify measured features (see the module docstring for the rule).
 
     ``on_face``: the hand touches a face or another hand in the frame; motion gestures are
-    refused. ``checks``:
-    the learned checks of step 10 (the shipped ones; leave-one-source-out passes its own).
+    refused. ``checks``: the learned checks of step 10 (the shipped ones; leave-one-source-out
+    passes its own).
     """
     member = memberships(features, params)
     scores: list[tuple[Gesture, float]] = []

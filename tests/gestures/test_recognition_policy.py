@@ -124,7 +124,8 @@ def test_a_gesture_is_almost_never_read_as_another_motion_gesture(loso: Report) 
 
 def test_accuracy_on_found_hands(loso: Report) -> None:
     # Measured 93.6 % of found hands (691/738) and 93.1 % of all photos (715/768); the issue's
-    # 96 % is not reached (docs/recognition.md: 14 pointing photos whose landmarks are wrong).
+    # 96 % is not reached (docs/recognition.md: most misses are pointing hands the landmarker
+    # reads with the index curled or another finger straight).
     # Held with a photo's margin. On the first two sets alone: 95.8 % (96.2 % before the checks,
     # which had next to no "O" hands there to learn from).
     found = [o for o in loso.errors if o.detected]
