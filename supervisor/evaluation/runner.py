@@ -172,7 +172,7 @@ class Case:
     sample: Sample
     rotation_deg: int
     features: HandFeatures | None  # None: no hand, or a hand too small/degenerate to measure
-    on_face: bool  # touching a face or another hand
+    touching: bool  # a face or another hand
     detected: bool
     look: str | None
 
@@ -204,7 +204,7 @@ def classify(cases: Iterable[Case], params: ClassifierParams = DEFAULT_PARAMS,
             unknown = Gesture.UNKNOWN.value
             outcomes.append(Outcome(c.sample, unknown, rotation_deg=c.rotation_deg, look=c.look))
             continue
-        result = classify_features(c.features, params, on_face=c.on_face, checks=checks)
+        result = classify_features(c.features, params, touching=c.touching, checks=checks)
         outcomes.append(Outcome(c.sample, result.gesture.value, result.direction, result.confidence,
                                 c.rotation_deg, c.look))
     return outcomes

@@ -273,12 +273,12 @@ def memberships(features: HandFeatures, params: ClassifierParams = DEFAULT_PARAM
 
 
 def classify_features(
-    features: HandFeatures, params: ClassifierParams = DEFAULT_PARAMS, *, on_face: bool = False,
+    features: HandFeatures, params: ClassifierParams = DEFAULT_PARAMS, *, touching: bool = False,
     checks: Sequence[ShapeCheck] = SHIPPED_CHECKS,
 ) -> GestureResult:
     """Classify measured features (see the module docstring for the rule).
 
-    ``on_face``: the hand touches a face or another hand in the frame; motion gestures are
+    ``touching``: the hand touches a face or another hand in the frame; motion gestures are
     refused. ``checks``: the learned checks of step 10 (the shipped ones; leave-one-source-out
     passes its own).
     """
@@ -306,7 +306,7 @@ def classify_features(
     if checked is not None:  # as sure as the less sure of the two, so it falls where they part
         best_score = min(best_score, checked)
     gesture, confidence = best, best_score
-    if best_score < params.min_score or (on_face and best in MOTION_GESTURES) or refused:
+    if best_score < params.min_score or (touching and best in MOTION_GESTURES) or refused:
         gesture, confidence = Gesture.UNKNOWN, 1.0 - best_score
     pointing = gesture is Gesture.POINTING
     angle = features.index_angle_deg if pointing else None
@@ -358,4 +358,4 @@ def classify_hand(
     if features is None:
         return GestureResult(Gesture.UNKNOWN, 0.0)
     touching = touches_face(landmarks, faces) or touches_another_hand(landmarks, other_hands)
-    return classify_features(features, params, on_face=touching)
+    return classify_features(features, params, touching=touching)
