@@ -81,7 +81,8 @@ def test_shipped_shape_checks_are_the_training_on_every_source(cases: list[Case]
         for c in cases:
             if c.features is not None and c.rotation_deg == 0:
                 numbers = c.features.numbers
-                assert abs(new.probability(numbers) - shipped.probability(numbers)) < 1e-3, c.sample.file
+                assert abs(new.probability(numbers) - shipped.probability(numbers)) < 1e-3, (
+                    f"{c.sample.file}: the shipped checks are stale; run scripts/train_shape_checks.py")
 
 
 def test_the_shape_checks_take_false_motion_away_held_out(cases: list[Case], loso: Report) -> None:
