@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 from scipy.optimize import minimize
+from scipy.special import expit
 
 from supervisor.evaluation.runner import Case, classify
 from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams
@@ -60,7 +61,7 @@ def fit_check(gesture: Gesture, numbers: Array, labels: Array, c: float = C) -> 
         signed = np.where(labels > 0, logit, -logit)
         per = np.logaddexp(0.0, -signed)
         value = c * float(np.dot(weight, per)) + 0.5 * float(np.dot(w, w))
-        p = 1.0 / (1.0 + np.exp(-logit))
+        p = expit(logit)
         residual = c * weight * (p - labels)
         grad = np.concatenate([z.T @ residual + w, [residual.sum()]])
         return value, grad
