@@ -53,7 +53,11 @@ def test_bench_paced_delivers_at_camera_pace_and_reports_the_paced_object(model_
         assert 10.0 <= paced["fps_in"] <= 15.5, paced
         assert paced["hands_frames"] + paced["dropped"] <= paced["frames_in"]
         assert 0 < paced["pose_frames"] <= paced["frames_in"]
-        assert paced["capture_to_can_p99_ms"] >= paced["capture_to_evidence_p99_ms"] > 0
+        # both measured; not ordered: CAN latency is taken on the evidence samples a tick acted
+        # on (a newer sample before the tick supersedes one), a subset of the frames whose
+        # evidence latency is taken, so its p99 can fall below theirs (a CI run under load: 65.6
+        # against 73.1 ms)
+        assert paced["capture_to_can_p99_ms"] > 0 and paced["capture_to_evidence_p99_ms"] > 0
         assert len(paced["cpu_per_core_percent"]) == report["machine"]["cores"]
     assert report["paced"]["degrade"]["max_level"] >= 1  # the built-in clip has no hand: looks to shed
     assert report["paced_all_pose"]["degrade"]["changes"] == 0  # the comparison sheds nothing
