@@ -159,6 +159,14 @@ def _tick_and_bus(cfg: SupervisorConfig, v: float) -> Term:
     return _running("next control tick + bus", wait, v, "control.rate_hz, proximity.separation.bus_latency_s")
 
 
+def _ramp(v: float, a: float) -> tuple[float, float]:
+    """Time and distance of a ramp from ``v`` to standstill at ``a``: never, when ``a`` is not
+    positive (a deceleration so small it is written to the drive as 0 counts/s²)."""
+    if a <= 0.0:
+        return math.inf, math.inf
+    return v / a, v * v / (2 * a)
+
+
 def _fmt_s(value: float) -> str:
     return "never" if math.isinf(value) else f"{value:.3f} s"
 
@@ -322,8 +330,7 @@ def _quick_stop(cfg: SupervisorConfig, v: float, quick: DriveModel) -> Hazard:
         ),
         Term(
             f"quick-stop ramp at {a:g} m/s² ({quick.side} drive)",
-            v / a,
-            v * v / (2 * a),
+            *_ramp(v, a),
             quick.quick_stop_source,
         ),
     )
@@ -334,7 +341,7 @@ def _quick_stop(cfg: SupervisorConfig, v: float, quick: DriveModel) -> Hazard:
         update={"separation": sep.model_copy(update={"robot_deceleration_mps2": a})}
     )
     now_sp = separation_distances(cfg.proximity, can.limits).full_speed_m
-    real_sp = separation_distances(softer, can.limits).full_speed_m
+    real_sp = separation_distances(softer, can.limits).full_speed_m if a > 0.0 else math.inf
     brake = Bound(
         f"drives brake >= proximity.separation.robot_deceleration_mps2 {assumed:g} m/s²",
         "ISO/TS 15066 5.5.4 Ss; CiA 402 0x6085 / 0x6084",
@@ -380,7 +387,7 @@ def _controlled_stop(
 ) -> Hazard:
     ctl, can, sep = cfg.control, cfg.can, cfg.proximity.separation
     a = min([can.limits.stop_deceleration_mps2, *(d.controlled_stop_mps2 for d in models)])
-    ramp_s = v / a
+    ramp_s, ramp_m = _ramp(v, a)
     before = ctl.hand_lost_timeout_s + ctl.period_s + sep.bus_latency_s
     chain = [
         _running("hand lost watchdog", ctl.hand_lost_timeout_s, v, "control.hand_lost_timeout_s"),
@@ -389,7 +396,7 @@ def _controlled_stop(
     if ramp_s <= can.stop_timeout_s:
         chain.append(
             Term(
-                f"controlled ramp at {a:g} m/s²", ramp_s, v * v / (2 * a), "can.limits.stop_deceleration_mps2"
+                f"controlled ramp at {a:g} m/s²", ramp_s, ramp_m, "can.limits.stop_deceleration_mps2"
             )
         )
     else:  # the drive misses its stop deadline: drive_fault, then the quick stop from what is left
@@ -405,8 +412,7 @@ def _controlled_stop(
         chain.append(
             Term(
                 f"drive_fault, quick stop at {quick.quick_stop_mps2:g} m/s²",
-                left / quick.quick_stop_mps2,
-                left * left / (2 * quick.quick_stop_mps2),
+                *_ramp(left, quick.quick_stop_mps2),
                 quick.quick_stop_source,
             )
         )
@@ -466,16 +472,17 @@ def _supervisor_death(cfg: SupervisorConfig, v: float, models: tuple[DriveModel,
             # refused by the boot configuration (drive_setup.static_errors) unless declared
             continue
         a = d.quick_stop_mps2
-        t = d.dead_man_s + v / a
+        ramp_s, ramp_m = _ramp(v, a)
+        t, m = d.dead_man_s + ramp_s, v * d.dead_man_s + ramp_m
         chain.append(
             Term(
                 f"{d.side} drive: dead-man {d.dead_man_key} then quick stop at {a:g} m/s²",
                 t,
-                v * d.dead_man_s + v * v / (2 * a),
+                m,
                 f"can.{d.side}_drive.{d.dead_man_key}; {d.quick_stop_source}",
             )
         )
-        worst_t, worst_d = max(worst_t, t), max(worst_d, v * d.dead_man_s + v * v / (2 * a))
+        worst_t, worst_d = max(worst_t, t), max(worst_d, m)
         ms = d.dead_man_s * 1000.0
         bounds.append(
             Bound(
@@ -515,7 +522,7 @@ def _stale_evidence(cfg: SupervisorConfig, v: float, quick: DriveModel) -> Hazar
             "control.evidence_stale_timeout_s (a stalled camera delivers none)",
         ),
         _tick_and_bus(cfg, v),
-        Term(f"quick-stop ramp at {a:g} m/s²", v / a, v * v / (2 * a), quick.quick_stop_source),
+        Term(f"quick-stop ramp at {a:g} m/s²", *_ramp(v, a), quick.quick_stop_source),
     )
     time = sum(t.seconds or 0.0 for t in chain)
     dist = sum(t.metres or 0.0 for t in chain)

@@ -292,3 +292,11 @@ def test_an_acknowledged_long_watchdog_is_shown_acknowledged(tmp_path: Path) -> 
     table = "\n".join(envelope_of(cfg).table())
     assert "left dead-man <= 1000 ms" in table and "ACKNOWLEDGED" in table
     assert load_config(path).acknowledge.long_watchdogs
+
+
+def test_a_quick_stop_written_as_zero_counts_never_stops_and_is_refused(tmp_path: Path) -> None:
+    # 1e-320 m/s² passes "greater than 0" and is written to 0x6085 as 0 counts/s²: the envelope
+    # must say the drive never stops, not divide by zero (found by the config fuzz)
+    errors = _errors(tmp_path, "can:\n  limits:\n    quick_stop_deceleration_mps2: 1.0e-320\n")
+    assert any("quick_stop_deceleration_mps2" in e or "robot_deceleration_mps2" in e for e in errors), errors
+    assert any("never" in e or "inf" in e for e in errors), errors
