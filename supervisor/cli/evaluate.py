@@ -107,7 +107,7 @@ def _pipeline_factory(cfg: SupervisorConfig) -> tuple[Callable[[], PerceptionPip
 
     hands = cfg.perception.hands
     looks = (f"second_look={hands.second_look}|zoom_out={hands.zoom_out}|close_up={hands.close_up}|"
-             f"far={hands.far}")
+             f"far={hands.far}|reread={hands.reread}")
     key = f"{hand}:{hand.stat().st_size}|{pose}|{looks}"
     return factory, key
 

@@ -99,6 +99,13 @@ class HandsConfig(_LandmarkerThresholds):
         "shorter side) to the hand landmarker: a far operator's hand (a 35 px palm at 3 m in 720 p) "
         "is too small for the palm detector in the whole frame.",
     )
+    reread: bool = Field(
+        default=True,
+        description="A hand the classifier reads as no gesture is read again on its tracking crop "
+        "and on that crop mirrored; when both re-reads agree on a gesture, that is the answer (the "
+        "landmark model misplaces a finger on some crops of a hand). In a stream only the largest "
+        "hand, and the first look shed when perception falls behind.",
+    )
 
 
 class PoseConfig(_LandmarkerThresholds):

@@ -25,10 +25,18 @@ from supervisor.evaluation.manifest import load_manifest
 from supervisor.evaluation.scoring import NO_HAND, Outcome, Sample
 from supervisor.evaluation.sighting import LOOK_ORDER, Sighting
 from supervisor.evaluation.sighting_cache import SightingCache
-from supervisor.gestures.classifier import DEFAULT_PARAMS, ClassifierParams, classify_features, measure_hand
+from supervisor.gestures.classifier import (
+    DEFAULT_PARAMS,
+    ClassifierParams,
+    GestureResult,
+    classify_features,
+    measure_hand,
+)
 from supervisor.gestures.contact import touches_another_hand
 from supervisor.gestures.face import touches_face
 from supervisor.gestures.features import HandFeatures
+from supervisor.gestures.landmarks import HandLandmarks
+from supervisor.gestures.reread import agreed
 from supervisor.gestures.shape_check import ShapeCheck
 from supervisor.gestures.shape_check_weights import SHIPPED_CHECKS
 from supervisor.perception.faces import face_zones
@@ -144,6 +152,7 @@ def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation
     result = pipeline.observe(Frame(image, 0.0, 0))
     hands = tuple(h.landmarks for h in result.hands)
     looks = tuple(h.look for h in result.hands)
+    rereads = tuple(h.rereads for h in result.hands)
     order = sorted(range(len(hands)), key=lambda i: LOOK_ORDER.index(looks[i]))  # first-look hands first
     spent = result.timings_s.get("second_look", 0.0)
     poses = [p.pose for p in result.persons]
@@ -153,6 +162,7 @@ def look_at(pipeline: PerceptionPipeline, sample: Sample, image: Image, rotation
         rotation_deg=rotation,
         hands=tuple(hands[i] for i in order),
         looks=tuple(looks[i] for i in order),
+        rereads=tuple(rereads[i] for i in order) if any(rereads) else (),
         faces=face_zones(poses),
         first_look_hands=len(first),
         second_look_ran=pipeline.has_second_look and bool(crops_needed(first, poses, SecondLookParams())),
@@ -175,6 +185,7 @@ class Case:
     touching: bool  # a face or another hand
     detected: bool
     look: str | None
+    rereads: tuple[tuple[HandFeatures | None, bool], ...] = ()  # each re-read's features, touching
 
 
 def cases_of(sightings: Iterable[Sighting], params: ClassifierParams = DEFAULT_PARAMS) -> list[Case]:
@@ -187,9 +198,13 @@ def cases_of(sightings: Iterable[Sighting], params: ClassifierParams = DEFAULT_P
             continue
         hand, look = found
         features = measure_hand(hand, params)
-        touching = touches_face(hand, s.faces) or touches_another_hand(hand, s.hands)
-        cases.append(Case(s.sample, s.rotation_deg, features, touching, True, look))
+        rereads = tuple((measure_hand(r, params), _touching(r, s)) for r in s.operator_rereads())
+        cases.append(Case(s.sample, s.rotation_deg, features, _touching(hand, s), True, look, rereads))
     return cases
+
+
+def _touching(hand: HandLandmarks, s: Sighting) -> bool:
+    return touches_face(hand, s.faces) or touches_another_hand(hand, s.hands)
 
 
 def classify(cases: Iterable[Case], params: ClassifierParams = DEFAULT_PARAMS,
@@ -205,6 +220,12 @@ def classify(cases: Iterable[Case], params: ClassifierParams = DEFAULT_PARAMS,
             outcomes.append(Outcome(c.sample, unknown, rotation_deg=c.rotation_deg, look=c.look))
             continue
         result = classify_features(c.features, params, touching=c.touching, checks=checks)
+        if result.gesture is Gesture.UNKNOWN and c.rereads:
+            result = agreed(result, [
+                GestureResult(Gesture.UNKNOWN, 0.0) if features is None
+                else classify_features(features, params, touching=touching, checks=checks)
+                for features, touching in c.rereads
+            ])  # fmt: skip
         outcomes.append(Outcome(c.sample, result.gesture.value, result.direction, result.confidence,
                                 c.rotation_deg, c.look))
     return outcomes

@@ -29,13 +29,22 @@ class Sighting:
     zoom_out_s: float = 0.0  # time spent in the zoom-out look (0 when it did not run)
     close_up_ran: bool = False
     close_up_s: float = 0.0  # time spent in the close-up look (0 when it did not run)
+    rereads: tuple[tuple[HandLandmarks, ...], ...] = ()  # per hand, the re-read look's reads (or none)
 
     def operator(self) -> tuple[HandLandmarks, str] | None:
         """The largest hand (the pipeline's operator rule without history) and its look."""
+        index = self._operator_index()
+        return None if index is None else (self.hands[index], self.looks[index])
+
+    def operator_rereads(self) -> tuple[HandLandmarks, ...]:
+        """The re-reads of :meth:`operator`'s hand (none without a hand or re-reads)."""
+        index = self._operator_index()
+        return () if index is None or not self.rereads else self.rereads[index]
+
+    def _operator_index(self) -> int | None:
         if not self.hands:
             return None
-        index = max(range(len(self.hands)), key=lambda i: self.hands[i].area_px())
-        return self.hands[index], self.looks[index]
+        return max(range(len(self.hands)), key=lambda i: self.hands[i].area_px())
 
     def found_by(self, looks: frozenset[str]) -> bool:
         """Whether any of ``looks`` found a hand here (detection with only those looks)."""

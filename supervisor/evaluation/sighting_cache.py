@@ -33,7 +33,7 @@ from supervisor.gestures.face import FaceZone
 from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.vocabulary import Direction
 
-FORMAT_VERSION = 7  # 1-6 were pickles; a file of another version is a miss
+FORMAT_VERSION = 8  # 1-6 were pickles, 7 had no re-reads; a file of another version is a miss
 MAX_FILE_BYTES = 1024 * 1024  # one sighting is ~10 KB per hand
 _SCALARS: dict[str, type] = {
     "rotation_deg": int, "first_look_hands": int, "second_look_ran": bool, "second_look_s": float,
@@ -165,13 +165,24 @@ def sighting_to_json(s: Sighting) -> dict[str, Any]:
         "sample": {"file": s.sample.file, "label": s.sample.label, "source": s.sample.source,
                    "direction": s.sample.direction.value if s.sample.direction else None,
                    "notes": s.sample.notes},
-        "hands": [{"image": h.image.tolist(), "world": h.world.tolist(), "handedness": h.handedness,
-                   "handedness_score": h.handedness_score, "image_width": h.image_width,
-                   "image_height": h.image_height} for h in s.hands],
+        "hands": [_hand_to_json(h) for h in s.hands],
         "looks": list(s.looks),
+        "rereads": [[_hand_to_json(h) for h in reads] for reads in s.rereads],
         "faces": [{"mouth_px": list(f.mouth_px), "width_px": f.width_px} for f in s.faces],
         **{name: getattr(s, name) for name in _SCALARS},
     }  # fmt: skip
+
+
+def _hand_to_json(h: HandLandmarks) -> dict[str, Any]:
+    return {"image": h.image.tolist(), "world": h.world.tolist(), "handedness": h.handedness,
+            "handedness_score": h.handedness_score, "image_width": h.image_width,
+            "image_height": h.image_height}  # fmt: skip
+
+
+def _hand_from_json(h: dict[str, Any]) -> HandLandmarks:
+    return HandLandmarks(_floats(h["image"], (21, 3)), _floats(h["world"], (21, 3)),
+                         _typed(h["handedness"], str), _typed(h["handedness_score"], float),
+                         _typed(h["image_width"], int), _typed(h["image_height"], int))
 
 
 def _typed(value: object, kind: type) -> Any:
@@ -199,15 +210,13 @@ def sighting_from_json(data: dict[str, Any]) -> Sighting:
     """
     sample = data["sample"]
     direction = sample["direction"]
-    hands = tuple(
-        HandLandmarks(_floats(h["image"], (21, 3)), _floats(h["world"], (21, 3)),
-                      _typed(h["handedness"], str), _typed(h["handedness_score"], float),
-                      _typed(h["image_width"], int), _typed(h["image_height"], int))
-        for h in data["hands"]
-    )  # fmt: skip
+    hands = tuple(_hand_from_json(h) for h in data["hands"])
     looks = tuple(_typed(look, str) for look in data["looks"])
     if len(looks) != len(hands) or not set(looks) <= LOOKS:
         raise ValueError("looks do not match the hands")
+    rereads = tuple(tuple(_hand_from_json(h) for h in reads) for reads in data["rereads"])
+    if rereads and len(rereads) != len(hands):
+        raise ValueError("re-reads do not match the hands")
     faces = tuple(FaceZone(tuple(_floats(f["mouth_px"], (2,)).tolist()), _typed(f["width_px"], float))
                   for f in data["faces"])
     return Sighting(
@@ -217,5 +226,6 @@ def sighting_from_json(data: dict[str, Any]) -> Sighting:
         hands=hands,
         looks=looks,
         faces=faces,
+        rereads=rereads,
         **{name: _typed(data[name], kind) for name, kind in _SCALARS.items()},
     )

@@ -6,6 +6,7 @@
                                  ─▶ no hand at all: the frame zoomed out (ZoomOut)
                                  ─▶ still none: the landmark model on the whole frame (CloseUp)
                                  ─▶ still none: the hand landmarker on tiles of the frame (FarLook)
+    a hand found but read as no gesture: read again on two more crops (Reread, :meth:`HandLooks.rereads`)
 
 The second look needs the wrists of a pose at most two frames old; the zoom-out, close-up and far
 looks run only when no earlier look found a hand, and after a look that found nothing each waits its
@@ -22,6 +23,7 @@ from supervisor.perception.close_up import CloseUp
 from supervisor.perception.far_look import FarLook
 from supervisor.perception.frames import Frame
 from supervisor.perception.landmarkers import HandLandmarkerEdge, RunMode
+from supervisor.perception.reread import Reread
 from supervisor.perception.second_look import SecondLook
 from supervisor.perception.stage_timing import timed
 from supervisor.perception.zoom_out import ZoomOut
@@ -55,6 +57,7 @@ class HandLooks:
         self._zoom_out: ZoomOut | None = None
         self._close_up: CloseUp | None = None
         self._far: FarLook | None = None
+        self._reread: Reread | None = None
         try:
             if with_pose and hands.second_look:
                 backoff = SECOND_LOOK_BACKOFF_S if stream else 0.0
@@ -69,6 +72,8 @@ class HandLooks:
             if hands.far:
                 self._far = FarLook(hand_model, hands, backoff_s=FAR_LOOK_BACKOFF_S if stream else 0.0,
                                     scan_per_look=FAR_LOOK_SCAN_PER_LOOK if stream else None)
+            if hands.reread:
+                self._reread = Reread(hand_model, hands)
         except BaseException:  # what was loaded is released
             self.close()
             raise
@@ -86,10 +91,14 @@ class HandLooks:
         return self._close_up is not None
 
     @property
+    def has_reread(self) -> bool:
+        return self._reread is not None
+
+    @property
     def optional(self) -> tuple[str, ...]:
         """The optional looks loaded (the names :meth:`again` takes in ``off``)."""
         loaded = {"second_look": self._second, "zoom_out": self._zoom_out, "close_up": self._close_up,
-                  "far": self._far}  # fmt: skip
+                  "far": self._far, "reread": self._reread}  # fmt: skip
         return tuple(name for name, look in loaded.items() if look is not None)
 
     def first(self, frame: Frame) -> tuple[HandLandmarks, ...]:
@@ -126,6 +135,14 @@ class HandLooks:
             hands, looks = found, ("far",) * len(found)
         return hands, looks
 
+    def rereads(
+        self, frame: Frame, hands: tuple[HandLandmarks, ...]
+    ) -> tuple[tuple[HandLandmarks, ...], ...]:
+        """Each hand's re-reads (:mod:`~supervisor.perception.reread`; none when it is off)."""
+        if self._reread is None:
+            return ((),) * len(hands)
+        return tuple(self._reread.reads(frame.image_bgr, hand) for hand in hands)
+
     def close(self) -> None:
         """Release every landmarker. Safe to call twice."""
         self._first.close()
@@ -135,4 +152,4 @@ class HandLooks:
             self._zoom_out.close()
         if self._far is not None:
             self._far.close()
-        # CloseUp has no close(): its LiteRT interpreter is freed with the object
+        # CloseUp and Reread have no close(): their LiteRT interpreters are freed with the objects

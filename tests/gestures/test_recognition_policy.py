@@ -15,6 +15,7 @@ finger). The shipped borders are reproduced on the first two sets, where they we
 from __future__ import annotations
 
 from collections import Counter
+from dataclasses import replace
 from typing import Any
 
 import pytest
@@ -94,6 +95,19 @@ def test_the_shape_checks_take_false_motion_away_held_out(cases: list[Case], los
     assert loso.overall.correct >= rules.overall.correct + 8
 
 
+def test_the_rereads_give_unknown_hands_their_gesture_held_out(cases: list[Case], loso: Report) -> None:
+    # Measured: 715 of 768 right without the re-reads (each hand's first read alone), 724 with
+    # them (5 pointing, 2 thumbs up, 2 peace, 1 fist; one negative more read as a stop); no
+    # false motion and no missed stop added: only the agreement of both re-reads counts.
+    first_reads = report(o for o in leave_one_source_out([replace(c, rereads=()) for c in cases]).outcomes
+                         if o.rotation_deg == 0)  # fmt: skip
+    assert sum(1 for c in cases if c.rereads) >= 700  # the still pipeline re-read the found hands
+    assert loso.overall.correct >= first_reads.overall.correct + 7
+    assert loso.overall.false_motion <= first_reads.overall.false_motion
+    assert loso.overall.missed_stop <= first_reads.overall.missed_stop
+    assert loso.overall.false_stop <= first_reads.overall.false_stop + 2
+
+
 def test_missed_stop_at_most_1_percent_of_detected_stop_hands(loso: Report) -> None:
     r = loso.overall
     assert r.stop_detected >= 90
@@ -124,20 +138,20 @@ def test_a_gesture_is_almost_never_read_as_another_motion_gesture(loso: Report) 
 
 
 def test_accuracy_on_found_hands(loso: Report) -> None:
-    # Measured 93.6 % of found hands (691/738) and 93.1 % of all photos (715/768); the issue's
+    # Measured 94.9 % of found hands (700/738) and 94.3 % of all photos (724/768); the issue's
     # 96 % is not reached (docs/recognition.md: most misses are pointing hands the landmarker
-    # reads with the index curled or another finger straight).
+    # reads with the index curled or another finger straight on every crop).
     # Held with a photo's margin. On the first two sets alone: 95.8 % (96.2 % before the checks,
     # which had next to no "O" hands there to learn from).
     found = [o for o in loso.errors if o.detected]
     detected = loso.overall.detected
-    assert 1 - (len(found) - 1) / detected >= 0.936, [(o.sample.file, o.predicted) for o in found]
-    assert loso.overall.correct >= 715 - 1
+    assert 1 - (len(found) - 1) / detected >= 0.948, [(o.sample.file, o.predicted) for o in found]
+    assert loso.overall.correct >= 724 - 1
 
 
 #: Held-out recall of found hands per class, measured (the issue asks 93 % of every class).
-MEASURED_RECALL = {"open_palm": 1.0, "fist": 0.913, "pointing": 0.874, "thumbs_up": 0.909, "peace": 0.931,
-                   "negative": 0.946}
+MEASURED_RECALL = {"open_palm": 1.0, "fist": 0.921, "pointing": 0.918, "thumbs_up": 0.935, "peace": 0.951,
+                   "negative": 0.939}
 
 
 @pytest.mark.parametrize("label", LABELS)

@@ -24,10 +24,12 @@ from supervisor.vocabulary import Direction
 def _sighting(rotation: int = 0) -> Sighting:
     rng = np.random.default_rng(3)
     hand = HandLandmarks(rng.random((21, 3)), rng.random((21, 3)) - 0.5, "Left", 0.75, 640, 480)
+    again = HandLandmarks(rng.random((21, 3)), rng.random((21, 3)) - 0.5, "Right", 0.5, 640, 480)
     return Sighting(
         sample=Sample("a.jpg", "pointing", "cam", Direction.NE, "n"), rotation_deg=rotation, hands=(hand,),
         looks=("second",), faces=(FaceZone((1.5, 2.25), 30.0),), first_look_hands=0,
         second_look_ran=True, second_look_s=0.012, first_look_s=0.03, zoom_out_ran=False,
+        rereads=((again, hand),),
     )
 
 
@@ -56,6 +58,7 @@ def test_a_cached_sighting_comes_back_exactly(tmp_path: Path) -> None:
     assert back is not None
     assert sighting_to_json(back) == sighting_to_json(original)
     assert np.array_equal(back.hands[0].image, original.hands[0].image)
+    assert back.operator_rereads()[0].handedness == "Right"  # the re-reads come back too
 
 
 def test_a_planted_pickle_is_not_run(tmp_path: Path) -> None:
@@ -74,10 +77,12 @@ def test_a_planted_pickle_is_not_run(tmp_path: Path) -> None:
     lambda d: d["sighting"]["hands"][0].update(image_width=True),
     lambda d: d["sighting"]["hands"][0].update(handedness=["Left"]),
     lambda d: d["sighting"].update(looks=["mine"]),
+    lambda d: d["sighting"].update(rereads=[[], []]),  # not one per hand
+    lambda d: d["sighting"]["rereads"][0][0].update(world=[[0.0]] * 21),
     lambda d: d["sighting"].update(rotation_deg="45"),
     lambda d: d["sighting"]["sample"].update(direction="UP"),
     lambda d: d["sighting"].pop("faces"),
-    lambda d: d.update(format=6),
+    lambda d: d.update(format=7),
     lambda d: d.update(sighting=[1] * 10),
 ])  # fmt: skip
 def test_a_cache_file_of_the_wrong_shape_is_a_counted_miss(tmp_path: Path, mutation: object) -> None:
