@@ -175,9 +175,9 @@ perception:
                                    #   then on windows of it, without the palm detector
     far: true                      # still none: the hand landmarker on tiles of the frame, half
                                    #   its shorter side (a far operator's small hand)
-    reread: true                   # a hand read as no gesture: read again on its tracking crop
-                                   #   and that crop mirrored; both agreeing decide (in a stream
-                                   #   the largest hand only)
+    reread: true                   # a still's hand read as no gesture: read again on its tracking
+                                   #   crop and that crop mirrored; both agreeing decide (a
+                                   #   stream reads the tracking crop on the next frame anyway)
   pose:                            # MediaPipe PoseLandmarker (person distance)
     min_detection_confidence: 0.5
     min_presence_confidence: 0.5

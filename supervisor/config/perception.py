@@ -101,10 +101,10 @@ class HandsConfig(_LandmarkerThresholds):
     )
     reread: bool = Field(
         default=True,
-        description="A hand the classifier reads as no gesture is read again on its tracking crop "
-        "and on that crop mirrored; when both re-reads agree on a gesture, that is the answer (the "
-        "landmark model misplaces a finger on some crops of a hand). In a stream only the largest "
-        "hand, and the first look shed when perception falls behind.",
+        description="A hand in a still (detect, evaluate) the classifier reads as no gesture is read "
+        "again on its tracking crop and on that crop mirrored; when both re-reads agree on a "
+        "gesture, that is the answer (the landmark model misplaces a finger on some crops of a "
+        "hand). A stream does not: its next frame reads the hand on the tracking crop.",
     )
 
 

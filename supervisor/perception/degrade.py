@@ -7,15 +7,13 @@ drops work, one step per window in which perception was behind, in this order:
 =====  ================  ==========================================================================
 level  shed               why in this place
 =====  ================  ==========================================================================
-1      ``reread``         two more reads of a hand read as no gesture: a second chance at a
-                          gesture for a hand that is not moving the robot
-2      ``far``            hand landmarker on tiles of the frame: the costliest look, and it (like
-3      ``close_up``       the next two) runs only when no hand at all is seen, when no hand's
-4      ``zoom_out``       gesture is moving the robot: shedding them costs a start, never a stop
+1      ``far``            hand landmarker on tiles of the frame: the costliest look, and it (like
+2      ``close_up``       the next two) runs only when no hand at all is seen, when no hand's
+3      ``zoom_out``       gesture is moving the robot: shedding them costs a start, never a stop
                           of a hand the first look has
-5      ``second_look``    crops around pose wrists without a hand: a second person's stop palm the
+4      ``second_look``    crops around pose wrists without a hand: a second person's stop palm the
                           palm detector missed; shed only after the looks above
-6..    pose every k-th    the person distance (speed and separation monitoring): its rate halves,
+5..    pose every k-th    the person distance (speed and separation monitoring): its rate halves,
        frame              thirds, ... down to ``pose_floor_hz`` and never below
 =====  ================  ==========================================================================
 
@@ -46,7 +44,7 @@ import numpy as np
 from supervisor.config.perception import DegradeConfig
 
 #: Optional looks in the order they are shed (names as in HandLooks and the timings).
-SHED_ORDER = ("reread", "far", "close_up", "zoom_out", "second_look")
+SHED_ORDER = ("far", "close_up", "zoom_out", "second_look")
 _MAX_RESTORE_BACKOFF = 8.0
 _BOUNCE_WINDOWS = 2  # behind again this soon after a level was given back: it did not fit
 

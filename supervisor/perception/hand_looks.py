@@ -6,7 +6,7 @@
                                  ─▶ no hand at all: the frame zoomed out (ZoomOut)
                                  ─▶ still none: the landmark model on the whole frame (CloseUp)
                                  ─▶ still none: the hand landmarker on tiles of the frame (FarLook)
-    a hand found but read as no gesture: read again on two more crops (Reread, :meth:`HandLooks.rereads`)
+    a hand of a still read as no gesture: read again on two more crops (Reread, :meth:`HandLooks.rereads`)
 
 The second look needs the wrists of a pose at most two frames old; the zoom-out, close-up and far
 looks run only when no earlier look found a hand, and after a look that found nothing each waits its
@@ -72,7 +72,7 @@ class HandLooks:
             if hands.far:
                 self._far = FarLook(hand_model, hands, backoff_s=FAR_LOOK_BACKOFF_S if stream else 0.0,
                                     scan_per_look=FAR_LOOK_SCAN_PER_LOOK if stream else None)
-            if hands.reread:
+            if hands.reread and not stream:  # a stream re-reads on the next frame's tracking crop
                 self._reread = Reread(hand_model, hands)
         except BaseException:  # what was loaded is released
             self.close()
@@ -91,14 +91,10 @@ class HandLooks:
         return self._close_up is not None
 
     @property
-    def has_reread(self) -> bool:
-        return self._reread is not None
-
-    @property
     def optional(self) -> tuple[str, ...]:
         """The optional looks loaded (the names :meth:`again` takes in ``off``)."""
         loaded = {"second_look": self._second, "zoom_out": self._zoom_out, "close_up": self._close_up,
-                  "far": self._far, "reread": self._reread}  # fmt: skip
+                  "far": self._far}  # fmt: skip
         return tuple(name for name, look in loaded.items() if look is not None)
 
     def first(self, frame: Frame) -> tuple[HandLandmarks, ...]:
@@ -138,7 +134,8 @@ class HandLooks:
     def rereads(
         self, frame: Frame, hands: tuple[HandLandmarks, ...]
     ) -> tuple[tuple[HandLandmarks, ...], ...]:
-        """Each hand's re-reads (:mod:`~supervisor.perception.reread`; none when it is off)."""
+        """Each hand's re-reads (:mod:`~supervisor.perception.reread`; none when it is off or in a
+        stream)."""
         if self._reread is None:
             return ((),) * len(hands)
         return tuple(self._reread.reads(frame.image_bgr, hand) for hand in hands)

@@ -2,17 +2,15 @@
 
 ::
 
-    hands ─▶ track ids (CentroidTracker) ─▶ LandmarkSmoother ─▶ classify_with_rereads ─▶ EvidenceFilter
+    hands ─▶ track ids (CentroidTracker) ─▶ LandmarkSmoother ─▶ classify_hand ─▶ EvidenceFilter
           ─▶ DirectionTracker (pointing) ─▶ operator (OperatorSelector) ─▶ HandEvidence
 
 Each track keeps its own filters; a live track whose hand was missed this frame coasts on its
 evidence filter, so a single missed detection neither stops nor restarts anything. The operator
 is the largest hand, kept while the loop says it is executing (``hold``). One exception, for
 safety: a gesture mapped to ``estop`` is passed on from any hand in view when the operator's hand
-shows none, so a bystander can stop the robot too. A hand may come with its re-reads (the
-pipeline's re-read look, :mod:`supervisor.gestures.reread`), used when its smoothed landmarks read
-as no gesture. No model and no I/O: landmarks and capture times in (only the stage timings read a
-clock).
+shows none, so a bystander can stop the robot too. No model and no I/O: landmarks and capture
+times in (only the stage timings read a clock).
 """
 
 from __future__ import annotations
@@ -22,11 +20,10 @@ from dataclasses import dataclass, replace
 
 from supervisor.config.gestures import GesturesConfig
 from supervisor.config.perception import PerceptionConfig
-from supervisor.gestures.classifier import GestureResult
+from supervisor.gestures.classifier import GestureResult, classify_hand
 from supervisor.gestures.direction import DirectionTracker
 from supervisor.gestures.face import FaceZone
 from supervisor.gestures.landmarks import HandLandmarks
-from supervisor.gestures.reread import classify_with_rereads
 from supervisor.perception.stage_timing import timed
 from supervisor.smoothing.evidence_filter import EvidenceFilter, FilteredGesture
 from supervisor.smoothing.landmark_filter import LandmarkSmoother
@@ -87,14 +84,12 @@ class HandTracks:
     def update(
         self, hands: tuple[HandLandmarks, ...], looks: tuple[str, ...], faces: Sequence[FaceZone],
         t: float, *, hold: bool, timings: dict[str, float],
-        rereads: tuple[tuple[HandLandmarks, ...], ...] = (),
     ) -> HandsSeen:
-        """Track, smooth and classify this frame's hands (captured at ``t``, with their
-        ``rereads``, one tuple per hand, when given); choose the operator."""
+        """Track, smooth and classify this frame's hands (captured at ``t``); choose the operator."""
         with timed(timings, "smoothing"):
-            smoothed, look_of, rereads_of = self._smooth(hands, looks, rereads or ((),) * len(hands), t)
+            smoothed, look_of = self._smooth(hands, looks, t)
         with timed(timings, "classification"):
-            observations = self._classify(smoothed, look_of, rereads_of, faces, t)
+            observations = self._classify(smoothed, look_of, faces, t)
             coasting: dict[int, HandObservation] = {}
             for track_id, track in self._tracks.items():
                 if track_id not in observations:
@@ -113,30 +108,26 @@ class HandTracks:
         return HandsSeen(ordered, _evidence_of(bystander_stop or reported))
 
     def _smooth(
-        self, hands: tuple[HandLandmarks, ...], looks: tuple[str, ...],
-        rereads: tuple[tuple[HandLandmarks, ...], ...], t: float,
-    ) -> tuple[dict[int, HandLandmarks], dict[int, str], dict[int, tuple[HandLandmarks, ...]]]:
+        self, hands: tuple[HandLandmarks, ...], looks: tuple[str, ...], t: float
+    ) -> tuple[dict[int, HandLandmarks], dict[int, str]]:
         ids = self._ids.update([_centroid(h) for h in hands], t)
         for closed in self._ids.closed:
             self._tracks.pop(closed, None)
         smoothed: dict[int, HandLandmarks] = {}
         look_of: dict[int, str] = {}
-        rereads_of: dict[int, tuple[HandLandmarks, ...]] = {}
-        for track_id, hand, look, again in zip(ids, hands, looks, rereads, strict=True):
+        for track_id, hand, look in zip(ids, hands, looks, strict=True):
             track = self._tracks.get(track_id) or self._new_track(track_id)
             smoothed[track_id] = track.smoother.update(hand, t)
             look_of[track_id] = look
-            rereads_of[track_id] = again
-        return smoothed, look_of, rereads_of
+        return smoothed, look_of
 
     def _classify(
-        self, smoothed: dict[int, HandLandmarks], look_of: dict[int, str],
-        rereads_of: dict[int, tuple[HandLandmarks, ...]], faces: Sequence[FaceZone], t: float,
+        self, smoothed: dict[int, HandLandmarks], look_of: dict[int, str], faces: Sequence[FaceZone], t: float
     ) -> dict[int, HandObservation]:
         observations: dict[int, HandObservation] = {}
         hands = tuple(smoothed.values())
         for track_id, landmarks in smoothed.items():
-            result = classify_with_rereads(landmarks, rereads_of[track_id], faces=faces, other_hands=hands)
+            result = classify_hand(landmarks, faces=faces, other_hands=hands)
             track = self._tracks[track_id]
             filtered = track.evidence.update(result.gesture, result.confidence, t)
             if result.angle_deg is not None:

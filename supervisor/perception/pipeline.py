@@ -24,10 +24,10 @@ The two hand stages are modules of their own: the look cascade
 (:mod:`~supervisor.perception.hand_looks`: the first look, then the second look around pose wrists
 without a hand, the zoomed-out frame, the close-up) and the per-track stage
 (:mod:`~supervisor.perception.hand_tracks`: tracking, smoothing, classification, the operator and
-the bystander's stop). Between them, a hand read as no gesture is read again
-(:mod:`~supervisor.perception.reread`): every hand of a still, the largest hand of a stream's
-frame. The faces of the newest pose go to the classifier, so a hand on a face is never a motion
-gesture (:mod:`supervisor.gestures.face`). Every person in view goes into the
+the bystander's stop). In a still (:meth:`PerceptionPipeline.observe`) a hand read as no gesture
+is read again (:mod:`~supervisor.perception.reread`); a stream reads it on its tracking crop in
+the next frame anyway. The faces of the newest pose go to the classifier, so a hand on a face is
+never a motion gesture (:mod:`supervisor.gestures.face`). Every person in view goes into the
 sample, not only the operator. A person the pose model found but whose distance could not be
 measured at all is reported at distance 0 (inside the protective zone): an unranged person must
 not count as nobody.
@@ -50,9 +50,6 @@ from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.core.zones import Zone, ZoneDistances, separation_distances, zone_of
 from supervisor.errors import ModelError
-from supervisor.gestures.classifier import classify_hand
-from supervisor.gestures.face import FaceZone
-from supervisor.gestures.landmarks import HandLandmarks
 from supervisor.gestures.reread import classify_with_rereads
 from supervisor.perception.degrade import DegradePlan
 from supervisor.perception.faces import face_zones
@@ -377,8 +374,7 @@ class PerceptionPipeline:
 
         with timed(timings, "classification"):
             faces = face_zones([p.pose for p in self._persons])
-        rereads = self._stream_rereads(frame, hands, faces, timings)
-        seen = self._hands.update(hands, looks, faces, t, hold=hold, timings=timings, rereads=rereads)
+        seen = self._hands.update(hands, looks, faces, t, hold=hold, timings=timings)
         sample = EvidenceSample(
             evidence_t=t, hand=seen.operator, persons=self._person_evidence, persons_t=self._persons_t
         )
@@ -387,22 +383,6 @@ class PerceptionPipeline:
             persons_t=t if self._persons_t is None else self._persons_t,
             pose_frame_index=None if pose is None else pose[2],
         )
-
-    def _stream_rereads(
-        self, frame: Frame, hands: tuple[HandLandmarks, ...], faces: tuple[FaceZone, ...],
-        timings: dict[str, float],
-    ) -> tuple[tuple[HandLandmarks, ...], ...]:
-        """In a stream only the largest hand (the operator's, mostly) is re-read, and only when
-        it reads as no gesture on its own: two more model runs on that frame."""
-        if not hands or not self._looks.has_reread or "reread" in self._plan.looks_off:
-            return ()
-        largest = max(range(len(hands)), key=lambda i: hands[i].area_px())
-        first = classify_hand(hands[largest], faces=faces, other_hands=hands)
-        if first.gesture is not Gesture.UNKNOWN or first.features is None:
-            return ()
-        with timed(timings, "reread"):
-            reads = self._looks.rereads(frame, (hands[largest],))[0]
-        return tuple(reads if i == largest else () for i in range(len(hands)))
 
     @staticmethod
     def _evidence_of_persons(

@@ -3,7 +3,7 @@
 The combination is pure (``agreed``), checked on results; the look itself runs the real landmark
 model on a real photo whose first read is ``unknown`` (an ASL "1" from the sign-language digits
 set: the index read bent on the palm detector's crop, straight on the tracking crop and its
-mirror), in a still and in a stream.
+mirror), in a still; a stream is not re-read.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from supervisor.config.perception import HandsConfig, PerceptionConfig
+from supervisor.config.perception import PerceptionConfig
 from supervisor.config.proximity import ProximityConfig
 from supervisor.evaluation.scoring import Sample
 from supervisor.gestures.classifier import GestureResult, classify_hand
@@ -85,18 +85,14 @@ def test_a_still_reads_the_hand_again_and_both_rereads_find_the_pointing(
 
 @pytest.mark.models
 @pytest.mark.data
-@pytest.mark.parametrize("reread", [True, False])
-def test_a_stream_rereads_the_largest_hand_when_it_reads_unknown(
-    hand_model_path: Path, pose_model_path: Path, data_dir: Path, reread: bool,
-) -> None:
-    cfg = PerceptionConfig(hands=HandsConfig(reread=reread))
-    pipe = PerceptionPipeline(cfg, ProximityConfig(), hand_model=hand_model_path,
+def test_a_stream_is_not_reread(hand_model_path: Path, pose_model_path: Path, data_dir: Path) -> None:
+    # Measured (scripts/measure_held_stream.py): re-reading the largest hand of a stream's frame
+    # gave no gesture more and 2 false stops more; the next frame reads it on its tracking crop.
+    pipe = PerceptionPipeline(PerceptionConfig(), ProximityConfig(), hand_model=hand_model_path,
                               pose_model=pose_model_path, mode=RunMode.VIDEO)
     try:
         first = pipe.process(Frame(read_image(data_dir / PHOTO), 0.0, 0), pose_wait_s=WAIT_FOR_OWN_POSE_S)
-        assert ("reread" in pipe.optional_looks) is reread  # a level the governor can shed
     finally:
         pipe.close()
-    # the first frame is the palm detector's crop, read as a still: unknown alone
-    assert ("reread" in first.timings_s) is reread
-    assert first.hands[0].result.gesture is (Gesture.POINTING if reread else Gesture.UNKNOWN)
+    assert "reread" not in first.timings_s and first.hands[0].rereads == ()
+    assert first.hands[0].result.gesture is Gesture.UNKNOWN  # the palm detector's crop, as the still

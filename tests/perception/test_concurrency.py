@@ -125,10 +125,10 @@ def test_a_degrade_plan_sheds_the_looks_and_gives_the_pose_every_kth_frame(
         ran: set[str] = set()
         for frame in frames:
             ran |= set(pipe.process(frame, pose_wait_s=WAIT_FOR_OWN_POSE_S).timings_s)
-        return ran & {"second_look", "zoom_out", "close_up", "far", "reread"}
+        return ran & {"second_look", "zoom_out", "close_up", "far"}
 
     with _pipeline(hand_model_path, pose_model_path, concurrent=True) as pipe:
-        assert set(pipe.optional_looks) == {"second_look", "zoom_out", "close_up", "far", "reread"}
+        assert set(pipe.optional_looks) == {"second_look", "zoom_out", "close_up", "far"}
         assert looks_run(pipe, walking_frames[:15]) >= {"second_look"}
         posed = _spy_on_pose(pipe)
         pipe.set_plan(DegradePlan(looks_off=frozenset(pipe.optional_looks), pose_every=3))

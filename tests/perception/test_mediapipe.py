@@ -153,7 +153,7 @@ def test_a_failing_stage_becomes_a_model_error_not_a_crash(
     def broken(*_: object, **__: object) -> None:
         raise ValueError("injected classifier bug")
 
-    monkeypatch.setattr("supervisor.perception.hand_tracks.classify_with_rereads", broken)
+    monkeypatch.setattr("supervisor.perception.hand_tracks.classify_hand", broken)
     frame = _frame(first_image(data_dir, "fist"))
     with _pipeline(hand_model_path, None) as pipe, pytest.raises(ModelError, match="injected classifier bug"):
         pipe.process(frame)
@@ -165,7 +165,7 @@ def test_camera_source_turns_a_failing_pipeline_into_perception_error(
     def broken(*_: object, **__: object) -> None:
         raise ValueError("injected classifier bug")
 
-    monkeypatch.setattr("supervisor.perception.hand_tracks.classify_with_rereads", broken)
+    monkeypatch.setattr("supervisor.perception.hand_tracks.classify_hand", broken)
     video = make_video([(first_image(data_dir, "fist"), 30)], fps=30.0)
     source = CameraEvidenceSource(open_source(f"video:{video}"), _pipeline(hand_model_path, None), 0.5)
     try:  # not started: the first poll starts a file source

@@ -7,7 +7,7 @@ from __future__ import annotations
 from supervisor.config.perception import DegradeConfig
 from supervisor.perception.degrade import SHED_ORDER, DegradeGovernor
 
-ALL_LOOKS = ("second_look", "zoom_out", "close_up", "far", "reread")  # as a pipeline lists them
+ALL_LOOKS = ("second_look", "zoom_out", "close_up", "far")  # as a pipeline lists them
 FPS = 30.0
 
 
@@ -42,12 +42,12 @@ def test_behind_windows_shed_in_the_stated_order_down_to_the_pose_floor() -> Non
     for _ in range(12):
         camera.second(processed=20)  # a third of the frames dropped: behind
         shed.append(governor.report().shed)
-    assert shed[:5] == [SHED_ORDER[:1], SHED_ORDER[:2], SHED_ORDER[:3], SHED_ORDER[:4], SHED_ORDER[:5]]
+    assert shed[:4] == [SHED_ORDER[:1], SHED_ORDER[:2], SHED_ORDER[:3], SHED_ORDER[:4]]
     # then the pose rate: 30 frames/s with a floor of 8 Hz allows every 2nd and 3rd frame, not 4th
-    assert shed[5][-1] == "pose 1/2" and shed[6][-1] == "pose 1/3"
-    assert governor.plan().pose_every == 3 and governor.max_level == 7
+    assert shed[4][-1] == "pose 1/2" and shed[5][-1] == "pose 1/3"
+    assert governor.plan().pose_every == 3 and governor.max_level == 6
     report = governor.report()
-    assert report.at_floor and report.behind and report.level == 7
+    assert report.at_floor and report.behind and report.level == 6
     assert report.drop_fraction is not None and abs(report.drop_fraction - 1 / 3) < 0.05
 
 
@@ -57,7 +57,7 @@ def test_late_evidence_is_behind_even_when_no_frame_is_dropped() -> None:
     camera.second(latency_s=0.09)
     assert governor.level == 0
     camera.second(latency_s=0.15)
-    assert governor.level == 1 and governor.plan().looks_off == {"reread"}
+    assert governor.level == 1 and governor.plan().looks_off == {"far"}
     assert governor.report().latency_p90_ms == 150.0
 
 
