@@ -30,7 +30,7 @@ C = 0.1
 
 def train_checks(cases: Sequence[Case], params: ClassifierParams = DEFAULT_PARAMS) -> tuple[ShapeCheck, ...]:
     """One check per gesture of :data:`CHECKED_GESTURES` whose pool holds both classes."""
-    upright = [c for c in cases if c.rotation_deg == 0 and c.features is not None and c.features.numbers]
+    upright = [c for c in cases if c.rotation_deg == 0 and c.features is not None]
     reads = classify(upright, params, checks=())
     checks = []
     for gesture in CHECKED_GESTURES:

@@ -299,7 +299,7 @@ def classify_features(
         scores.append((gesture, score))
     best, best_score = max(scores, key=lambda item: item[1])
     checked = None
-    if best_score >= params.min_score and params.shape_check_min > 0.0 and features.numbers:
+    if best_score >= params.min_score and params.shape_check_min > 0.0:
         check = next((c for c in checks if c.gesture is best), None)
         checked = None if check is None else check.probability(features.numbers)
     refused = checked is not None and checked < params.shape_check_min

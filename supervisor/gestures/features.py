@@ -100,7 +100,7 @@ class HandFeatures:
     index_angle_deg: float
     index_length_ratio: float
     knuckle_angle_deg: float
-    numbers: tuple[float, ...] = ()
+    numbers: tuple[float, ...]
 
 
 def _angle_between(a: FloatArray, b: FloatArray) -> float:
