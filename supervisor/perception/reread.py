@@ -48,14 +48,15 @@ class Reread:
 
     def reads(self, image_bgr: Image, hand: HandLandmarks) -> tuple[HandLandmarks, ...]:
         """``hand`` read on its tracking crop and on that crop mirrored, in the frame's
-        coordinates; a read without a hand present is left out (tick-path).
+        coordinates; a read without a hand present is left out (the still path).
 
         Raises:
             ModelError: the model failed.
         """
         height, width = image_bgr.shape[:2]
         window = square_crop(*hand_rect(hand), INPUT_PX)
-        crop = warp_square(np.ascontiguousarray(image_bgr[:, :, ::-1]), window, INPUT_PX)
+        # the crop turned RGB, not the frame: a still has several hands and millions of pixels
+        crop = np.ascontiguousarray(warp_square(image_bgr, window, INPUT_PX)[:, :, ::-1])
         found = []
         for mirror in (False, True):
             out = self._model.run(np.ascontiguousarray(crop[:, ::-1]) if mirror else crop)
