@@ -30,6 +30,10 @@ CYCLE: list[dict[str, object]] = [
     *[step for k in range(int(LONG // 7))
       for step in ({"t": 3.0 + 7 * k, **POINT_N}, {"t": 8.0 + 7 * k, **NO_HAND})],
 ]  # fmt: skip
+# the same operator without the two resets: the scenario starts once both drives send heartbeats,
+# and a late drive configured within 2 s of its first one took the 2 s reset (seen in CI), so the
+# one reset the late-drive test counts must be the test's own press
+NO_RESET_CYCLE = [step for step in CYCLE if "reset" not in step]
 
 
 def _sdo_values(rig: Rig, node: int, since: float) -> dict[tuple[int, int], int]:
@@ -152,7 +156,7 @@ def test_a_drive_switched_on_3_s_after_the_daemon_is_configured_when_it_boots(ri
     left, right = rig.nodes
     started = time.time()
     rig.start_drives(nodes=[right])
-    daemon = rig.start_daemon(rig.write_scenario(CYCLE, LONG))
+    daemon = rig.start_daemon(rig.write_scenario(NO_RESET_CYCLE, LONG))
     first = rig.heartbeats(started)[0]
     waiting = rig.heartbeats_through(first.t, first.t + 3.0, "3 s of the daemon without its left drive")
     assert all(Fault.DRIVE_CONFIG in b.value.faults and b.value.state == "estop" for b in waiting)
