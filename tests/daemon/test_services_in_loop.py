@@ -61,8 +61,12 @@ class Recorder:
 class Rig:
     def __init__(self, work: Path) -> None:
         channel = f"inloop-{os.getpid()}-{id(self)}"
+        # the drives' watchdogs at the longest the safety design allows (1 s): a loaded machine
+        # can stall this process for 0.4 s between the drives' step and the tick that ages their
+        # heartbeat (seen in CI: a reset refused for drive_heartbeat_lost, so nothing executed)
         self.config_path = write_yaml(work / "config.yaml", {
-            "can": {"interface": "virtual", "channel": channel},
+            "can": {"interface": "virtual", "channel": channel,
+                    "drive_heartbeat_timeout_s": 1.0, "drive_feedback_timeout_s": 1.0},
             "daemon": {
                 "socket": {"path": str(work / "control.sock")},
                 "metrics": {"enabled": False},
